@@ -1,0 +1,71 @@
+//! Builds the workspace's plugins together with the host.
+//!
+//! `cargo run` builds only the package it runs, yet a newcomer's first
+//! `cargo run --release -- run pipelines/cornell.toml` must find the `diffuse`
+//! and `path` plugins. So this script builds the plugin crates (always with
+//! the release profile: they sit in every hot loop) in a target directory of
+//! its own under OUT_DIR, and tells the host where they are through
+//! `SNELL_BUILTIN_PLUGIN_DIR`. The host also searches next to its executable
+//! and `$SNELL_PLUGIN_PATH`, so installed plugins work without this.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// Plugins shipped with snell (found by name at run time).
+const SHIPPED: &[&str] = &["snell-diffuse", "snell-path"];
+/// Test fixtures, kept in a directory only the tests put on the search path.
+const FIXTURES: &[&str] = &["snell-test-half-lambert", "snell-test-panicky"];
+
+fn main() {
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
+    let out = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    println!("cargo:rerun-if-changed=plugins");
+    println!("cargo:rerun-if-changed=build.rs");
+
+    let target_dir = out.join("plugins-target");
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(&manifest)
+        .arg("build")
+        .arg("--release")
+        .arg("--target-dir")
+        .arg(&target_dir);
+    for p in SHIPPED.iter().chain(FIXTURES) {
+        cmd.arg("-p").arg(p);
+    }
+    // The outer build's profile settings must not leak into the plugin build.
+    for (k, _) in std::env::vars() {
+        if k.starts_with("CARGO_PROFILE_") || k == "CARGO_TARGET_DIR" {
+            cmd.env_remove(k);
+        }
+    }
+    let status = cmd
+        .status()
+        .expect("build.rs: could not run cargo to build the plugins");
+    assert!(status.success(), "build.rs: building the plugins failed");
+
+    let built = target_dir.join("release");
+    let shipped = out.join("plugins");
+    let fixtures = out.join("test-plugins");
+    for (dir, crates) in [(&shipped, SHIPPED), (&fixtures, FIXTURES)] {
+        std::fs::create_dir_all(dir).unwrap();
+        for c in crates.iter() {
+            let file = format!(
+                "{}{}{}",
+                std::env::consts::DLL_PREFIX,
+                c.replace('-', "_"),
+                std::env::consts::DLL_SUFFIX
+            );
+            std::fs::copy(built.join(&file), dir.join(&file))
+                .unwrap_or_else(|e| panic!("build.rs: copying {file}: {e}"));
+        }
+    }
+    println!(
+        "cargo:rustc-env=SNELL_BUILTIN_PLUGIN_DIR={}",
+        shipped.display()
+    );
+    println!(
+        "cargo:rustc-env=SNELL_TEST_PLUGIN_DIR={}",
+        fixtures.display()
+    );
+}

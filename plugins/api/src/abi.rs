@@ -1,0 +1,325 @@
+//! The C ABI, version 1: the only thing the host and a plugin share.
+//!
+//! A plugin library exports one symbol, [`ENTRY_SYMBOL`], an
+//! `extern "C" fn() -> *const PluginHeader`. The header comes first and is
+//! checked before anything else is read: [`MAGIC`], the ABI major/minor
+//! version, and the sizes of the header and of the function table, so a host
+//! never calls through a table laid out for another version.
+//!
+//! Rules: data is `#[repr(C)]`; strings are [`StrRef`] (pointer + length,
+//! UTF-8, not NUL-terminated) borrowed for the duration of a call; every
+//! function returns a [`Status`] code and writes errors into an [`ErrorSink`]
+//! the caller owns; whoever allocates an object destroys it through the same
+//! library.
+
+use crate::math::{Ray, Rgb, V3};
+use std::ffi::c_void;
+
+/// Major version: a host refuses a plugin whose major version differs.
+pub const ABI_MAJOR: u32 = 1;
+/// Minor version: additions that keep older plugins working.
+pub const ABI_MINOR: u32 = 0;
+/// First field of every header: "SNELLPLG" in little-endian bytes.
+pub const MAGIC: u64 = u64::from_le_bytes(*b"SNELLPLG");
+/// Name of the exported entry function (NUL-terminated for `dlsym`).
+pub const ENTRY_SYMBOL: &[u8] = b"snell_plugin_entry_v1\0";
+
+/// Signature of the exported entry function.
+pub type EntryFn = unsafe extern "C" fn() -> *const PluginHeader;
+
+/// Status code returned by every plugin function.
+pub type Status = i32;
+/// The call succeeded.
+pub const STATUS_OK: Status = 0;
+/// The call failed; a message was written to the error sink.
+pub const STATUS_ERROR: Status = 1;
+/// The plugin panicked; the panic was caught at the boundary.
+pub const STATUS_PANIC: Status = 2;
+
+/// Plugin kind: a BRDF (material model); the table is a [`BrdfTable`].
+pub const KIND_BRDF: u32 = 1;
+/// Plugin kind: an integrator (light transport); the table is an [`IntegratorTable`].
+pub const KIND_INTEGRATOR: u32 = 2;
+
+/// A borrowed UTF-8 string.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct StrRef {
+    /// first byte
+    pub ptr: *const u8,
+    /// length in bytes
+    pub len: usize,
+}
+
+impl StrRef {
+    /// Borrows a Rust string (usable in `const` contexts for static names).
+    pub const fn new(s: &str) -> StrRef {
+        StrRef {
+            ptr: s.as_ptr(),
+            len: s.len(),
+        }
+    }
+    /// Reads the string back.
+    ///
+    /// # Safety
+    /// `ptr` must point to `len` valid UTF-8 bytes that outlive `'a`.
+    pub unsafe fn as_str<'a>(self) -> &'a str {
+        if self.len == 0 {
+            return "";
+        }
+        // SAFETY: upheld by the caller.
+        unsafe { std::str::from_utf8_unchecked(std::slice::from_raw_parts(self.ptr, self.len)) }
+    }
+}
+
+/// Where a plugin writes an error message; owned by the caller.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct ErrorSink {
+    /// the caller's context
+    pub ctx: *mut c_void,
+    /// appends a message
+    pub write: extern "C" fn(ctx: *mut c_void, msg: StrRef),
+}
+
+impl ErrorSink {
+    /// Writes `msg` to the sink.
+    pub fn report(&self, msg: &str) {
+        (self.write)(self.ctx, StrRef::new(msg));
+    }
+}
+
+/// The header every plugin returns from its entry function.
+#[repr(C)]
+pub struct PluginHeader {
+    /// must equal [`MAGIC`]
+    pub magic: u64,
+    /// the plugin's [`ABI_MAJOR`]
+    pub abi_major: u32,
+    /// the plugin's [`ABI_MINOR`]
+    pub abi_minor: u32,
+    /// `size_of::<PluginHeader>()` as the plugin saw it
+    pub header_size: u32,
+    /// [`KIND_BRDF`] or [`KIND_INTEGRATOR`]
+    pub kind: u32,
+    /// the name pipelines use to select the plugin
+    pub name: StrRef,
+    /// the plugin's own version
+    pub version: StrRef,
+    /// one line saying what it is
+    pub description: StrRef,
+    /// size of the table `table` points to
+    pub table_size: u32,
+    /// a [`BrdfTable`] or an [`IntegratorTable`]
+    pub table: *const c_void,
+}
+
+/// A header in a `static`: raw pointers to other statics are safe to share.
+#[repr(transparent)]
+pub struct StaticHeader(pub PluginHeader);
+// SAFETY: every pointer in a StaticHeader points to immutable 'static data.
+unsafe impl Sync for StaticHeader {}
+
+/// The kind of a parameter value.
+pub type ParamKind = u32;
+/// `number` holds the value.
+pub const PARAM_NUMBER: ParamKind = 0;
+/// `number` is 0 or 1.
+pub const PARAM_BOOL: ParamKind = 1;
+/// `text` holds the value.
+pub const PARAM_STRING: ParamKind = 2;
+/// `numbers`/`count` hold an array of numbers.
+pub const PARAM_NUMBERS: ParamKind = 3;
+
+/// One `key = value` option from the pipeline, for a plugin to read.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct Param {
+    /// option name
+    pub key: StrRef,
+    /// one of the `PARAM_*` kinds
+    pub kind: ParamKind,
+    /// number or boolean value
+    pub number: f64,
+    /// string value
+    pub text: StrRef,
+    /// array values
+    pub numbers: *const f64,
+    /// array length
+    pub count: usize,
+}
+
+/// A borrowed list of parameters.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct ParamList {
+    /// first parameter
+    pub ptr: *const Param,
+    /// number of parameters
+    pub len: usize,
+}
+
+/// Three uniform random numbers in `[0, 1)`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct U3 {
+    /// first
+    pub u1: f32,
+    /// second
+    pub u2: f32,
+    /// third (lobe choice)
+    pub u3: f32,
+}
+
+/// The seed's material parameters (`brdf` line of a `.scn` file).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaterialParams {
+    /// diffuse reflectance
+    pub kd: Rgb,
+    /// specular reflectance (Schlick's F0 in the seed)
+    pub ks: Rgb,
+    /// Phong exponent; other models derive roughness from it
+    pub alpha: f32,
+    /// transmission weight
+    pub kt: Rgb,
+    /// index of refraction of the inside
+    pub ior: f32,
+    /// transmittance over a unit distance inside (Beer's law); the seed uses `kt`
+    pub attenuation: Rgb,
+}
+
+/// Result of sampling a BRDF.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BrdfSampleC {
+    /// sampled direction towards the light, local frame
+    pub wi: V3,
+    /// `f |cos θi| / pdf`
+    pub weight: Rgb,
+    /// solid-angle pdf of `wi` (the lobe's own value for delta lobes)
+    pub pdf: f32,
+    /// the lobe sampled: `Lobes` bits
+    pub lobe: u32,
+    /// relative index of refraction across the surface along `wi` (1 if reflected)
+    pub eta: f32,
+    /// 1 if a direction was produced
+    pub valid: u32,
+}
+
+/// Function table of a BRDF plugin. Instances are opaque `*mut c_void`.
+#[repr(C)]
+pub struct BrdfTable {
+    /// builds an instance for one material; writes it to `out`
+    pub create: extern "C" fn(
+        material: *const MaterialParams,
+        options: ParamList,
+        err: ErrorSink,
+        out: *mut *mut c_void,
+    ) -> Status,
+    /// frees an instance made by `create`
+    pub destroy: extern "C" fn(inst: *mut c_void),
+    /// lobe flags of an instance
+    pub lobes: extern "C" fn(inst: *const c_void) -> u32,
+    /// `f(wo, wi)` without the cosine
+    pub eval: extern "C" fn(inst: *const c_void, wo: V3, wi: V3, out: *mut Rgb) -> Status,
+    /// solid-angle pdf of sampling `wi` given `wo`
+    pub pdf: extern "C" fn(inst: *const c_void, wo: V3, wi: V3, out: *mut f32) -> Status,
+    /// samples `wi` given `wo`
+    pub sample: extern "C" fn(inst: *const c_void, wo: V3, u: U3, out: *mut BrdfSampleC) -> Status,
+}
+
+/// A BRDF instance at a hit: its table and its instance pointer.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfRef {
+    /// the plugin's table (null for emitters, which do not reflect)
+    pub table: *const BrdfTable,
+    /// the instance
+    pub inst: *const c_void,
+    /// cached lobe flags
+    pub lobes: u32,
+}
+
+/// A ray–surface intersection as the host reports it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct HitC {
+    /// distance along the ray
+    pub t: f32,
+    /// hit point
+    pub p: V3,
+    /// outward geometric normal (unit)
+    pub ng: V3,
+    /// outward shading normal (unit)
+    pub ns: V3,
+    /// distance to move spawned rays off the surface (scales with the scene)
+    pub offset: f32,
+    /// emitted radiance if the surface is a light
+    pub le: Rgb,
+    /// light index or `u32::MAX`
+    pub light: u32,
+    /// primitive index
+    pub prim: u32,
+    /// the surface's BRDF
+    pub bsdf: BsdfRef,
+}
+
+/// A point sampled on a light, seen from a shading point.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LightSampleC {
+    /// unit direction from the shading point to the light point
+    pub wi: V3,
+    /// emitted radiance towards the shading point
+    pub le: Rgb,
+    /// solid-angle pdf, including the choice of light
+    pub pdf: f32,
+    /// distance for the shadow ray (already shortened by the light's offset)
+    pub tmax: f32,
+}
+
+/// Callbacks the host offers an integrator, valid for one `li` call.
+#[repr(C)]
+pub struct HostApi {
+    /// the host's context
+    pub ctx: *const c_void,
+    /// closest hit along `ray`; returns 1 and fills `hit`, or 0 on a miss
+    pub trace: extern "C" fn(ctx: *const c_void, ray: *const Ray, hit: *mut HitC) -> u32,
+    /// 1 if anything blocks `(o, o + d tmax)`
+    pub occluded: extern "C" fn(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32,
+    /// samples a light as seen from `hit`; returns 0 if the scene has none
+    pub sample_light:
+        extern "C" fn(ctx: *const c_void, hit: *const HitC, u: U3, out: *mut LightSampleC) -> u32,
+    /// solid-angle pdf that `sample_light` from `from` picks the point `on_light`
+    pub light_pdf:
+        extern "C" fn(ctx: *const c_void, from: *const HitC, on_light: *const HitC, wi: V3) -> f32,
+}
+
+/// The sampler state handed to an integrator (see [`crate::Sampler`]).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct SamplerC {
+    /// PCG32 state
+    pub state: u64,
+    /// PCG32 stream (odd)
+    pub inc: u64,
+}
+
+/// Function table of an integrator plugin.
+#[repr(C)]
+pub struct IntegratorTable {
+    /// builds an instance from options
+    pub create: extern "C" fn(options: ParamList, err: ErrorSink, out: *mut *mut c_void) -> Status,
+    /// frees an instance
+    pub destroy: extern "C" fn(inst: *mut c_void),
+    /// radiance arriving along the camera ray `ray`
+    pub li: extern "C" fn(
+        inst: *const c_void,
+        host: *const HostApi,
+        ray: *const Ray,
+        sampler: *mut SamplerC,
+        out: *mut Rgb,
+        err: ErrorSink,
+    ) -> Status,
+}

@@ -1,0 +1,273 @@
+//! The safe side of a BRDF plugin: the [`Brdf`] trait and its C shims.
+
+use crate::abi::{
+    self, BrdfSampleC, BrdfTable, ErrorSink, ParamList, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
+    Status, U3,
+};
+use crate::math::{Rgb, V3};
+use crate::params::Params;
+use std::ffi::c_void;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+pub use crate::abi::MaterialParams;
+
+/// Lobe flags: what kinds of scattering a BRDF has or a sample took.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Lobes(pub u32);
+
+impl Lobes {
+    /// Scatters to the same side as `wo`.
+    pub const REFLECTION: u32 = 1;
+    /// Scatters to the other side.
+    pub const TRANSMISSION: u32 = 2;
+    /// Cosine-like, wide.
+    pub const DIFFUSE: u32 = 4;
+    /// Micro-facet, finite pdf.
+    pub const GLOSSY: u32 = 8;
+    /// Dirac delta: eval and pdf are zero, only sampling finds it.
+    pub const SPECULAR: u32 = 16;
+
+    /// True if every bit of `flags` is set.
+    pub fn has(self, flags: u32) -> bool {
+        self.0 & flags == flags
+    }
+    /// True if some lobe has a finite pdf, so light sampling can help.
+    pub fn has_non_delta(self) -> bool {
+        self.0 & (Self::DIFFUSE | Self::GLOSSY) != 0
+    }
+}
+
+/// A sampled direction and its weight.
+#[derive(Clone, Copy, Debug)]
+pub struct BrdfSample {
+    /// direction towards the light, local frame
+    pub wi: V3,
+    /// `f |cos θi| / pdf`
+    pub weight: Rgb,
+    /// solid-angle pdf of `wi`
+    pub pdf: f32,
+    /// the lobe sampled
+    pub lobe: Lobes,
+    /// relative index of refraction along `wi` (1 when reflected)
+    pub eta: f32,
+}
+
+/// A material model. All directions are in the local frame, `N = +Z`.
+pub trait Brdf: Send + Sync + Sized + 'static {
+    /// The name pipelines use (`[materials] brdf = "NAME"`).
+    const NAME: &'static str;
+    /// One line for `snell plugins`.
+    const DESCRIPTION: &'static str;
+    /// Option names, for error messages.
+    const OPTIONS: &'static [&'static str] = &[];
+
+    /// Builds the BRDF of one material; read every option from `options`.
+    fn create(material: &MaterialParams, options: &mut Params) -> Result<Self, String>;
+    /// Which lobes this instance has.
+    fn lobes(&self) -> Lobes;
+    /// `f(wo, wi)`, without the cosine factor.
+    fn eval(&self, wo: V3, wi: V3) -> Rgb;
+    /// Solid-angle pdf of [`Brdf::sample`] returning `wi`.
+    fn pdf(&self, wo: V3, wi: V3) -> f32;
+    /// Samples `wi` from three uniforms; `None` if no direction is produced.
+    fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample>;
+}
+
+/// Runs `f`, turning a panic into [`STATUS_PANIC`].
+fn guard(f: impl FnOnce() -> Status) -> Status {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or(STATUS_PANIC)
+}
+
+fn inst<'a, T>(p: *const c_void) -> &'a T {
+    // SAFETY: the host only passes pointers returned by `create_shim::<T>`.
+    unsafe { &*(p as *const T) }
+}
+
+extern "C" fn create_shim<T: Brdf>(
+    material: *const MaterialParams,
+    options: ParamList,
+    err: ErrorSink,
+    out: *mut *mut c_void,
+) -> Status {
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: the host passes a valid material and options for this call.
+        let mut params = unsafe { Params::from_abi(options) };
+        let material = unsafe { &*material };
+        let b = T::create(material, &mut params)?;
+        params.finish(T::OPTIONS)?;
+        Ok::<T, String>(b)
+    }));
+    match r {
+        Ok(Ok(b)) => {
+            // SAFETY: `out` is a valid slot provided by the host.
+            unsafe { *out = Box::into_raw(Box::new(b)) as *mut c_void };
+            STATUS_OK
+        }
+        Ok(Err(msg)) => {
+            err.report(&msg);
+            STATUS_ERROR
+        }
+        Err(_) => {
+            err.report("the plugin panicked while creating a material");
+            STATUS_PANIC
+        }
+    }
+}
+
+extern "C" fn destroy_shim<T: Brdf>(p: *mut c_void) {
+    if !p.is_null() {
+        // SAFETY: `p` came from `Box::into_raw` in `create_shim::<T>`.
+        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(p as *mut T) }));
+    }
+}
+
+extern "C" fn lobes_shim<T: Brdf>(p: *const c_void) -> u32 {
+    catch_unwind(|| inst::<T>(p).lobes().0).unwrap_or(0)
+}
+
+extern "C" fn eval_shim<T: Brdf>(p: *const c_void, wo: V3, wi: V3, out: *mut Rgb) -> Status {
+    guard(|| {
+        // SAFETY: `out` is valid for writing (host contract).
+        unsafe { *out = inst::<T>(p).eval(wo, wi) };
+        STATUS_OK
+    })
+}
+
+extern "C" fn pdf_shim<T: Brdf>(p: *const c_void, wo: V3, wi: V3, out: *mut f32) -> Status {
+    guard(|| {
+        // SAFETY: `out` is valid for writing (host contract).
+        unsafe { *out = inst::<T>(p).pdf(wo, wi) };
+        STATUS_OK
+    })
+}
+
+extern "C" fn sample_shim<T: Brdf>(
+    p: *const c_void,
+    wo: V3,
+    u: U3,
+    out: *mut BrdfSampleC,
+) -> Status {
+    guard(|| {
+        let s = inst::<T>(p).sample(wo, [u.u1, u.u2, u.u3]);
+        let c = match s {
+            Some(s) => BrdfSampleC {
+                wi: s.wi,
+                weight: s.weight,
+                pdf: s.pdf,
+                lobe: s.lobe.0,
+                eta: s.eta,
+                valid: 1,
+            },
+            None => BrdfSampleC::default(),
+        };
+        // SAFETY: `out` is valid for writing (host contract).
+        unsafe { *out = c };
+        STATUS_OK
+    })
+}
+
+/// The C function table for `T` (used by [`crate::export_brdf!`]).
+pub const fn table<T: Brdf>() -> BrdfTable {
+    BrdfTable {
+        create: create_shim::<T>,
+        destroy: destroy_shim::<T>,
+        lobes: lobes_shim::<T>,
+        eval: eval_shim::<T>,
+        pdf: pdf_shim::<T>,
+        sample: sample_shim::<T>,
+    }
+}
+
+/// The header for `T`'s table (used by [`crate::export_brdf!`]).
+pub const fn header<T: Brdf>(
+    table: &'static BrdfTable,
+    version: &'static str,
+) -> abi::StaticHeader {
+    abi::StaticHeader(abi::PluginHeader {
+        magic: abi::MAGIC,
+        abi_major: abi::ABI_MAJOR,
+        abi_minor: abi::ABI_MINOR,
+        header_size: std::mem::size_of::<abi::PluginHeader>() as u32,
+        kind: abi::KIND_BRDF,
+        name: abi::StrRef::new(T::NAME),
+        version: abi::StrRef::new(version),
+        description: abi::StrRef::new(T::DESCRIPTION),
+        table_size: std::mem::size_of::<BrdfTable>() as u32,
+        table: table as *const BrdfTable as *const c_void,
+    })
+}
+
+/// Exports a [`Brdf`] implementation as this library's plugin.
+///
+/// ```ignore
+/// snell_plugin::export_brdf!(MyBrdf);
+/// ```
+#[macro_export]
+macro_rules! export_brdf {
+    ($t:ty) => {
+        static SNELL_BRDF_TABLE: $crate::abi::BrdfTable = $crate::brdf::table::<$t>();
+        static SNELL_HEADER: $crate::abi::StaticHeader =
+            $crate::brdf::header::<$t>(&SNELL_BRDF_TABLE, env!("CARGO_PKG_VERSION"));
+        /// The plugin's entry point (ABI v1).
+        #[unsafe(no_mangle)]
+        pub extern "C" fn snell_plugin_entry_v1() -> *const $crate::abi::PluginHeader {
+            &SNELL_HEADER.0
+        }
+    };
+}
+
+/// Calls a BRDF plugin through its C table (the host side, and the
+/// conformance tests). Panics inside the plugin come back as `Err`.
+#[derive(Clone, Copy, Debug)]
+pub struct BrdfHandle {
+    /// the table
+    pub table: *const BrdfTable,
+    /// the instance
+    pub inst: *const c_void,
+}
+
+/// A plugin call failed (it panicked inside the plugin).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PluginPanicked;
+
+impl BrdfHandle {
+    fn t(&self) -> &BrdfTable {
+        // SAFETY: handles are only built from tables of loaded libraries,
+        // which are never unloaded.
+        unsafe { &*self.table }
+    }
+    /// `f(wo, wi)` without the cosine.
+    #[inline]
+    pub fn eval(&self, wo: V3, wi: V3) -> Result<Rgb, PluginPanicked> {
+        let mut out = Rgb::BLACK;
+        match (self.t().eval)(self.inst, wo, wi, &mut out) {
+            STATUS_OK => Ok(out),
+            _ => Err(PluginPanicked),
+        }
+    }
+    /// Solid-angle pdf.
+    #[inline]
+    pub fn pdf(&self, wo: V3, wi: V3) -> Result<f32, PluginPanicked> {
+        let mut out = 0.0;
+        match (self.t().pdf)(self.inst, wo, wi, &mut out) {
+            STATUS_OK => Ok(out),
+            _ => Err(PluginPanicked),
+        }
+    }
+    /// Samples a direction.
+    #[inline]
+    pub fn sample(&self, wo: V3, u: U3) -> Result<Option<BrdfSample>, PluginPanicked> {
+        let mut out = BrdfSampleC::default();
+        match (self.t().sample)(self.inst, wo, u, &mut out) {
+            STATUS_OK if out.valid != 0 => Ok(Some(BrdfSample {
+                wi: out.wi,
+                weight: out.weight,
+                pdf: out.pdf,
+                lobe: Lobes(out.lobe),
+                eta: out.eta,
+            })),
+            STATUS_OK => Ok(None),
+            _ => Err(PluginPanicked),
+        }
+    }
+}

@@ -1,0 +1,183 @@
+//! The integrator's view of the host: tracing, lights, and the BRDF at a hit.
+
+use crate::abi::{BrdfTable, HitC, HostApi, LightSampleC, U3};
+use crate::brdf::{BrdfHandle, BrdfSample, Lobes};
+use crate::math::{Frame, Ray, Rgb, V3};
+
+/// The host's callbacks for one camera sample.
+pub struct Host<'a> {
+    api: &'a HostApi,
+}
+
+/// A surface point found by [`Host::trace`].
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    /// the raw record
+    pub c: HitC,
+    /// shading frame around the outward shading normal
+    pub frame: Frame,
+}
+
+/// A light point sampled from a shading point.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// unit direction from the shading point to the light (world)
+    pub wi: V3,
+    /// radiance arriving from the light
+    pub le: Rgb,
+    /// solid-angle pdf, including the choice of light
+    pub pdf: f32,
+    /// shadow-ray length
+    pub tmax: f32,
+}
+
+/// The BRDF at a hit, called through its plugin's table (one indirect call).
+#[derive(Clone, Copy, Debug)]
+pub struct Bsdf {
+    handle: BrdfHandle,
+    lobes: Lobes,
+}
+
+impl<'a> Host<'a> {
+    /// Wraps the callback table the host passed in.
+    pub fn new(api: &'a HostApi) -> Host<'a> {
+        Host { api }
+    }
+
+    /// Closest surface along `ray`.
+    #[inline]
+    pub fn trace(&self, ray: &Ray) -> Option<Hit> {
+        let mut c = std::mem::MaybeUninit::<HitC>::uninit();
+        if (self.api.trace)(self.api.ctx, ray, c.as_mut_ptr()) == 0 {
+            return None;
+        }
+        // SAFETY: the host filled `c` when it returned non-zero.
+        let c = unsafe { c.assume_init() };
+        Some(Hit {
+            c,
+            frame: Frame::from_normal(c.ns),
+        })
+    }
+
+    /// True if anything blocks the segment from `o` along `d` up to `tmax`.
+    #[inline]
+    pub fn occluded(&self, o: V3, d: V3, tmax: f32) -> bool {
+        (self.api.occluded)(self.api.ctx, o, d, tmax) != 0
+    }
+
+    /// Samples a point on a light as seen from `hit`.
+    #[inline]
+    pub fn sample_light(&self, hit: &Hit, u: U3) -> Option<LightSample> {
+        let mut out = LightSampleC::default();
+        if (self.api.sample_light)(self.api.ctx, &hit.c, u, &mut out) == 0 || out.pdf <= 0.0 {
+            return None;
+        }
+        Some(LightSample {
+            wi: out.wi,
+            le: out.le,
+            pdf: out.pdf,
+            tmax: out.tmax,
+        })
+    }
+
+    /// Solid-angle pdf that [`Host::sample_light`] from `from` would pick the
+    /// point of `on_light`, reached along `wi`.
+    #[inline]
+    pub fn light_pdf(&self, from: &Hit, on_light: &Hit, wi: V3) -> f32 {
+        (self.api.light_pdf)(self.api.ctx, &from.c, &on_light.c, wi)
+    }
+}
+
+impl Hit {
+    /// The hit point.
+    #[inline]
+    pub fn p(&self) -> V3 {
+        self.c.p
+    }
+    /// Radiance emitted by the surface (black unless it is a light).
+    #[inline]
+    pub fn le(&self) -> Rgb {
+        self.c.le
+    }
+    /// True if the surface is a light.
+    #[inline]
+    pub fn is_light(&self) -> bool {
+        self.c.light != u32::MAX
+    }
+    /// The BRDF, or `None` for surfaces that only emit.
+    #[inline]
+    pub fn bsdf(&self) -> Option<Bsdf> {
+        if self.c.bsdf.table.is_null() {
+            return None;
+        }
+        Some(Bsdf {
+            handle: BrdfHandle {
+                table: self.c.bsdf.table as *const BrdfTable,
+                inst: self.c.bsdf.inst,
+            },
+            lobes: Lobes(self.c.bsdf.lobes),
+        })
+    }
+    /// World direction to the local shading frame.
+    #[inline]
+    pub fn to_local(&self, w: V3) -> V3 {
+        self.frame.to_local(w)
+    }
+    /// Local direction to world.
+    #[inline]
+    pub fn to_world(&self, w: V3) -> V3 {
+        self.frame.to_world(w)
+    }
+    /// Origin for a ray leaving the surface along `d`: moved off the surface
+    /// by the host's scale-aware offset, to the side `d` points to.
+    #[inline]
+    pub fn spawn_origin(&self, d: V3) -> V3 {
+        let side = if d.dot(self.c.ng) >= 0.0 { 1.0 } else { -1.0 };
+        self.c.p + self.c.ng * (self.c.offset * side)
+    }
+    /// A ray leaving the surface along `d`.
+    #[inline]
+    pub fn spawn_ray(&self, d: V3) -> Ray {
+        Ray {
+            o: self.spawn_origin(d),
+            d,
+            tmax: f32::INFINITY,
+        }
+    }
+}
+
+impl Bsdf {
+    /// The lobes of this material.
+    #[inline]
+    pub fn lobes(&self) -> Lobes {
+        self.lobes
+    }
+    /// `f(wo, wi)` in the local frame, without the cosine.
+    #[inline]
+    pub fn eval(&self, wo: V3, wi: V3) -> Rgb {
+        self.handle
+            .eval(wo, wi)
+            .unwrap_or_else(|_| brdf_panicked("eval"))
+    }
+    /// Solid-angle pdf in the local frame.
+    #[inline]
+    pub fn pdf(&self, wo: V3, wi: V3) -> f32 {
+        self.handle
+            .pdf(wo, wi)
+            .unwrap_or_else(|_| brdf_panicked("pdf"))
+    }
+    /// Samples a local direction.
+    #[inline]
+    pub fn sample(&self, wo: V3, u: U3) -> Option<BrdfSample> {
+        self.handle
+            .sample(wo, u)
+            .unwrap_or_else(|_| brdf_panicked("sample"))
+    }
+}
+
+/// A BRDF plugin panicked under us: unwind this integrator call, whose shim
+/// turns it into an error status the host reports.
+#[cold]
+fn brdf_panicked(what: &str) -> ! {
+    panic!("the BRDF plugin panicked in `{what}`")
+}

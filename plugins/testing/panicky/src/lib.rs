@@ -1,0 +1,32 @@
+//! Test fixture BRDF `test-panicky`: panics in `eval` on purpose.
+//!
+//! The host's tests use it to check that a panicking plugin is caught at the
+//! ABI boundary and reported, and that the render stops cleanly.
+
+use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
+
+/// A BRDF that panics when evaluated.
+pub struct Panicky;
+
+impl Brdf for Panicky {
+    const NAME: &'static str = "test-panicky";
+    const DESCRIPTION: &'static str = "test fixture: panics in eval";
+
+    fn create(_material: &MaterialParams, _options: &mut Params) -> Result<Self, String> {
+        Ok(Panicky)
+    }
+    fn lobes(&self) -> Lobes {
+        Lobes(Lobes::DIFFUSE | Lobes::REFLECTION)
+    }
+    fn eval(&self, _wo: V3, _wi: V3) -> Rgb {
+        panic!("test-panicky: eval called")
+    }
+    fn pdf(&self, _wo: V3, _wi: V3) -> f32 {
+        1.0
+    }
+    fn sample(&self, _wo: V3, _u: [f32; 3]) -> Option<BrdfSample> {
+        None
+    }
+}
+
+export_brdf!(Panicky);

@@ -1,0 +1,292 @@
+//! Command-line interface: `snell run`, `snell validate`, `snell plugins`.
+
+use crate::pipeline::Pipeline;
+use crate::pipeline::run::{self, Observer, RunOptions, Stage};
+use crate::plugin;
+use crate::render::film::Film;
+use crate::render::{Control, PassStats};
+use clap::{Parser, Subcommand};
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// snell: a physically based path tracer driven by TOML pipelines.
+#[derive(Parser, Debug)]
+#[command(name = "snell", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a pipeline: load, build the BVH, render, tone-map, export.
+    Run {
+        /// the pipeline file
+        pipeline: PathBuf,
+        /// override a pipeline key: --set render.passes=16 (TOML value; bare words are strings)
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// write outputs here instead of the pipeline's output_dir
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// plain progress lines instead of the dashboard
+        #[arg(long)]
+        headless: bool,
+        /// worker threads (default: all cores)
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
+        /// allow plugins given by a path outside the plugin search path (loading runs their code)
+        #[arg(long)]
+        allow_plugin_path: bool,
+    },
+    /// Check a pipeline, its scene and its plugins without rendering.
+    Validate {
+        /// the pipeline file
+        pipeline: PathBuf,
+        /// override a pipeline key
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// allow plugins given by an explicit path
+        #[arg(long)]
+        allow_plugin_path: bool,
+    },
+    /// List the plugins on the search path.
+    Plugins {
+        /// also search this directory
+        #[arg(long = "dir", value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+    },
+}
+
+/// Plain-line progress for pipes, logs and `--headless`.
+pub struct LogObserver<W: Write> {
+    out: W,
+    last_print: Option<std::time::Instant>,
+    /// print every pass, not at most one line a second
+    pub every_pass: bool,
+}
+
+impl<W: Write> LogObserver<W> {
+    /// Logs to `out`.
+    pub fn new(out: W) -> Self {
+        LogObserver {
+            out,
+            last_print: None,
+            every_pass: false,
+        }
+    }
+}
+
+/// `1h02m03s`, `4m05s`, `6.7s`.
+pub fn fmt_duration(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 60.0 {
+        format!("{s:.1}s")
+    } else if s < 3600.0 {
+        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
+    } else {
+        format!(
+            "{}h{:02}m{:02}s",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64,
+            (s % 60.0) as u64
+        )
+    }
+}
+
+/// `12.3M`, `456.7k`, `89`.
+pub fn fmt_rate(x: f64) -> String {
+    if x >= 1e6 {
+        format!("{:.2}M", x / 1e6)
+    } else if x >= 1e3 {
+        format!("{:.1}k", x / 1e3)
+    } else {
+        format!("{x:.0}")
+    }
+}
+
+impl<W: Write> Observer for LogObserver<W> {
+    fn stage_done(&mut self, stage: Stage, time: Duration, detail: &str) {
+        let _ = writeln!(self.out, "[{stage}] {detail} ({})", fmt_duration(time));
+    }
+    fn warning(&mut self, message: &str) {
+        let _ = writeln!(self.out, "warning: {message}");
+    }
+    fn pass_done(&mut self, s: &PassStats, _film: &Film) -> Control {
+        let now = std::time::Instant::now();
+        let due = self.every_pass
+            || s.pass == s.passes
+            || s.pass == 1
+            || self
+                .last_print
+                .is_none_or(|t| now - t >= Duration::from_secs(1));
+        if due {
+            self.last_print = Some(now);
+            let _ = writeln!(
+                self.out,
+                "pass {}/{}  {} samples/s  {} rays/s  elapsed {}  eta {}{}",
+                s.pass,
+                s.passes,
+                fmt_rate(s.samples_per_sec()),
+                fmt_rate(s.rays_per_sec()),
+                fmt_duration(s.elapsed),
+                fmt_duration(s.eta()),
+                if s.dropped_total > 0 {
+                    format!("  dropped {} NaN/Inf", s.dropped_total)
+                } else {
+                    String::new()
+                }
+            );
+        }
+        Control::Continue
+    }
+}
+
+/// Runs the CLI; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    match cli.command {
+        Command::Run {
+            pipeline,
+            sets,
+            out,
+            headless,
+            threads,
+            allow_plugin_path,
+        } => {
+            let p = match Pipeline::load(&pipeline, &sets) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return 2;
+                }
+            };
+            let opts = RunOptions {
+                out,
+                allow_plugin_path,
+            };
+            // The dashboard arrives with its own issue; an interactive
+            // terminal gets the same lines, one per pass.
+            let stdout = std::io::stdout();
+            let interactive = stdout.is_terminal() && !headless;
+            let mut obs = LogObserver::new(stdout.lock());
+            obs.every_pass = interactive;
+            let result = set_threads(threads).map(|()| run::run(&p, &opts, &mut obs));
+            drop(obs);
+            match result {
+                Ok(Ok(report)) => {
+                    for f in &report.files {
+                        println!("wrote {}", f.display());
+                    }
+                    if let Some(e) = report.failure {
+                        eprintln!("error: {e}");
+                        eprintln!(
+                            "the files above hold the {} passes completed before the failure",
+                            report.passes
+                        );
+                        return 1;
+                    }
+                    0
+                }
+                Ok(Err(e)) => {
+                    eprintln!("error: {e}");
+                    e.exit_code()
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    2
+                }
+            }
+        }
+        Command::Validate {
+            pipeline,
+            sets,
+            allow_plugin_path,
+        } => {
+            let p = match Pipeline::load(&pipeline, &sets) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return 2;
+                }
+            };
+            let opts = RunOptions {
+                out: None,
+                allow_plugin_path,
+            };
+            let mut obs = LogObserver::new(std::io::stdout().lock());
+            match run::prepare(&p, &opts, &mut obs) {
+                Ok(prep) => {
+                    drop(obs);
+                    println!(
+                        "ok: {} ({} × {}, {} passes; {})",
+                        pipeline.display(),
+                        prep.width,
+                        prep.height,
+                        p.passes,
+                        prep.plugins.join(", ")
+                    );
+                    0
+                }
+                Err(e) => {
+                    drop(obs);
+                    eprintln!("error: {e}");
+                    e.exit_code()
+                }
+            }
+        }
+        Command::Plugins { dirs } => {
+            let dirs = plugin::search_dirs(&dirs);
+            let found = plugin::discover(&dirs);
+            if found.is_empty() {
+                println!("no plugins found");
+            }
+            let mut failed = false;
+            for p in found {
+                match p {
+                    Ok(p) => println!(
+                        "{:<10} {:<20} abi v{}.{}  {}  {}\n           {}",
+                        p.kind.to_string(),
+                        p.name,
+                        p.abi.0,
+                        p.abi.1,
+                        p.version,
+                        p.path.display(),
+                        p.description
+                    ),
+                    Err(e) => {
+                        failed = true;
+                        println!("{:<10} {e}", "invalid");
+                    }
+                }
+            }
+            println!(
+                "search path: {}",
+                dirs.iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(":")
+            );
+            if failed { 1 } else { 0 }
+        }
+    }
+}
+
+/// Sizes the global worker pool (`None`: one thread per core).
+fn set_threads(threads: Option<usize>) -> Result<(), String> {
+    match threads {
+        None => Ok(()),
+        Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| format!("cannot start {n} threads: {e}")),
+    }
+}

@@ -1,0 +1,164 @@
+//! Watertight ray–triangle intersection (Woop, Benthin and Wald, JCGT 2013):
+//! no ray slips through the shared edge of two triangles.
+
+use super::{PrimHit, SurfacePoint};
+use glam::{DVec3, Vec3};
+
+/// Per-ray values shared by every triangle test along one traversal.
+#[derive(Clone, Copy, Debug)]
+pub struct RayPre {
+    /// origin
+    pub o: Vec3,
+    /// unit direction
+    pub d: Vec3,
+    /// 1 / d, for slab tests
+    pub inv_d: Vec3,
+    k: [usize; 3],
+    s: Vec3,
+}
+
+impl RayPre {
+    /// Precomputes the shear that maps the ray onto +Z.
+    #[inline]
+    pub fn new(o: Vec3, d: Vec3) -> RayPre {
+        let a = d.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z { 0 } else { 2 }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        RayPre {
+            o,
+            d,
+            inv_d: d.recip(),
+            k: [kx, ky, kz],
+            s: Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]),
+        }
+    }
+}
+
+/// Closest hit with `t` in `(0, tmax)`; `uv` are the barycentrics of `v[1]`, `v[2]`.
+#[inline]
+pub fn intersect(v: &[Vec3; 3], r: &RayPre, tmax: f32) -> Option<PrimHit> {
+    let [kx, ky, kz] = r.k;
+    let a = v[0] - r.o;
+    let b = v[1] - r.o;
+    let c = v[2] - r.o;
+    let ax = a[kx] - r.s.x * a[kz];
+    let ay = a[ky] - r.s.y * a[kz];
+    let bx = b[kx] - r.s.x * b[kz];
+    let by = b[ky] - r.s.y * b[kz];
+    let cx = c[kx] - r.s.x * c[kz];
+    let cy = c[ky] - r.s.y * c[kz];
+    let mut u = cx * by - cy * bx;
+    let mut vv = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || vv == 0.0 || w == 0.0 {
+        // On an edge in single precision: decide it in double, as the paper does.
+        let (ax, ay, bx, by, cx, cy) = (
+            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        );
+        u = (cx * by - cy * bx) as f32;
+        vv = (ax * cy - ay * cx) as f32;
+        w = (bx * ay - by * ax) as f32;
+    }
+    if (u < 0.0 || vv < 0.0 || w < 0.0) && (u > 0.0 || vv > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + vv + w;
+    if det == 0.0 {
+        return None;
+    }
+    let az = r.s.z * a[kz];
+    let bz = r.s.z * b[kz];
+    let cz = r.s.z * c[kz];
+    let t_scaled = u * az + vv * bz + w * cz;
+    let inv = 1.0 / det;
+    let t = t_scaled * inv;
+    if !(t > 0.0 && t < tmax) {
+        return None;
+    }
+    Some(PrimHit {
+        t,
+        uv: (vv * inv, w * inv),
+    })
+}
+
+/// The hit point from barycentrics: more accurate than `o + t d`.
+#[inline]
+pub fn point(v: &[Vec3; 3], uv: (f32, f32)) -> Vec3 {
+    let (b1, b2) = (uv.0 as f64, uv.1 as f64);
+    let p = DVec3::from(v[0]) * (1.0 - b1 - b2) + DVec3::from(v[1]) * b1 + DVec3::from(v[2]) * b2;
+    p.as_vec3()
+}
+
+/// A uniform point on the triangle (the square-root parameterisation).
+pub fn sample(v: &[Vec3; 3], u1: f32, u2: f32) -> SurfacePoint {
+    let su = u1.sqrt();
+    let (b1, b2) = (su * (1.0 - u2), su * u2);
+    SurfacePoint {
+        p: point(v, (b1, b2)),
+        n: (v[1] - v[0]).cross(v[2] - v[0]).normalize(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hits_inside_misses_outside() {
+        let v = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        let r = RayPre::new(Vec3::new(0.25, 0.25, 1.0), Vec3::new(0.0, 0.0, -1.0));
+        let h = intersect(&v, &r, f32::INFINITY).unwrap();
+        assert!((h.t - 1.0).abs() < 1e-6);
+        assert!((point(&v, h.uv) - Vec3::new(0.25, 0.25, 0.0)).length() < 1e-6);
+        let r = RayPre::new(Vec3::new(0.75, 0.75, 1.0), Vec3::new(0.0, 0.0, -1.0));
+        assert!(intersect(&v, &r, f32::INFINITY).is_none());
+        // behind the origin and beyond tmax are misses
+        let r = RayPre::new(Vec3::new(0.25, 0.25, -1.0), Vec3::new(0.0, 0.0, -1.0));
+        assert!(intersect(&v, &r, f32::INFINITY).is_none());
+        let r = RayPre::new(Vec3::new(0.25, 0.25, 1.0), Vec3::new(0.0, 0.0, -1.0));
+        assert!(intersect(&v, &r, 0.5).is_none());
+    }
+
+    #[test]
+    fn shared_edge_is_watertight() {
+        // Two triangles sharing the diagonal of a square; rays aimed exactly
+        // at the diagonal must hit at least one of them.
+        let a = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+        ];
+        let b = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        let o = Vec3::new(0.1, 0.3, 2.0);
+        let mut misses = 0;
+        for i in 0..=1000 {
+            let s = i as f32 / 1000.0;
+            let target = Vec3::new(s, s, 0.0);
+            let r = RayPre::new(o, (target - o).normalize());
+            if intersect(&a, &r, f32::INFINITY).is_none()
+                && intersect(&b, &r, f32::INFINITY).is_none()
+            {
+                misses += 1;
+            }
+        }
+        assert_eq!(misses, 0);
+    }
+}

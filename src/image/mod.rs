@@ -1,0 +1,4 @@
+//! Tone mapping and image export (EXR linear, PNG sRGB), written atomically.
+
+pub mod export;
+pub mod tonemap;

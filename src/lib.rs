@@ -1,0 +1,19 @@
+//! snell: a physically based path tracer driven by TOML pipelines, with
+//! integrators and BRDFs as dynamically loaded plugins.
+//!
+//! The stages and the modules that hold them:
+//! [`pipeline`] (schema, overrides, runner) → [`scene`] (loaders) →
+//! [`accel`] (BVH over [`geometry`]) → [`render`] (film, camera, lights, pass
+//! loop, host callbacks) with [`plugin`] (loading, ABI checks) → [`image`]
+//! (tone mapping, export). See docs/ARCHITECTURE.md.
+
+#![warn(missing_docs)]
+
+pub mod accel;
+pub mod cli;
+pub mod geometry;
+pub mod image;
+pub mod pipeline;
+pub mod plugin;
+pub mod render;
+pub mod scene;

@@ -1,0 +1,411 @@
+//! Pipeline files: the TOML schema, `--set` overrides, validation with
+//! errors that name file, line and key, and the stage runner.
+
+pub mod overrides;
+pub mod run;
+
+use crate::accel::Quality;
+use crate::image::export::Format;
+use crate::image::tonemap::{Operator, ToneMap};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// Largest image side a pipeline may ask for.
+pub const MAX_SIDE: u32 = 16_384;
+/// Largest pixel count (the film holds 52 bytes per pixel).
+pub const MAX_PIXELS: u64 = 64 * 1024 * 1024;
+/// Most passes a pipeline may ask for.
+pub const MAX_PASSES: u32 = 1 << 20;
+
+/// A pipeline file or override is wrong: names the file, line and key.
+#[derive(Debug, thiserror::Error)]
+#[error("{}{}: {message}{}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), source_line.as_ref().map(|s| format!("\n    | {s}")).unwrap_or_default())]
+pub struct PipelineError {
+    /// the pipeline file
+    pub file: PathBuf,
+    /// 1-based line in the file, if the error is in the file
+    pub line: Option<usize>,
+    /// what is wrong (with the key)
+    pub message: String,
+    /// the offending line of the file or the `--set` argument
+    pub source_line: Option<String>,
+}
+
+// ---- the file's schema --------------------------------------------------
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct File {
+    #[serde(default)]
+    pipeline: PipelineSection,
+    load: LoadSection,
+    #[serde(default)]
+    bvh: BvhSection,
+    render: RenderSection,
+    #[serde(default)]
+    materials: MaterialsSection,
+    #[serde(default)]
+    tonemap: TonemapSection,
+    #[serde(default)]
+    export: Vec<ExportSection>,
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct PipelineSection {
+    output_dir: Option<Spanned<String>>,
+    #[serde(default)]
+    plugin_dirs: Vec<Spanned<String>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct LoadSection {
+    scene: Spanned<String>,
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct BvhSection {
+    #[serde(default)]
+    quality: Quality,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RenderSection {
+    #[serde(default = "default_integrator")]
+    integrator: Spanned<String>,
+    passes: Spanned<u32>,
+    width: Option<Spanned<u32>>,
+    height: Option<Spanned<u32>>,
+    #[serde(default = "default_seed")]
+    seed: u64,
+    params: Option<Spanned<BTreeMap<String, toml::Value>>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct MaterialsSection {
+    #[serde(default = "default_brdf")]
+    brdf: Spanned<String>,
+    params: Option<Spanned<BTreeMap<String, toml::Value>>>,
+}
+
+impl Default for MaterialsSection {
+    fn default() -> Self {
+        MaterialsSection {
+            brdf: default_brdf(),
+            params: None,
+        }
+    }
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct TonemapSection {
+    #[serde(default)]
+    operator: Operator,
+    #[serde(default)]
+    exposure: f32,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct ExportSection {
+    path: Spanned<String>,
+}
+
+fn default_integrator() -> Spanned<String> {
+    Spanned::new(0..0, "path".into())
+}
+fn default_brdf() -> Spanned<String> {
+    Spanned::new(0..0, "diffuse".into())
+}
+fn default_seed() -> u64 {
+    1
+}
+
+// ---- the validated pipeline ---------------------------------------------
+
+/// A plugin chosen by a pipeline, with its options.
+#[derive(Clone, Debug)]
+pub struct PluginChoice {
+    /// name or path
+    pub spec: String,
+    /// options table
+    pub params: BTreeMap<String, toml::Value>,
+    /// where the options are, for messages (`file:line [render.params]`)
+    pub params_at: String,
+}
+
+/// One output file.
+#[derive(Clone, Debug)]
+pub struct Export {
+    /// absolute or CWD-relative path
+    pub path: PathBuf,
+    /// format from the extension
+    pub format: Format,
+}
+
+/// A checked pipeline with every path resolved.
+#[derive(Clone, Debug)]
+pub struct Pipeline {
+    /// the pipeline file
+    pub file: PathBuf,
+    /// where outputs go
+    pub output_dir: PathBuf,
+    /// extra plugin directories
+    pub plugin_dirs: Vec<PathBuf>,
+    /// the scene file
+    pub scene: PathBuf,
+    /// BVH preset
+    pub bvh: Quality,
+    /// the integrator
+    pub integrator: PluginChoice,
+    /// the BRDF for the scene's materials
+    pub brdf: PluginChoice,
+    /// passes (samples per pixel)
+    pub passes: u32,
+    /// image size overrides
+    pub size: (Option<u32>, Option<u32>),
+    /// render seed
+    pub seed: u64,
+    /// display transform
+    pub tonemap: ToneMap,
+    /// files to write
+    pub exports: Vec<Export>,
+}
+
+/// Where a span points: a line of the file or an override.
+struct Locator<'a> {
+    file: &'a Path,
+    text: &'a str,
+    sets: &'a [overrides::Override],
+    offsets: &'a [usize],
+    dir: PathBuf,
+}
+
+impl Locator<'_> {
+    fn is_override(&self, span: &std::ops::Range<usize>) -> bool {
+        span.start > self.text.len()
+    }
+
+    fn error(
+        &self,
+        span: Option<std::ops::Range<usize>>,
+        message: impl Into<String>,
+    ) -> PipelineError {
+        let message = message.into();
+        let Some(span) = span.filter(|s| !(s.start == 0 && s.end == 0 && self.text.is_empty()))
+        else {
+            return PipelineError {
+                file: self.file.to_path_buf(),
+                line: None,
+                message,
+                source_line: None,
+            };
+        };
+        if self.is_override(&span) {
+            // Each override's line starts at `--set KEY=`, before its value offset.
+            let i = self
+                .offsets
+                .iter()
+                .zip(self.sets)
+                .map(|(&off, set)| off - set.key.len() - "--set =".len())
+                .filter(|&line_start| line_start <= span.start)
+                .count()
+                .saturating_sub(1);
+            return PipelineError {
+                file: self.file.to_path_buf(),
+                line: None,
+                message: format!("in --set {}: {message}", self.sets[i].arg),
+                source_line: None,
+            };
+        }
+        let start = span.start.min(self.text.len());
+        let line = self.text[..start].matches('\n').count() + 1;
+        let source = self
+            .text
+            .lines()
+            .nth(line - 1)
+            .map(|s| s.trim_end().to_string());
+        PipelineError {
+            file: self.file.to_path_buf(),
+            line: Some(line),
+            message,
+            source_line: source.filter(|s| !s.is_empty()),
+        }
+    }
+
+    /// Resolves a path from the file (relative to it) or an override (relative to the CWD).
+    fn path(&self, s: &Spanned<String>) -> PathBuf {
+        let p = PathBuf::from(s.get_ref());
+        if p.is_absolute() || self.is_override(&s.span()) {
+            p
+        } else {
+            self.dir.join(p)
+        }
+    }
+
+    fn at(&self, span: std::ops::Range<usize>, what: &str) -> String {
+        if self.is_override(&span) {
+            format!("--set ({what})")
+        } else {
+            let line = self.text[..span.start.min(self.text.len())]
+                .matches('\n')
+                .count()
+                + 1;
+            format!("{}:{line} [{what}]", self.file.display())
+        }
+    }
+}
+
+impl Pipeline {
+    /// Reads, overrides and checks a pipeline file.
+    pub fn load(file: &Path, sets: &[String]) -> Result<Pipeline, PipelineError> {
+        let text = std::fs::read_to_string(file).map_err(|e| PipelineError {
+            file: file.to_path_buf(),
+            line: None,
+            message: format!("cannot read pipeline: {e}"),
+            source_line: None,
+        })?;
+        Pipeline::parse(&text, file, sets)
+    }
+
+    /// Checks pipeline `text` as if read from `file`.
+    pub fn parse(text: &str, file: &Path, sets: &[String]) -> Result<Pipeline, PipelineError> {
+        let parsed_sets: Vec<overrides::Override> = sets
+            .iter()
+            .map(|s| overrides::parse(s))
+            .collect::<Result<_, _>>()
+            .map_err(|message| PipelineError {
+                file: file.to_path_buf(),
+                line: None,
+                message,
+                source_line: None,
+            })?;
+        let (_virtual_text, offsets) = overrides::virtual_text(text, &parsed_sets);
+        let docs = overrides::value_docs(&parsed_sets, &offsets);
+        let loc = Locator {
+            file,
+            text,
+            sets: &parsed_sets,
+            offsets: &offsets,
+            dir: file.parent().map(Path::to_path_buf).unwrap_or_default(),
+        };
+        let mut root = toml::de::DeTable::parse(text)
+            .map_err(|e| loc.error(e.span(), e.message().to_string()))?;
+        for ((set, doc), &off) in parsed_sets.iter().zip(&docs).zip(&offsets) {
+            let key_at = off - set.key.len() - 1;
+            overrides::apply(root.get_mut(), set, doc, key_at).map_err(|m| PipelineError {
+                file: file.to_path_buf(),
+                line: None,
+                message: m,
+                source_line: None,
+            })?;
+        }
+        let de = toml::de::Deserializer::from(root);
+        let f = File::deserialize(de).map_err(|e| loc.error(e.span(), e.message().to_string()))?;
+        Pipeline::check(f, &loc)
+    }
+
+    fn check(f: File, loc: &Locator) -> Result<Pipeline, PipelineError> {
+        let err = |s: std::ops::Range<usize>, m: String| loc.error(Some(s), m);
+        let passes = *f.render.passes.get_ref();
+        if passes == 0 || passes > MAX_PASSES {
+            return Err(err(
+                f.render.passes.span(),
+                format!("render.passes must be 1..={MAX_PASSES}, got {passes}"),
+            ));
+        }
+        for (name, v) in [("width", &f.render.width), ("height", &f.render.height)] {
+            if let Some(v) = v {
+                let x = *v.get_ref();
+                if x == 0 || x > MAX_SIDE {
+                    return Err(err(
+                        v.span(),
+                        format!("render.{name} must be 1..={MAX_SIDE}, got {x}"),
+                    ));
+                }
+            }
+        }
+        if let (Some(w), Some(h)) = (&f.render.width, &f.render.height) {
+            if *w.get_ref() as u64 * *h.get_ref() as u64 > MAX_PIXELS {
+                return Err(err(
+                    w.span(),
+                    format!("render.width × render.height exceeds {MAX_PIXELS} pixels"),
+                ));
+            }
+        }
+        if !f.tonemap.exposure.is_finite() {
+            return Err(loc.error(None, "tonemap.exposure must be finite"));
+        }
+        let output_dir = match &f.pipeline.output_dir {
+            Some(d) => loc.path(d),
+            None => loc.dir.join("output"),
+        };
+        let mut exports = Vec::new();
+        for e in &f.export {
+            let path = PathBuf::from(e.path.get_ref());
+            let Some(format) = Format::from_path(&path) else {
+                return Err(err(
+                    e.path.span(),
+                    format!(
+                        "export.path `{}`: unknown format (use .exr or .png)",
+                        e.path.get_ref()
+                    ),
+                ));
+            };
+            if path.is_absolute()
+                || path
+                    .components()
+                    .any(|c| matches!(c, std::path::Component::ParentDir))
+            {
+                return Err(err(
+                    e.path.span(),
+                    format!(
+                        "export.path `{}` must be a file name inside the output directory",
+                        e.path.get_ref()
+                    ),
+                ));
+            }
+            exports.push(Export { path, format });
+        }
+        if exports.is_empty() {
+            return Err(loc.error(None, "no [[export]] entries: the render would write nothing (add e.g. [[export]] path = \"image.png\")"));
+        }
+        let choice = |spec: &Spanned<String>,
+                      params: &Option<Spanned<BTreeMap<String, toml::Value>>>,
+                      what: &str| PluginChoice {
+            spec: spec.get_ref().clone(),
+            params: params
+                .as_ref()
+                .map(|p| p.get_ref().clone())
+                .unwrap_or_default(),
+            params_at: loc.at(params.as_ref().map_or(spec.span(), |p| p.span()), what),
+        };
+        Ok(Pipeline {
+            file: loc.file.to_path_buf(),
+            output_dir,
+            plugin_dirs: f.pipeline.plugin_dirs.iter().map(|d| loc.path(d)).collect(),
+            scene: loc.path(&f.load.scene),
+            bvh: f.bvh.quality,
+            integrator: choice(&f.render.integrator, &f.render.params, "render.params"),
+            brdf: choice(&f.materials.brdf, &f.materials.params, "materials.params"),
+            passes,
+            size: (
+                f.render.width.map(|w| *w.get_ref()),
+                f.render.height.map(|h| *h.get_ref()),
+            ),
+            seed: f.render.seed,
+            tonemap: ToneMap {
+                operator: f.tonemap.operator,
+                exposure: f.tonemap.exposure,
+            },
+            exports,
+        })
+    }
+}

@@ -1,0 +1,122 @@
+//! `--set KEY=VALUE` overrides, applied to the parsed document before it is
+//! typed, so an override is checked exactly like the file and its errors
+//! point at the override rather than at a line of the file.
+//!
+//! Every override is given a place in a "virtual" text that follows the file
+//! (`--set KEY=VALUE` lines after it); spans at or past the file's end name
+//! an override, spans before it a line of the file.
+
+use std::borrow::Cow;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+/// One parsed `--set`.
+#[derive(Clone, Debug)]
+pub struct Override {
+    /// dotted key path
+    pub key: String,
+    /// the TOML value text (a bare word is taken as a string)
+    pub value: String,
+    /// the whole argument, for messages
+    pub arg: String,
+}
+
+/// Splits `KEY=VALUE`.
+pub fn parse(arg: &str) -> Result<Override, String> {
+    let Some((key, value)) = arg.split_once('=') else {
+        return Err(format!(
+            "--set {arg}: expected KEY=VALUE (e.g. render.passes=16)"
+        ));
+    };
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
+        return Err(format!("--set {arg}: `{key}` is not a dotted key path"));
+    }
+    Ok(Override {
+        key: key.to_string(),
+        value: value.trim().to_string(),
+        arg: arg.to_string(),
+    })
+}
+
+/// The file text followed by one line per override; returns it with the
+/// byte offset of each override's value.
+pub fn virtual_text(file_text: &str, sets: &[Override]) -> (String, Vec<usize>) {
+    let mut v = String::with_capacity(file_text.len() + 64);
+    v.push_str(file_text);
+    v.push('\n');
+    let mut offsets = Vec::with_capacity(sets.len());
+    for s in sets {
+        v.push_str("--set ");
+        v.push_str(&s.key);
+        v.push('=');
+        offsets.push(v.len());
+        v.push_str(&s.value);
+        v.push('\n');
+    }
+    (v, offsets)
+}
+
+/// Documents holding just each override's value, padded so its spans are
+/// offsets into the virtual text: `\n…\nv = VALUE`.
+pub fn value_docs(sets: &[Override], offsets: &[usize]) -> Vec<String> {
+    sets.iter()
+        .zip(offsets)
+        .map(|(s, &off)| {
+            let value = if DeValue::parse(&s.value).is_ok() {
+                s.value.clone()
+            } else {
+                // A bare word, as shells leave `load.scene="x.scn"`: a string.
+                toml::Value::String(s.value.clone()).to_string()
+            };
+            let pad = off.saturating_sub(4);
+            format!("{}v = {value}", "\n".repeat(pad))
+        })
+        .collect()
+}
+
+/// Inserts the value parsed from `doc` at `key` in `root`.
+pub fn apply<'i>(
+    root: &mut DeTable<'i>,
+    set: &'i Override,
+    doc: &'i str,
+    key_span: usize,
+) -> Result<(), String> {
+    let parsed = DeTable::parse(doc)
+        .map_err(|e| format!("--set {}: invalid value: {}", set.arg, e.message()))?;
+    let mut parsed = parsed.into_inner();
+    let value = parsed
+        .remove("v")
+        .ok_or_else(|| format!("--set {}: missing value", set.arg))?;
+    let parts: Vec<&'i str> = set.key.split('.').map(str::trim).collect();
+    let span = key_span..key_span + set.key.len();
+    let mut table = root;
+    for (i, part) in parts.iter().enumerate() {
+        let k = Spanned::new(span.clone(), Cow::Borrowed(*part));
+        if i + 1 == parts.len() {
+            table.insert(k, value);
+            return Ok(());
+        }
+        let entry = table
+            .entry(k)
+            .or_insert_with(|| Spanned::new(span.clone(), DeValue::Table(DeTable::new())));
+        match entry.get_mut() {
+            DeValue::Table(t) => table = t,
+            DeValue::Array(a) if !a.is_empty() => {
+                return Err(format!(
+                    "--set {}: `{}` is an array of tables; overrides reach only tables",
+                    set.arg,
+                    parts[..=i].join(".")
+                ));
+            }
+            _ => {
+                return Err(format!(
+                    "--set {}: `{}` is not a table",
+                    set.arg,
+                    parts[..=i].join(".")
+                ));
+            }
+        }
+    }
+    Ok(())
+}

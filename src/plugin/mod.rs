@@ -1,0 +1,449 @@
+//! Finding, loading and checking plugins, and calling them safely.
+//!
+//! Libraries are loaded once and never unloaded (`dlclose` with live
+//! thread-local destructors can crash), so every table pointer handed out
+//! stays valid for the life of the process.
+
+pub mod params;
+
+use snell_plugin::abi::{
+    self, BrdfTable, ENTRY_SYMBOL, EntryFn, ErrorSink, IntegratorTable, KIND_BRDF, KIND_INTEGRATOR,
+    MaterialParams, PluginHeader, STATUS_OK, StrRef,
+};
+use std::collections::HashMap;
+use std::ffi::c_void;
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, OnceLock};
+
+pub use params::OwnedParams;
+
+/// What a plugin provides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// a material model
+    Brdf,
+    /// a light-transport algorithm
+    Integrator,
+}
+
+impl std::fmt::Display for Kind {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(match self {
+            Kind::Brdf => "brdf",
+            Kind::Integrator => "integrator",
+        })
+    }
+}
+
+/// A plugin could not be found, loaded or used.
+#[derive(Debug, thiserror::Error)]
+pub enum PluginError {
+    /// no library of that name on the search path
+    #[error("no {kind} plugin named `{name}` (looked for {file} in: {})", dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "))]
+    NotFound {
+        /// wanted kind
+        kind: Kind,
+        /// wanted name
+        name: String,
+        /// file name searched for
+        file: String,
+        /// directories searched
+        dirs: Vec<PathBuf>,
+    },
+    /// an explicit path outside the search path, without permission
+    #[error("{}: loading a plugin from an explicit path runs its code; pass --allow-plugin-path to allow it, or put it in a plugin directory", .0.display())]
+    PathNotAllowed(PathBuf),
+    /// the dynamic loader refused the file
+    #[error("{}: cannot load library: {msg}", path.display())]
+    Load {
+        /// library
+        path: PathBuf,
+        /// loader's message
+        msg: String,
+    },
+    /// the library is not a snell plugin or speaks another ABI
+    #[error("{}: {msg}", path.display())]
+    Incompatible {
+        /// library
+        path: PathBuf,
+        /// what is wrong
+        msg: String,
+    },
+    /// the plugin rejected its parameters or failed
+    #[error("{kind} plugin `{name}`: {msg}")]
+    Failed {
+        /// kind
+        kind: Kind,
+        /// name
+        name: String,
+        /// its message
+        msg: String,
+    },
+}
+
+/// A loaded plugin library: its header fields and table.
+#[derive(Clone, Debug)]
+pub struct Plugin {
+    /// kind
+    pub kind: Kind,
+    /// name from the header
+    pub name: String,
+    /// the plugin's version string
+    pub version: String,
+    /// one-line description
+    pub description: String,
+    /// ABI version the plugin was built for
+    pub abi: (u32, u32),
+    /// file it came from
+    pub path: PathBuf,
+    table: *const c_void,
+}
+
+// SAFETY: the table is immutable static data inside a library that is never unloaded.
+unsafe impl Send for Plugin {}
+// SAFETY: as above.
+unsafe impl Sync for Plugin {}
+
+/// File name of plugin `name`: `libsnell_<name>.so` (with the platform's affixes).
+pub fn file_name(name: &str) -> String {
+    format!(
+        "{}snell_{}{}",
+        std::env::consts::DLL_PREFIX,
+        name.replace('-', "_"),
+        std::env::consts::DLL_SUFFIX
+    )
+}
+
+/// The directories searched, in order: next to the executable (and its
+/// `plugins/`), each entry of `$SNELL_PLUGIN_PATH`, the pipeline's
+/// `plugin_dirs`, and the plugins built with this snell.
+pub fn search_dirs(extra: &[PathBuf]) -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    if let Some(exe_dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf))
+    {
+        dirs.push(exe_dir.join("plugins"));
+        dirs.push(exe_dir);
+    }
+    if let Some(p) = std::env::var_os("SNELL_PLUGIN_PATH") {
+        dirs.extend(std::env::split_paths(&p).filter(|d| !d.as_os_str().is_empty()));
+    }
+    dirs.extend(extra.iter().cloned());
+    dirs.push(PathBuf::from(env!("SNELL_BUILTIN_PLUGIN_DIR")));
+    dirs
+}
+
+/// Directory of the test-fixture plugins built with this snell (tests only).
+pub fn test_plugin_dir() -> PathBuf {
+    PathBuf::from(env!("SNELL_TEST_PLUGIN_DIR"))
+}
+
+/// Finds plugin `spec` of `kind`: a name looked up in `dirs`, or a path to a
+/// library, which must lie in one of `dirs` unless `allow_path` is set.
+pub fn find(
+    spec: &str,
+    kind: Kind,
+    dirs: &[PathBuf],
+    allow_path: bool,
+) -> Result<Plugin, PluginError> {
+    let is_path = spec.contains('/')
+        || spec.contains(std::path::MAIN_SEPARATOR)
+        || spec.ends_with(std::env::consts::DLL_SUFFIX);
+    let plugin = if is_path {
+        let path = PathBuf::from(spec);
+        let inside = path
+            .canonicalize()
+            .ok()
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+            .is_some_and(|parent| {
+                dirs.iter()
+                    .any(|d| d.canonicalize().ok().as_deref() == Some(&parent))
+            });
+        if !allow_path && !inside {
+            return Err(PluginError::PathNotAllowed(path));
+        }
+        load(&path)?
+    } else {
+        let file = file_name(spec);
+        let Some(path) = dirs.iter().map(|d| d.join(&file)).find(|p| p.is_file()) else {
+            return Err(PluginError::NotFound {
+                kind,
+                name: spec.to_string(),
+                file,
+                dirs: dirs.to_vec(),
+            });
+        };
+        let p = load(&path)?;
+        if p.name != spec.replace('_', "-") && p.name != spec {
+            return Err(PluginError::Incompatible {
+                path,
+                msg: format!(
+                    "file is named for `{spec}` but the plugin calls itself `{}`",
+                    p.name
+                ),
+            });
+        }
+        p
+    };
+    if plugin.kind != kind {
+        return Err(PluginError::Incompatible {
+            path: plugin.path,
+            msg: format!(
+                "`{}` is a {} plugin, not a {kind} plugin",
+                plugin.name, plugin.kind
+            ),
+        });
+    }
+    Ok(plugin)
+}
+
+/// Every plugin library in `dirs` (first of each file name wins), with load errors.
+pub fn discover(dirs: &[PathBuf]) -> Vec<Result<Plugin, PluginError>> {
+    let mut seen = std::collections::HashSet::new();
+    let mut out = Vec::new();
+    let (prefix, suffix) = (
+        format!("{}snell_", std::env::consts::DLL_PREFIX),
+        std::env::consts::DLL_SUFFIX,
+    );
+    for d in dirs {
+        let Ok(entries) = std::fs::read_dir(d) else {
+            continue;
+        };
+        let mut files: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with(&prefix) && n.ends_with(suffix))
+            })
+            .collect();
+        files.sort();
+        for f in files {
+            if seen.insert(f.file_name().map(|n| n.to_os_string())) {
+                out.push(load(&f));
+            }
+        }
+    }
+    out
+}
+
+fn libraries() -> &'static Mutex<HashMap<PathBuf, Plugin>> {
+    static LIBS: OnceLock<Mutex<HashMap<PathBuf, Plugin>>> = OnceLock::new();
+    LIBS.get_or_init(Default::default)
+}
+
+/// Loads a library and checks its header (cached by canonical path).
+pub fn load(path: &Path) -> Result<Plugin, PluginError> {
+    let key = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    let mut libs = libraries().lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(p) = libs.get(&key) {
+        return Ok(p.clone());
+    }
+    let incompatible = |msg: String| PluginError::Incompatible {
+        path: path.to_path_buf(),
+        msg,
+    };
+    // SAFETY: loading a library runs its initialisers; that is why plugins
+    // come only from the search path or an explicitly allowed path.
+    let lib = unsafe { libloading::Library::new(&key) }.map_err(|e| PluginError::Load {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    })?;
+    // Never unloaded: see the module docs.
+    let lib: &'static libloading::Library = Box::leak(Box::new(lib));
+    // SAFETY: the symbol's type is fixed by the ABI.
+    let entry: libloading::Symbol<EntryFn> = unsafe { lib.get(ENTRY_SYMBOL) }.map_err(|_| {
+        incompatible("not a snell plugin: no `snell_plugin_entry_v1` symbol".to_string())
+    })?;
+    // SAFETY: the entry function takes nothing and returns a static header.
+    let header = unsafe { entry() };
+    if header.is_null() {
+        return Err(incompatible("the plugin's entry returned no header".into()));
+    }
+    // SAFETY: non-null; the first fields are fixed across all ABI versions.
+    let (magic, major, minor) =
+        unsafe { ((*header).magic, (*header).abi_major, (*header).abi_minor) };
+    if magic != abi::MAGIC {
+        return Err(incompatible("not a snell plugin (bad magic number)".into()));
+    }
+    if major != abi::ABI_MAJOR {
+        return Err(incompatible(format!(
+            "built for plugin ABI v{major}.{minor}, but this snell speaks ABI v{}.{}; rebuild the plugin against snell-plugin {}",
+            abi::ABI_MAJOR,
+            abi::ABI_MINOR,
+            abi::ABI_MAJOR
+        )));
+    }
+    // SAFETY: same major version, so the header layout is the one we know.
+    let h: &PluginHeader = unsafe { &*header };
+    if (h.header_size as usize) < std::mem::size_of::<PluginHeader>() {
+        return Err(incompatible(format!(
+            "header is {} bytes, expected {}",
+            h.header_size,
+            std::mem::size_of::<PluginHeader>()
+        )));
+    }
+    let kind = match h.kind {
+        KIND_BRDF => Kind::Brdf,
+        KIND_INTEGRATOR => Kind::Integrator,
+        k => return Err(incompatible(format!("unknown plugin kind {k}"))),
+    };
+    let want = match kind {
+        Kind::Brdf => std::mem::size_of::<BrdfTable>(),
+        Kind::Integrator => std::mem::size_of::<IntegratorTable>(),
+    };
+    if h.table.is_null() || (h.table_size as usize) < want {
+        return Err(incompatible(format!(
+            "function table is {} bytes, expected {want}",
+            h.table_size
+        )));
+    }
+    // SAFETY: the strings are static in the library, which stays loaded.
+    let s = |r: StrRef| unsafe { r.as_str() }.to_string();
+    let plugin = Plugin {
+        kind,
+        name: s(h.name),
+        version: s(h.version),
+        description: s(h.description),
+        abi: (major, minor),
+        path: path.to_path_buf(),
+        table: h.table,
+    };
+    libs.insert(key, plugin.clone());
+    Ok(plugin)
+}
+
+/// Collects messages a plugin writes to an [`ErrorSink`].
+#[derive(Default)]
+pub struct Messages(pub String);
+
+extern "C" fn sink_write(ctx: *mut c_void, msg: StrRef) {
+    // SAFETY: ctx is the `Messages` that made the sink, alive for the call;
+    // the message is valid for the call.
+    let (m, s) = unsafe { (&mut *(ctx as *mut Messages), msg.as_str()) };
+    if !m.0.is_empty() {
+        m.0.push_str("; ");
+    }
+    m.0.push_str(s);
+}
+
+impl Messages {
+    /// A sink writing into `self`.
+    pub fn sink(&mut self) -> ErrorSink {
+        ErrorSink {
+            ctx: self as *mut Messages as *mut c_void,
+            write: sink_write,
+        }
+    }
+}
+
+impl Plugin {
+    fn failed(&self, msg: String) -> PluginError {
+        PluginError::Failed {
+            kind: self.kind,
+            name: self.name.clone(),
+            msg,
+        }
+    }
+
+    /// The BRDF table (only for `Kind::Brdf`).
+    pub fn brdf_table(&self) -> &'static BrdfTable {
+        assert_eq!(self.kind, Kind::Brdf);
+        // SAFETY: checked kind and size at load; static in a never-unloaded library.
+        unsafe { &*(self.table as *const BrdfTable) }
+    }
+
+    /// The integrator table (only for `Kind::Integrator`).
+    pub fn integrator_table(&self) -> &'static IntegratorTable {
+        assert_eq!(self.kind, Kind::Integrator);
+        // SAFETY: as for `brdf_table`.
+        unsafe { &*(self.table as *const IntegratorTable) }
+    }
+
+    /// Creates a BRDF instance for one material.
+    pub fn create_brdf(
+        &self,
+        material: &MaterialParams,
+        options: &OwnedParams,
+    ) -> Result<BrdfInstance, PluginError> {
+        let table = self.brdf_table();
+        let mut msgs = Messages::default();
+        let mut inst: *mut c_void = std::ptr::null_mut();
+        let status = (table.create)(material, options.list(), msgs.sink(), &mut inst);
+        if status != STATUS_OK || inst.is_null() {
+            return Err(self.failed(if msgs.0.is_empty() {
+                format!("create failed (status {status})")
+            } else {
+                msgs.0
+            }));
+        }
+        let lobes = (table.lobes)(inst);
+        Ok(BrdfInstance { table, inst, lobes })
+    }
+
+    /// Creates the integrator instance.
+    pub fn create_integrator(
+        &self,
+        options: &OwnedParams,
+    ) -> Result<IntegratorInstance, PluginError> {
+        let table = self.integrator_table();
+        let mut msgs = Messages::default();
+        let mut inst: *mut c_void = std::ptr::null_mut();
+        let status = (table.create)(options.list(), msgs.sink(), &mut inst);
+        if status != STATUS_OK || inst.is_null() {
+            return Err(self.failed(if msgs.0.is_empty() {
+                format!("create failed (status {status})")
+            } else {
+                msgs.0
+            }));
+        }
+        Ok(IntegratorInstance {
+            table,
+            inst,
+            name: self.name.clone(),
+        })
+    }
+}
+
+/// A BRDF plugin instance, destroyed through its own library.
+pub struct BrdfInstance {
+    /// the plugin's table
+    pub table: &'static BrdfTable,
+    /// the instance
+    pub inst: *mut c_void,
+    /// its lobe flags
+    pub lobes: u32,
+}
+
+// SAFETY: BRDF instances are immutable after create (the `Brdf` trait is Send + Sync).
+unsafe impl Send for BrdfInstance {}
+// SAFETY: as above.
+unsafe impl Sync for BrdfInstance {}
+
+impl Drop for BrdfInstance {
+    fn drop(&mut self) {
+        (self.table.destroy)(self.inst);
+    }
+}
+
+/// An integrator plugin instance.
+pub struct IntegratorInstance {
+    /// the plugin's table
+    pub table: &'static IntegratorTable,
+    /// the instance
+    pub inst: *mut c_void,
+    /// plugin name, for messages
+    pub name: String,
+}
+
+// SAFETY: integrator instances are immutable after create (the trait is Send + Sync).
+unsafe impl Send for IntegratorInstance {}
+// SAFETY: as above.
+unsafe impl Sync for IntegratorInstance {}
+
+impl Drop for IntegratorInstance {
+    fn drop(&mut self) {
+        (self.table.destroy)(self.inst);
+    }
+}

@@ -1,0 +1,122 @@
+//! The host side of the integrator callbacks: tracing and light queries
+//! against the [`World`], exposed as `extern "C"` functions.
+
+use super::world::World;
+use crate::geometry::{RayPre, offset_at};
+use glam::Vec3;
+use snell_plugin::abi::{HitC, HostApi, LightSampleC, U3};
+use snell_plugin::{Ray, Rgb, V3};
+use std::cell::Cell;
+use std::ffi::c_void;
+
+thread_local! {
+    /// Rays traced on this thread since the last [`take_ray_count`].
+    static RAYS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Rays traced by this thread since the last call (no shared counter per ray).
+pub fn take_ray_count() -> u64 {
+    RAYS.with(|r| r.replace(0))
+}
+
+#[inline]
+fn vec(v: V3) -> Vec3 {
+    Vec3::new(v.x, v.y, v.z)
+}
+
+#[inline]
+fn world<'a>(ctx: *const c_void) -> &'a World {
+    // SAFETY: `host_api` sets ctx to a World that outlives the render.
+    unsafe { &*(ctx as *const World) }
+}
+
+extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 {
+    let w = world(ctx);
+    // SAFETY: valid for the call (ABI contract).
+    let ray = unsafe { &*ray };
+    RAYS.with(|r| r.set(r.get() + 1));
+    let (o, d) = (vec(ray.o), vec(ray.d));
+    if !(o.is_finite() && d.is_finite()) {
+        return 0;
+    }
+    let pre = RayPre::new(o, d);
+    match w.accel.closest(&pre, ray.tmax) {
+        Some((prim, h)) => {
+            // SAFETY: `out` is valid for writing (ABI contract).
+            unsafe { *out = w.hit_record(prim, h, o, d) };
+            1
+        }
+        None => 0,
+    }
+}
+
+extern "C" fn occluded(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
+    let w = world(ctx);
+    RAYS.with(|r| r.set(r.get() + 1));
+    let (o, d) = (vec(o), vec(d));
+    if !(o.is_finite() && d.is_finite()) || !(tmax > 0.0) {
+        return 0;
+    }
+    w.accel.occluded(&RayPre::new(o, d), tmax) as u32
+}
+
+extern "C" fn sample_light(
+    ctx: *const c_void,
+    hit: *const HitC,
+    u: U3,
+    out: *mut LightSampleC,
+) -> u32 {
+    let w = world(ctx);
+    // SAFETY: valid for the call (ABI contract).
+    let hit = unsafe { &*hit };
+    let p = vec(hit.p);
+    let Some(s) = w.lights.sample(&w.accel, p, [u.u1, u.u2, u.u3]) else {
+        return 0;
+    };
+    let d = s.point.p - p;
+    let dist = d.length();
+    if !(dist > 0.0) || !(s.pdf > 0.0) || !s.pdf.is_finite() {
+        return 0;
+    }
+    let wi = d / dist;
+    // Stop the shadow ray short of the light by its own offset, so it does
+    // not hit the light it aims at.
+    let tmax = dist - 2.0 * offset_at(s.point.p, w.extent);
+    // SAFETY: `out` is valid for writing (ABI contract).
+    unsafe {
+        *out = LightSampleC {
+            wi: V3::new(wi.x, wi.y, wi.z),
+            le: Rgb::new(s.le.x, s.le.y, s.le.z),
+            pdf: s.pdf,
+            tmax: tmax.max(0.0),
+        }
+    };
+    1
+}
+
+extern "C" fn light_pdf(
+    ctx: *const c_void,
+    from: *const HitC,
+    on_light: *const HitC,
+    _wi: V3,
+) -> f32 {
+    let w = world(ctx);
+    // SAFETY: valid for the call (ABI contract).
+    let (from, on) = unsafe { (&*from, &*on_light) };
+    if on.light == u32::MAX {
+        return 0.0;
+    }
+    w.lights
+        .pdf(&w.accel, on.light, vec(from.p), vec(on.p), vec(on.ng))
+}
+
+/// The callback table for `world`, valid while `world` lives.
+pub fn host_api(world: &World) -> HostApi {
+    HostApi {
+        ctx: world as *const World as *const c_void,
+        trace,
+        occluded,
+        sample_light,
+        light_pdf,
+    }
+}

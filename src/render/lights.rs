@@ -1,0 +1,155 @@
+//! Area lights: every emitting primitive, chosen in proportion to its power,
+//! sampled by area — except spheres seen from outside, which are sampled
+//! uniformly over the cone they subtend (no samples wasted on the far side).
+
+use crate::accel::Accel;
+use crate::geometry::{Prim, SurfacePoint, sphere};
+use glam::Vec3;
+
+/// One emitting primitive.
+#[derive(Clone, Copy, Debug)]
+pub struct Light {
+    /// primitive index in BVH order
+    pub prim: u32,
+    /// emitted radiance (both sides)
+    pub le: Vec3,
+    /// surface area
+    pub area: f32,
+}
+
+/// All lights with their selection probabilities.
+#[derive(Clone, Debug, Default)]
+pub struct Lights {
+    /// the lights
+    pub lights: Vec<Light>,
+    pmf: Vec<f32>,
+    cdf: Vec<f32>,
+}
+
+/// A light point sampled from a shading point.
+#[derive(Clone, Copy, Debug)]
+pub struct Sampled {
+    /// the point and its outward normal
+    pub point: SurfacePoint,
+    /// radiance towards the shading point
+    pub le: Vec3,
+    /// solid-angle pdf including light selection
+    pub pdf: f32,
+}
+
+/// Rec. 709 luminance, the light-selection weight per unit area.
+fn luminance(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+impl Lights {
+    /// Selection by power (luminance × area); uniform if all are black.
+    pub fn new(lights: Vec<Light>) -> Lights {
+        let mut w: Vec<f32> = lights
+            .iter()
+            .map(|l| luminance(l.le).max(0.0) * l.area)
+            .collect();
+        let total: f64 = w.iter().map(|&x| x as f64).sum();
+        if !(total > 0.0) || !total.is_finite() {
+            w = vec![1.0; lights.len()];
+        }
+        let total: f64 = w.iter().map(|&x| x as f64).sum();
+        let pmf: Vec<f32> = w.iter().map(|&x| (x as f64 / total) as f32).collect();
+        let mut acc = 0.0f64;
+        let cdf = w
+            .iter()
+            .map(|&x| {
+                acc += x as f64 / total;
+                acc as f32
+            })
+            .collect();
+        Lights { lights, pmf, cdf }
+    }
+
+    /// True if the scene has no lights.
+    pub fn is_empty(&self) -> bool {
+        self.lights.is_empty()
+    }
+
+    /// Picks a light with `u`, returning it, its probability and `u` rescaled to `[0, 1)`.
+    #[inline]
+    fn pick(&self, u: f32) -> (usize, f32, f32) {
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u)
+            .min(self.lights.len() - 1);
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let p = self.pmf[i];
+        let ur = if p > 0.0 {
+            ((u - lo) / p).clamp(0.0, 0.999_999_94)
+        } else {
+            0.0
+        };
+        (i, p, ur)
+    }
+
+    /// Samples a light point as seen from `p`.
+    pub fn sample(&self, accel: &Accel, p: Vec3, u: [f32; 3]) -> Option<Sampled> {
+        if self.lights.is_empty() {
+            return None;
+        }
+        let (i, sel, u3) = self.pick(u[2]);
+        let light = &self.lights[i];
+        let prim = &accel.prims[light.prim as usize];
+        if let Prim::Sphere { center, radius } = *prim {
+            let to_c = center - p;
+            let dist2 = to_c.length_squared();
+            if dist2 > radius * radius * 1.0001 {
+                let dc = dist2.sqrt();
+                let w = to_c / dc;
+                let (cos_t, phi) = sphere::sample_cone(radius, dist2, u[0], u[1]);
+                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let (a, b) = w.any_orthonormal_pair();
+                let dir =
+                    (a * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + w * cos_t).normalize();
+                // Distance to the near side of the sphere along `dir`.
+                let ds = dc * cos_t - (radius * radius - dist2 * sin_t * sin_t).max(0.0).sqrt();
+                let q = p + dir * ds;
+                let n = (q - center).normalize();
+                return Some(Sampled {
+                    point: SurfacePoint { p: q, n },
+                    le: light.le,
+                    pdf: sel * sphere::cone_pdf(radius, dist2),
+                });
+            }
+        }
+        let point = prim.sample_area([u[0], u[1], u3], &accel.cylinders);
+        let d = point.p - p;
+        let dist2 = d.length_squared();
+        let cos_l = point.n.dot(d).abs() / dist2.sqrt();
+        if !(cos_l > 0.0) || !(dist2 > 0.0) {
+            return None;
+        }
+        Some(Sampled {
+            point,
+            le: light.le,
+            pdf: sel * dist2 / (light.area * cos_l),
+        })
+    }
+
+    /// Solid-angle pdf that [`Lights::sample`] from `p` picks point `q` (normal `nq`) on `light`.
+    pub fn pdf(&self, accel: &Accel, light: u32, p: Vec3, q: Vec3, nq: Vec3) -> f32 {
+        let Some(l) = self.lights.get(light as usize) else {
+            return 0.0;
+        };
+        let sel = self.pmf[light as usize];
+        if let Prim::Sphere { center, radius } = accel.prims[l.prim as usize] {
+            let dist2 = (center - p).length_squared();
+            if dist2 > radius * radius * 1.0001 {
+                return sel * sphere::cone_pdf(radius, dist2);
+            }
+        }
+        let d = q - p;
+        let dist2 = d.length_squared();
+        let cos_l = nq.dot(d).abs() / dist2.sqrt();
+        if !(cos_l > 0.0) {
+            return 0.0;
+        }
+        sel * dist2 / (l.area * cos_l)
+    }
+}

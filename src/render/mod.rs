@@ -1,0 +1,194 @@
+//! Progressive rendering: one jittered sample per pixel per pass, rows in
+//! parallel bands, each (pixel, pass) with its own random stream.
+
+pub mod camera;
+pub mod film;
+pub mod host;
+pub mod lights;
+pub mod world;
+
+use crate::plugin::{IntegratorInstance, Messages};
+use camera::PixelCamera;
+use film::Film;
+use rayon::prelude::*;
+use snell_plugin::abi::STATUS_OK;
+use snell_plugin::{Rgb, Sampler};
+use std::time::{Duration, Instant};
+use world::World;
+
+/// Rows per parallel work item: small enough to balance two to many cores.
+const BAND_ROWS: usize = 2;
+
+/// Statistics of one finished pass.
+#[derive(Clone, Copy, Debug)]
+pub struct PassStats {
+    /// 1-based index of the pass just finished
+    pub pass: u32,
+    /// passes in the render
+    pub passes: u32,
+    /// wall time of this pass
+    pub pass_time: Duration,
+    /// wall time since the render started
+    pub elapsed: Duration,
+    /// camera samples in this pass
+    pub samples: u64,
+    /// rays traced in this pass (camera, bounce and shadow rays)
+    pub rays: u64,
+    /// samples dropped in this pass for being NaN or infinite
+    pub dropped: u64,
+    /// samples dropped so far
+    pub dropped_total: u64,
+}
+
+impl PassStats {
+    /// Camera samples per second in this pass.
+    pub fn samples_per_sec(&self) -> f64 {
+        self.samples as f64 / self.pass_time.as_secs_f64().max(1e-9)
+    }
+    /// Rays per second in this pass.
+    pub fn rays_per_sec(&self) -> f64 {
+        self.rays as f64 / self.pass_time.as_secs_f64().max(1e-9)
+    }
+    /// Estimated time to finish, from the mean pass time so far.
+    pub fn eta(&self) -> Duration {
+        let per = self.elapsed.as_secs_f64() / self.pass.max(1) as f64;
+        Duration::from_secs_f64(per * (self.passes - self.pass) as f64)
+    }
+}
+
+/// Whether to go on after a pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    /// render the next pass
+    Continue,
+    /// stop; the film keeps the passes done
+    Stop,
+}
+
+/// The render stopped because a plugin failed; the film holds the passes before it.
+#[derive(Debug, thiserror::Error)]
+#[error("pass {pass}: integrator `{plugin}` failed: {message}")]
+pub struct RenderError {
+    /// the pass that failed (discarded)
+    pub pass: u32,
+    /// the integrator
+    pub plugin: String,
+    /// the plugin's message
+    pub message: String,
+}
+
+/// What to render.
+pub struct Job<'a> {
+    /// the world
+    pub world: &'a World,
+    /// the camera for the film's size
+    pub camera: PixelCamera,
+    /// the integrator instance
+    pub integrator: &'a IntegratorInstance,
+    /// render seed
+    pub seed: u64,
+    /// total passes
+    pub passes: u32,
+}
+
+/// Renders passes `film.passes_done..job.passes` into `film`, calling
+/// `on_pass` after each; a pass is added to the film only once it completed.
+pub fn render(
+    job: &Job,
+    film: &mut Film,
+    first_pass: u32,
+    on_pass: &mut dyn FnMut(&PassStats, &Film) -> Control,
+) -> Result<u32, RenderError> {
+    let (w, h) = (film.width as usize, film.height as usize);
+    let api = SharedApi(host::host_api(job.world));
+    let mut scratch = vec![Rgb::BLACK; w * h];
+    let start = Instant::now();
+    let mut dropped_total = 0;
+    let mut done = first_pass;
+    for pass in first_pass..job.passes {
+        let t0 = Instant::now();
+        let result = scratch
+            .par_chunks_mut(w * BAND_ROWS)
+            .enumerate()
+            .map(|(band, out)| render_band(job, &api, band * BAND_ROWS, w, pass, out))
+            .try_reduce(|| (0, 0), |a, b| Ok((a.0 + b.0, a.1 + b.1)));
+        let (dropped, rays) = result.map_err(|message| RenderError {
+            pass: pass + 1,
+            plugin: job.integrator.name.clone(),
+            message,
+        })?;
+        film.pixels
+            .par_iter_mut()
+            .zip(scratch.par_iter())
+            .for_each(|(p, l)| {
+                if l.is_finite() {
+                    p.add(*l);
+                }
+            });
+        dropped_total += dropped;
+        done = pass + 1;
+        let stats = PassStats {
+            pass: done,
+            passes: job.passes,
+            pass_time: t0.elapsed(),
+            elapsed: start.elapsed(),
+            samples: (w * h) as u64,
+            rays,
+            dropped,
+            dropped_total,
+        };
+        if on_pass(&stats, film) == Control::Stop {
+            break;
+        }
+    }
+    Ok(done)
+}
+
+/// The callback table, shared by the worker threads.
+struct SharedApi(snell_plugin::abi::HostApi);
+// SAFETY: its context is a `&World`, which is Sync; the callbacks are plain functions.
+unsafe impl Sync for SharedApi {}
+
+/// One band of rows for one pass; returns (dropped samples, rays traced).
+fn render_band(
+    job: &Job,
+    api: &SharedApi,
+    y0: usize,
+    w: usize,
+    pass: u32,
+    out: &mut [Rgb],
+) -> Result<(u64, u64), String> {
+    let table = job.integrator.table;
+    let mut dropped = 0;
+    host::take_ray_count();
+    for (i, px) in out.iter_mut().enumerate() {
+        let (x, y) = (i % w, y0 + i / w);
+        let pixel = (y * w + x) as u64;
+        let mut s = Sampler::for_pixel(job.seed, pixel, pass as u64);
+        let (jx, jy) = s.next_2d();
+        let ray = job.camera.ray(x as f32 + jx, y as f32 + jy);
+        let mut sc = s.to_c();
+        let mut l = Rgb::BLACK;
+        let mut msgs = Messages::default();
+        let status = (table.li)(
+            job.integrator.inst,
+            &api.0,
+            &ray,
+            &mut sc,
+            &mut l,
+            msgs.sink(),
+        );
+        if status != STATUS_OK {
+            return Err(if msgs.0.is_empty() {
+                format!("status {status}")
+            } else {
+                msgs.0
+            });
+        }
+        if !l.is_finite() {
+            dropped += 1;
+        }
+        *px = l;
+    }
+    Ok((dropped, host::take_ray_count()))
+}

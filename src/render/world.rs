@@ -1,0 +1,220 @@
+//! The scene as the renderer sees it: primitives in BVH order with their
+//! surfaces (BRDF plugin instances or emitters), normals and lights.
+
+use super::lights::{Light, Lights};
+use crate::accel::{Accel, Quality};
+use crate::geometry::{Cylinder, Prim, offset_at, triangle};
+use crate::plugin::{BrdfInstance, OwnedParams, Plugin, PluginError};
+use crate::scene::{Geometry, Scene, Surface};
+use glam::Vec3;
+use snell_plugin::abi::{BsdfRef, HitC};
+use snell_plugin::{Rgb, V3};
+
+/// Per-primitive data, in BVH order.
+#[derive(Clone, Copy, Debug)]
+pub struct PrimAttr {
+    /// index into `World::surfaces`
+    pub surface: u32,
+    /// light index or `u32::MAX`
+    pub light: u32,
+    /// index into `World::vertex_normals` or `u32::MAX`
+    pub normals: u32,
+}
+
+/// A surface ready for shading.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceRt {
+    /// the BRDF (null table for emitters)
+    pub bsdf: BsdfRef,
+    /// emitted radiance
+    pub le: Rgb,
+}
+
+/// Everything the render callbacks read; immutable during a render.
+pub struct World {
+    /// BVH and primitives
+    pub accel: Accel,
+    /// per-primitive attributes, in BVH order
+    pub attrs: Vec<PrimAttr>,
+    /// smooth-shading normals of triangles that have them
+    pub vertex_normals: Vec<[Vec3; 3]>,
+    /// surfaces
+    pub surfaces: Vec<SurfaceRt>,
+    /// lights
+    pub lights: Lights,
+    /// diagonal of the scene bounds (scales ray offsets)
+    pub extent: f32,
+    _brdfs: Vec<BrdfInstance>,
+}
+
+// SAFETY: the raw pointers inside `surfaces` point to BRDF instances owned by
+// `_brdfs` (immutable, Send + Sync) and static tables in loaded libraries.
+unsafe impl Send for World {}
+// SAFETY: as above.
+unsafe impl Sync for World {}
+
+/// Counts describing what a world holds.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WorldSummary {
+    /// triangles
+    pub triangles: usize,
+    /// spheres, boxes, cylinders
+    pub analytic: usize,
+    /// emitting primitives
+    pub lights: usize,
+    /// reflective materials
+    pub materials: usize,
+}
+
+fn v3(v: Vec3) -> V3 {
+    V3::new(v.x, v.y, v.z)
+}
+
+/// True if any surface of the scene needs a BRDF plugin.
+pub fn needs_brdf(scene: &Scene) -> bool {
+    scene.surfaces.iter().any(|s| matches!(s, Surface::Brdf(_)))
+}
+
+impl World {
+    /// Builds the world: BRDF instances for each material, the BVH, the lights.
+    pub fn build(
+        scene: &Scene,
+        brdf: Option<(&Plugin, &OwnedParams)>,
+        quality: Quality,
+    ) -> Result<World, PluginError> {
+        let mut brdfs = Vec::new();
+        let mut surfaces = Vec::with_capacity(scene.surfaces.len());
+        for s in &scene.surfaces {
+            surfaces.push(match s {
+                Surface::Brdf(m) => {
+                    let (plugin, params) = brdf.expect(
+                        "World::build: the scene has materials but no BRDF plugin was given",
+                    );
+                    let inst = plugin.create_brdf(m, params)?;
+                    let bsdf = BsdfRef {
+                        table: inst.table,
+                        inst: inst.inst,
+                        lobes: inst.lobes,
+                    };
+                    brdfs.push(inst);
+                    SurfaceRt {
+                        bsdf,
+                        le: Rgb::BLACK,
+                    }
+                }
+                Surface::Light(le) => SurfaceRt {
+                    bsdf: BsdfRef {
+                        table: std::ptr::null(),
+                        inst: std::ptr::null(),
+                        lobes: 0,
+                    },
+                    le: Rgb::new(le.x, le.y, le.z),
+                },
+            });
+        }
+        let mut prims = Vec::with_capacity(scene.shapes.len());
+        let mut cylinders = Vec::new();
+        let mut vertex_normals = Vec::new();
+        let mut attrs_in = Vec::with_capacity(scene.shapes.len());
+        for shape in &scene.shapes {
+            let mut normals = u32::MAX;
+            prims.push(match shape.geometry {
+                Geometry::Sphere { center, radius } => Prim::Sphere { center, radius },
+                Geometry::Cuboid { min, max } => Prim::Cuboid { min, max },
+                Geometry::Cylinder { base, axis, radius } => {
+                    cylinders.push(Cylinder::new(base, axis, radius));
+                    Prim::Cylinder((cylinders.len() - 1) as u32)
+                }
+                Geometry::Triangle { p, n } => {
+                    if let Some(n) = n {
+                        vertex_normals.push(n);
+                        normals = (vertex_normals.len() - 1) as u32;
+                    }
+                    Prim::Triangle(p)
+                }
+            });
+            attrs_in.push(PrimAttr {
+                surface: shape.surface,
+                light: u32::MAX,
+                normals,
+            });
+        }
+        let (lo, hi) = scene.bounds();
+        let extent = (hi - lo).length();
+        let accel = Accel::build(prims, cylinders, quality);
+        let mut attrs: Vec<PrimAttr> = accel.order.iter().map(|&i| attrs_in[i as usize]).collect();
+        let mut lights = Vec::new();
+        for (i, a) in attrs.iter_mut().enumerate() {
+            if let Surface::Light(le) = scene.surfaces[a.surface as usize] {
+                a.light = lights.len() as u32;
+                lights.push(Light {
+                    prim: i as u32,
+                    le,
+                    area: accel.prims[i].area(&accel.cylinders),
+                });
+            }
+        }
+        Ok(World {
+            accel,
+            attrs,
+            vertex_normals,
+            surfaces,
+            lights: Lights::new(lights),
+            extent,
+            _brdfs: brdfs,
+        })
+    }
+
+    /// What the world holds.
+    pub fn summary(&self) -> WorldSummary {
+        let triangles = self
+            .accel
+            .prims
+            .iter()
+            .filter(|p| matches!(p, Prim::Triangle(_)))
+            .count();
+        WorldSummary {
+            triangles,
+            analytic: self.accel.prims.len() - triangles,
+            lights: self.lights.lights.len(),
+            materials: self
+                .surfaces
+                .iter()
+                .filter(|s| !s.bsdf.table.is_null())
+                .count(),
+        }
+    }
+
+    /// The full hit record for primitive `prim` hit at `t` along `(o, d)`.
+    #[inline]
+    pub fn hit_record(&self, prim: u32, h: crate::geometry::PrimHit, o: Vec3, d: Vec3) -> HitC {
+        let shape = &self.accel.prims[prim as usize];
+        let attr = &self.attrs[prim as usize];
+        let p = match shape {
+            Prim::Triangle(v) => triangle::point(v, h.uv),
+            _ => o + d * h.t,
+        };
+        let ng = shape.normal(p, &self.accel.cylinders);
+        let ns = if attr.normals != u32::MAX {
+            let n = &self.vertex_normals[attr.normals as usize];
+            let (b1, b2) = h.uv;
+            let s = (n[0] * (1.0 - b1 - b2) + n[1] * b1 + n[2] * b2).normalize_or_zero();
+            // Shading normals on the other side of the face are mesh errors; keep the face's side.
+            if s.dot(ng) > 0.0 { s } else { ng }
+        } else {
+            ng
+        };
+        let surface = &self.surfaces[attr.surface as usize];
+        HitC {
+            t: h.t,
+            p: v3(p),
+            ng: v3(ng),
+            ns: v3(ns),
+            offset: offset_at(p, self.extent),
+            le: surface.le,
+            light: attr.light,
+            prim,
+            bsdf: surface.bsdf,
+        }
+    }
+}

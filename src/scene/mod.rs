@@ -1,0 +1,261 @@
+//! The scene model and its loaders: the seed's `.scn`, OBJ and glTF.
+//!
+//! A [`Scene`] is plain data: a camera, surfaces (materials and emitters) and
+//! shapes. It knows nothing of BVHs, plugins or the renderer.
+
+pub mod gltf;
+pub mod obj;
+pub mod scn;
+
+use glam::{Quat, Vec3};
+use snell_plugin::MaterialParams;
+use std::path::{Path, PathBuf};
+
+/// The seed's pinhole camera: eye, orientation, `ry = tan(fov_y / 2)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// eye position
+    pub eye: Vec3,
+    /// rotates camera axes (+X right, +Y up, looking along -Z) into the world
+    pub rotation: Quat,
+    /// tangent of half the vertical field of view
+    pub ry: f32,
+}
+
+/// How a surface interacts with light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Surface {
+    /// Reflects (and transmits) through the pipeline's BRDF plugin.
+    Brdf(MaterialParams),
+    /// Emits this radiance from both sides; does not reflect (as in the seed).
+    Light(Vec3),
+}
+
+/// The shape of a primitive, in world space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Geometry {
+    /// centre and radius
+    Sphere {
+        /// centre
+        center: Vec3,
+        /// radius
+        radius: f32,
+    },
+    /// axis-aligned box
+    Cuboid {
+        /// lowest corner
+        min: Vec3,
+        /// highest corner
+        max: Vec3,
+    },
+    /// capped cylinder: base centre, axis (base to top), radius
+    Cylinder {
+        /// centre of the base cap
+        base: Vec3,
+        /// from the base centre to the top centre
+        axis: Vec3,
+        /// radius
+        radius: f32,
+    },
+    /// a triangle with optional per-vertex normals
+    Triangle {
+        /// vertices, counter-clockwise seen from outside
+        p: [Vec3; 3],
+        /// vertex normals, if the mesh has them
+        n: Option<[Vec3; 3]>,
+    },
+}
+
+/// One primitive and the index of its surface in [`Scene::surfaces`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shape {
+    /// geometry in world space
+    pub geometry: Geometry,
+    /// index into `Scene::surfaces`
+    pub surface: u32,
+}
+
+/// A loaded scene.
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    /// image size from the scene file (`screen`), if it gave one
+    pub size: Option<(u32, u32)>,
+    /// camera, if the scene file had one
+    pub camera: Option<Camera>,
+    /// materials and emitters
+    pub surfaces: Vec<Surface>,
+    /// primitives
+    pub shapes: Vec<Shape>,
+    /// harmless problems that were skipped (degenerate triangles, …)
+    pub warnings: Vec<String>,
+}
+
+/// A scene file could not be loaded; names the file and, where known, the line.
+#[derive(Debug, thiserror::Error)]
+#[error("{}{}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct SceneError {
+    /// the file at fault
+    pub file: PathBuf,
+    /// 1-based line, if the format has lines
+    pub line: Option<usize>,
+    /// what is wrong and what was expected
+    pub message: String,
+}
+
+impl SceneError {
+    /// An error at `file:line`.
+    pub fn at(file: &Path, line: usize, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: file.to_path_buf(),
+            line: Some(line),
+            message: message.into(),
+        }
+    }
+    /// An error about `file` as a whole.
+    pub fn file(file: &Path, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: file.to_path_buf(),
+            line: None,
+            message: message.into(),
+        }
+    }
+}
+
+/// Where meshes come from and how to place them.
+#[derive(Clone, Copy, Debug)]
+pub struct Placement {
+    /// world = translate + scale * rotation * local
+    pub translate: Vec3,
+    /// uniform scale
+    pub scale: f32,
+    /// rotation
+    pub rotation: Quat,
+}
+
+impl Placement {
+    /// No transform.
+    pub const IDENTITY: Placement = Placement {
+        translate: Vec3::ZERO,
+        scale: 1.0,
+        rotation: Quat::IDENTITY,
+    };
+    /// Applies the placement to a point.
+    pub fn point(&self, p: Vec3) -> Vec3 {
+        self.translate + self.scale * (self.rotation * p)
+    }
+}
+
+/// Limits that keep a hostile file from exhausting memory.
+pub const MAX_PRIMITIVES: usize = 50_000_000;
+
+impl Scene {
+    /// Loads a scene by file extension: `.scn`, `.obj`, `.gltf` or `.glb`.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let mut scene = Scene::default();
+        match extension(path).as_str() {
+            "scn" => scn::load(path, &mut scene)?,
+            "obj" => obj::load(path, &Placement::IDENTITY, None, &mut scene)?,
+            "gltf" | "glb" => gltf::load(path, &Placement::IDENTITY, None, &mut scene)?,
+            other => {
+                return Err(SceneError::file(
+                    path,
+                    format!("unknown scene format `.{other}` (expected .scn, .obj, .gltf or .glb)"),
+                ));
+            }
+        }
+        if scene.shapes.is_empty() {
+            return Err(SceneError::file(path, "the scene has no shapes"));
+        }
+        Ok(scene)
+    }
+
+    /// Adds a surface and returns its index.
+    pub fn add_surface(&mut self, s: Surface) -> u32 {
+        if let Some(i) = self.surfaces.iter().position(|x| *x == s) {
+            return i as u32;
+        }
+        self.surfaces.push(s);
+        (self.surfaces.len() - 1) as u32
+    }
+
+    /// Adds a triangle, skipping (and counting) degenerate ones; false if skipped.
+    pub fn add_triangle(&mut self, p: [Vec3; 3], n: Option<[Vec3; 3]>, surface: u32) -> bool {
+        let area2 = (p[1] - p[0]).cross(p[2] - p[0]).length();
+        if !(area2 > 0.0) || !area2.is_finite() {
+            return false;
+        }
+        let n = n.filter(|n| n.iter().all(|v| v.is_finite() && v.length_squared() > 0.0));
+        self.shapes.push(Shape {
+            geometry: Geometry::Triangle {
+                p,
+                n: n.map(|n| n.map(|v| v.normalize())),
+            },
+            surface,
+        });
+        true
+    }
+
+    /// World-space bounds of every shape.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for s in &self.shapes {
+            let (a, b) = s.geometry.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        (lo, hi)
+    }
+
+    /// A camera that frames the scene's bounds from +Z (for files without one).
+    pub fn framing_camera(&self, aspect: f32) -> Camera {
+        let (lo, hi) = self.bounds();
+        let center = (lo + hi) * 0.5;
+        let radius = ((hi - lo).length() * 0.5).max(1e-6);
+        let ry = (22.5f32).to_radians().tan();
+        let rx = ry * aspect;
+        let dist = radius / ry.min(rx).atan().sin();
+        Camera {
+            eye: center + Vec3::new(0.0, 0.0, dist),
+            rotation: Quat::IDENTITY,
+            ry,
+        }
+    }
+}
+
+impl Geometry {
+    /// Axis-aligned bounds.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        match *self {
+            Geometry::Sphere { center, radius } => (center - radius, center + radius),
+            Geometry::Cuboid { min, max } => (min, max),
+            Geometry::Cylinder { base, axis, radius } => {
+                // Bounds of the two cap discs: per axis, r * sqrt(1 - a_i^2).
+                let a = axis.normalize();
+                let e = radius * (Vec3::ONE - a * a).max(Vec3::ZERO).sqrt();
+                let top = base + axis;
+                (base.min(top) - e, base.max(top) + e)
+            }
+            Geometry::Triangle { p, .. } => (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])),
+        }
+    }
+}
+
+/// Lower-case extension of a path.
+pub fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// Folds counts of skipped triangles into one warning.
+pub(crate) fn warn_skipped(scene: &mut Scene, file: &Path, skipped: usize) {
+    if skipped > 0 {
+        scene.warnings.push(format!(
+            "{}: skipped {skipped} degenerate triangle{}",
+            file.display(),
+            if skipped == 1 { "" } else { "s" }
+        ));
+    }
+}
