@@ -14,7 +14,11 @@ use std::process::Command;
 /// Plugins shipped with snell (found by name at run time).
 const SHIPPED: &[&str] = &["snell-diffuse", "snell-path"];
 /// Test fixtures, kept in a directory only the tests put on the search path.
-const FIXTURES: &[&str] = &["snell-test-half-lambert", "snell-test-panicky"];
+const FIXTURES: &[&str] = &[
+    "snell-test-half-lambert",
+    "snell-test-panicky",
+    "snell-test-wrong-abi",
+];
 
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());

@@ -1,6 +1,13 @@
 //! One BVH over every primitive: an 8-wide compressed-wide BVH (`obvhs::CwBvh`)
 //! built over primitive bounds, with primitives stored in the BVH's leaf order
 //! so traversal needs no index indirection.
+//!
+//! obvhs culls BVH nodes nearer than an absolute 1e-4 along a ray, which
+//! would lose hits in a scene a few millimetres across. So the BVH lives in a
+//! space scaled by a power of two that brings the scene to about 1024 units:
+//! ray origins, `tmax` and hit distances are multiplied or divided by it on
+//! the way in and out, which is exact in floating point, and primitives stay
+//! in world space.
 
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
 use glam::Vec3A;
@@ -52,18 +59,35 @@ pub struct Accel {
     pub order: Vec<u32>,
     /// build statistics
     pub stats: BuildStats,
+    /// power of two from world space to BVH space
+    scale: f32,
+}
+
+/// The power of two that maps a scene of size `extent` to about 1024 units.
+fn bvh_scale(extent: f32) -> f32 {
+    if !(extent > 0.0) || !extent.is_finite() {
+        return 1.0;
+    }
+    let e = (10.0 - extent.log2()).round().clamp(-100.0, 100.0) as i32;
+    2f32.powi(e)
 }
 
 impl Accel {
     /// Builds the BVH; `prims` come back reordered (see [`Accel::order`]).
     pub fn build(prims: Vec<Prim>, cylinders: Vec<Cylinder>, quality: Quality) -> Accel {
         let start = Instant::now();
-        let aabbs: Vec<Aabb> = prims
+        let bounds: Vec<_> = prims.iter().map(|p| p.bounds(&cylinders)).collect();
+        let (lo, hi) = bounds.iter().fold(
+            (
+                glam::Vec3::splat(f32::INFINITY),
+                glam::Vec3::splat(f32::NEG_INFINITY),
+            ),
+            |(a, b), (lo, hi)| (a.min(*lo), b.max(*hi)),
+        );
+        let scale = bvh_scale((hi - lo).max_element());
+        let aabbs: Vec<Aabb> = bounds
             .iter()
-            .map(|p| {
-                let (lo, hi) = p.bounds(&cylinders);
-                Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
-            })
+            .map(|(lo, hi)| Aabb::new(Vec3A::from(*lo * scale), Vec3A::from(*hi * scale)))
             .collect();
         let mut core = Duration::ZERO;
         let bvh = obvhs::cwbvh::builder::build_cwbvh(&aabbs, quality.params(), &mut core);
@@ -80,20 +104,22 @@ impl Accel {
             cylinders,
             order,
             stats,
+            scale,
         }
     }
 
     /// Closest primitive along `(o, d)` closer than `tmax`: its index and hit.
     #[inline]
     pub fn closest(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
-        let ray = Ray::new(pre.o.into(), pre.d.into(), 0.0, tmax);
+        let k = self.scale;
+        let ray = Ray::new((pre.o * k).into(), pre.d.into(), 0.0, tmax * k);
         let mut hit = RayHit::none();
         let mut best = PrimHit::default();
         let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| {
-            match self.prims[id].intersect(pre, r.tmax, &self.cylinders) {
+            match self.prims[id].intersect(pre, r.tmax / k, &self.cylinders) {
                 Some(h) => {
                     best = h;
-                    h.t
+                    h.t * k
                 }
                 None => f32::INFINITY,
             }
@@ -106,12 +132,61 @@ impl Accel {
     /// True if any primitive lies on `(o, o + d tmax)`.
     #[inline]
     pub fn occluded(&self, pre: &RayPre, tmax: f32) -> bool {
-        let ray = Ray::new(pre.o.into(), pre.d.into(), 0.0, tmax);
+        let k = self.scale;
+        let ray = Ray::new((pre.o * k).into(), pre.d.into(), 0.0, tmax * k);
         !self.bvh.ray_traverse_miss(ray, |r, id| {
-            match self.prims[id].intersect(pre, r.tmax, &self.cylinders) {
-                Some(h) => h.t,
+            match self.prims[id].intersect(pre, r.tmax / k, &self.cylinders) {
+                Some(h) => h.t * k,
                 None => f32::INFINITY,
             }
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    /// Rays from inside a closed box (with other shapes inside) must all hit,
+    /// at any scale: the BVH may not lose hits to absolute epsilons.
+    #[test]
+    fn closed_room_has_no_leaks_at_any_scale() {
+        for s in [1e-4f32, 1e-3, 1.0, 1e4] {
+            let prims = vec![
+                Prim::Cuboid {
+                    min: Vec3::splat(-s),
+                    max: Vec3::splat(s),
+                },
+                Prim::Sphere {
+                    center: Vec3::new(0.3, 0.2, 0.1) * s,
+                    radius: 0.2 * s,
+                },
+                Prim::Triangle([
+                    Vec3::new(-0.5, -0.5, 0.0) * s,
+                    Vec3::new(0.5, -0.5, 0.0) * s,
+                    Vec3::new(0.0, 0.5, 0.0) * s,
+                ]),
+                Prim::Sphere {
+                    center: Vec3::new(-0.5, 0.5, -0.5) * s,
+                    radius: 0.1 * s,
+                },
+            ];
+            let accel = Accel::build(prims, vec![], Quality::High);
+            let mut rng = snell_plugin::Sampler::for_pixel(7, 0, 0);
+            let mut misses = 0;
+            for _ in 0..20_000 {
+                let o = Vec3::new(
+                    rng.next_f32() - 0.5,
+                    rng.next_f32() - 0.5,
+                    rng.next_f32() - 0.5,
+                ) * (1.2 * s);
+                let d = crate::geometry::sphere::uniform_direction(rng.next_f32(), rng.next_f32());
+                if accel.closest(&RayPre::new(o, d), f32::INFINITY).is_none() {
+                    misses += 1;
+                }
+            }
+            assert_eq!(misses, 0, "scale {s}: {misses} rays escaped a closed box");
+        }
     }
 }

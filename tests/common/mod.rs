@@ -1,0 +1,83 @@
+//! Helpers shared by the end-to-end tests: temporary scenes and pipelines,
+//! and rendering to a film through the library.
+#![allow(dead_code)]
+
+use snell::pipeline::Pipeline;
+use snell::pipeline::run::{self, Observer, RunOptions, Stage};
+use snell::render::film::Film;
+use snell::render::{self, Control, Job, PassStats};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Swallows progress.
+pub struct Quiet;
+
+impl Observer for Quiet {
+    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
+    fn warning(&mut self, _: &str) {}
+    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
+        Control::Continue
+    }
+}
+
+/// A temporary directory holding files written by a test.
+pub fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("tempdir")
+}
+
+/// Writes `text` to `dir/name` and returns the path.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A pipeline for `scene` with the test fixtures on the plugin path.
+pub fn pipeline_text(scene: &str, passes: u32, w: u32, h: u32, brdf: &str) -> String {
+    format!(
+        r#"[pipeline]
+output_dir = "out"
+plugin_dirs = ["{}"]
+[load]
+scene = "{scene}"
+[render]
+passes = {passes}
+width = {w}
+height = {h}
+[materials]
+brdf = "{brdf}"
+[[export]]
+path = "image.exr"
+"#,
+        snell::plugin::test_plugin_dir().display()
+    )
+}
+
+/// Loads the pipeline at `path` and renders it to a film in this process.
+pub fn render_film(path: &Path, sets: &[&str]) -> Film {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let p = Pipeline::load(path, &sets).unwrap_or_else(|e| panic!("{e}"));
+    let prep =
+        run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap_or_else(|e| panic!("{e}"));
+    let mut film = Film::new(prep.width, prep.height);
+    let job = Job {
+        world: &prep.world,
+        camera: prep.camera,
+        integrator: &prep.integrator,
+        seed: p.seed,
+        passes: p.passes,
+    };
+    render::render(&job, &mut film, 0, &mut |_, _| Control::Continue)
+        .unwrap_or_else(|e| panic!("{e}"));
+    film
+}
+
+/// The `snell` binary built for these tests.
+pub fn snell() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_snell"))
+}
+
+/// The project root (for the shipped pipelines and scenes).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}

@@ -1,0 +1,224 @@
+//! End-to-end renders that assert numbers: the default pipeline, the
+//! furnace test, plugin swapping, determinism and scale invariance.
+
+mod common;
+use common::*;
+
+#[test]
+fn default_pipeline_renders_tiny_without_nan() {
+    let dir = tempdir();
+    let out = dir.path().join("out");
+    let status = snell()
+        .args([
+            "run",
+            "pipelines/cornell.toml",
+            "--set",
+            "render.passes=2",
+            "--set",
+            "render.width=40",
+        ])
+        .args(["--set", "render.height=30", "--headless", "--out"])
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&status.stdout);
+    assert!(
+        status.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    assert!(stdout.contains("pass 2/2"), "{stdout}");
+    assert!(
+        stdout.contains("wrote") && stdout.contains("cornell.png"),
+        "{stdout}"
+    );
+    let (w, h, px) = snell::image::export::read_exr(&out.join("cornell.exr")).unwrap();
+    assert_eq!((w, h), (40, 30));
+    assert!(
+        px.iter()
+            .all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0))
+    );
+    let mean: f32 = px.iter().map(|p| p[0] + p[1] + p[2]).sum::<f32>() / (3 * px.len()) as f32;
+    assert!(
+        mean > 0.05,
+        "the default scene is nearly black: mean {mean}"
+    );
+    let png = image::open(out.join("cornell.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (40, 30));
+}
+
+/// A closed emitter of radiance 1 around the camera and a diffuse sphere of
+/// albedo 0.5: the sphere must converge to exactly 0.5, the walls are 1.
+const FURNACE: &str = "
+screen 32 32
+camera 0 0 0 0.5
+light 1 1 1
+box -5 -5 -5  10 10 10
+brdf 0.5 0.5 0.5  0 0 0  0
+sphere 0 0 -3 1
+";
+
+fn check_furnace(brdf: &str, expected: f64) {
+    let dir = tempdir();
+    write(dir.path(), "furnace.scn", FURNACE);
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &pipeline_text("furnace.scn", 256, 32, 32, brdf),
+    );
+    let film = render_film(&p, &[]);
+    // The central 8 x 8 pixels all see the sphere.
+    for c in 0..3 {
+        let (mean, se) = film.region_mean(12, 12, 20, 20, c);
+        assert!(
+            (mean - expected).abs() < 4.0 * se && se < 0.01,
+            "{brdf}: channel {c}: {mean} ± {se}, expected {expected}"
+        );
+    }
+    // The corners see the emitter directly: exactly 1.
+    for (x, y) in [(0, 0), (31, 0), (0, 31), (31, 31)] {
+        let m = film.pixels[y * 32 + x].mean();
+        assert_eq!(m, [1.0; 3]);
+    }
+}
+
+#[test]
+fn furnace_converges_to_albedo() {
+    check_furnace("diffuse", 0.5);
+}
+
+#[test]
+fn swapping_the_brdf_plugin_is_one_line() {
+    // Same scene, same host binary, another plugin by name: half the albedo.
+    check_furnace("test-half-lambert", 0.25);
+}
+
+#[test]
+fn identical_bytes_for_one_and_two_threads() {
+    let dir = tempdir();
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}"));
+        let o = snell()
+            .args([
+                "run",
+                "pipelines/cornell.toml",
+                "--set",
+                "render.passes=3",
+                "--set",
+                "render.width=48",
+            ])
+            .args([
+                "--set",
+                "render.height=36",
+                "--headless",
+                "--threads",
+                threads,
+                "--out",
+            ])
+            .arg(&out)
+            .current_dir(root())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        outputs.push((
+            std::fs::read(out.join("cornell.exr")).unwrap(),
+            std::fs::read(out.join("cornell.png")).unwrap(),
+        ));
+    }
+    assert!(
+        outputs[0].0 == outputs[1].0,
+        "EXR differs between 1 and 2 threads"
+    );
+    assert!(
+        outputs[0].1 == outputs[1].1,
+        "PNG differs between 1 and 2 threads"
+    );
+}
+
+/// A small room with every shape kind, scaled by `s` about the origin.
+fn scaled_room(s: f32) -> String {
+    let v = |x: f32| x * s;
+    format!(
+        "screen 24 24
+camera 0 {c1} {c3} 0.5
+brdf 0.7 0.7 0.7 0 0 0 0
+box {m} {z} {m}  {two} {two} {two}
+light 8 8 8
+sphere 0 {l} 0 {lr}
+brdf 0.3 0.6 0.3 0 0 0 0
+cylinder {cx} 0 0  0 {h} 0  {r}
+sphere {sx} {r} 0 {r}
+",
+        c1 = v(1.0),
+        c3 = v(0.99),
+        m = v(-1.0),
+        z = v(0.0),
+        two = v(2.0),
+        l = v(1.7),
+        lr = v(0.15),
+        cx = v(-0.4),
+        h = v(0.8),
+        r = v(0.3),
+        sx = v(0.45),
+    )
+}
+
+#[test]
+fn scaled_scenes_render_the_same() {
+    let dir = tempdir();
+    let films: Vec<_> = [1.0, 1e-3, 1e4]
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let name = format!("room{i}.scn");
+            write(dir.path(), &name, &scaled_room(*s));
+            let p = write(
+                dir.path(),
+                &format!("p{i}.toml"),
+                &pipeline_text(&name, 64, 24, 24, "diffuse"),
+            );
+            render_film(&p, &[])
+        })
+        .collect();
+    // Compare 6 x 6 blocks of the image within 4 combined standard errors.
+    let mut worst: f64 = 0.0;
+    for film in &films[1..] {
+        for by in 0..4 {
+            for bx in 0..4 {
+                let (x0, y0) = (bx * 6, by * 6);
+                for c in 0..3 {
+                    let (a, sa) = films[0].region_mean(x0, y0, x0 + 6, y0 + 6, c);
+                    let (b, sb) = film.region_mean(x0, y0, x0 + 6, y0 + 6, c);
+                    let z = (a - b).abs() / (sa * sa + sb * sb).sqrt().max(1e-9);
+                    worst = worst.max(z);
+                    assert!(
+                        z < 4.0 || (a - b).abs() < 1e-6,
+                        "block ({bx},{by}) channel {c}: {a} vs {b} (z = {z})"
+                    );
+                }
+            }
+        }
+    }
+    eprintln!("largest z-score across scales: {worst:.2}");
+}
+
+#[test]
+fn nan_free_sphere_light_seen_from_inside() {
+    // Shading points inside a sphere light use area sampling (no cone exists).
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "inside.scn",
+        "screen 16 16\ncamera 0 0 0 0.5\nlight 1 1 1\nsphere 0 0 0 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
+    );
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &pipeline_text("inside.scn", 128, 16, 16, "diffuse"),
+    );
+    let film = render_film(&p, &[]);
+    let (mean, se) = film.region_mean(6, 6, 10, 10, 1);
+    assert!((mean - 0.5).abs() < 4.0 * se, "{mean} ± {se}");
+}
