@@ -1,0 +1,118 @@
+//! Pipeline files: schema errors name file, line and key; `--set` works and
+//! its errors name the override; the CLI exits with 2 on bad input.
+
+mod common;
+use common::*;
+use snell::pipeline::Pipeline;
+use std::path::Path;
+
+const GOOD: &str = r#"[pipeline]
+output_dir = "out"
+[load]
+scene = "s.scn"
+[render]
+passes = 4
+[[export]]
+path = "a.png"
+"#;
+
+fn err(text: &str, sets: &[&str]) -> String {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Pipeline::parse(text, Path::new("dir/p.toml"), &sets).unwrap_err().to_string()
+}
+
+#[test]
+fn good_pipeline_resolves_paths_relative_to_the_file() {
+    let p = Pipeline::parse(GOOD, Path::new("dir/p.toml"), &[]).unwrap();
+    assert_eq!(p.scene, Path::new("dir/s.scn"));
+    assert_eq!(p.output_dir, Path::new("dir/out"));
+    assert_eq!(p.passes, 4);
+    assert_eq!(p.integrator.spec, "path");
+    assert_eq!(p.brdf.spec, "diffuse");
+}
+
+#[test]
+fn unknown_key_names_file_line_and_key() {
+    let e = err(&GOOD.replace("passes = 4", "passes = 4\npases = 5"), &[]);
+    assert!(e.starts_with("dir/p.toml:7:"), "{e}");
+    assert!(e.contains("unknown field `pases`"), "{e}");
+    let e = err(&format!("{GOOD}[colour]\nx = 1\n"), &[]);
+    assert!(e.contains("dir/p.toml:9") && e.contains("`colour`"), "{e}");
+}
+
+#[test]
+fn wrong_type_and_missing_key() {
+    let e = err(&GOOD.replace("passes = 4", "passes = \"many\""), &[]);
+    assert!(e.starts_with("dir/p.toml:6:") && e.contains("invalid type"), "{e}");
+    let e = err(&GOOD.replace("passes = 4\n", ""), &[]);
+    assert!(e.contains("missing field `passes`"), "{e}");
+    let e = err(&GOOD.replace("passes = 4", "passes = 0"), &[]);
+    assert!(e.starts_with("dir/p.toml:6:") && e.contains("render.passes must be"), "{e}");
+    let e = err(&GOOD.replace("a.png", "a.tiff"), &[]);
+    assert!(e.starts_with("dir/p.toml:8:") && e.contains("unknown format"), "{e}");
+    let e = err("[load\nscene = 1", &[]);
+    assert!(e.starts_with("dir/p.toml:1:"), "{e}");
+}
+
+#[test]
+fn resource_limits_fail_early() {
+    let e = err(&GOOD.replace("passes = 4", "passes = 1000000000"), &[]);
+    assert!(e.contains("render.passes must be 1..="), "{e}");
+    let e = err(&GOOD.replace("passes = 4", "passes = 4\nwidth = 100000\nheight = 100000"), &[]);
+    assert!(e.contains("render.width must be 1..="), "{e}");
+}
+
+#[test]
+fn overrides_replace_and_add_keys() {
+    let sets = ["render.passes=16", "render.width=64", "load.scene=other/x.scn", "render.params.mis=\"balance\""];
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let p = Pipeline::parse(GOOD, Path::new("dir/p.toml"), &sets).unwrap();
+    assert_eq!(p.passes, 16);
+    assert_eq!(p.size.0, Some(64));
+    // paths from the command line are relative to where it was typed
+    assert_eq!(p.scene, Path::new("other/x.scn"));
+    assert_eq!(p.integrator.params["mis"].as_str(), Some("balance"));
+}
+
+#[test]
+fn override_errors_name_the_override() {
+    let e = err(GOOD, &["render.passes=\"x\""]);
+    assert!(e.contains("--set render.passes=\"x\"") && e.contains("invalid type"), "{e}");
+    let e = err(GOOD, &["render.pases=3"]);
+    assert!(e.contains("--set render.pases=3") && e.contains("unknown field"), "{e}");
+    let e = err(GOOD, &["render.passes=0"]);
+    assert!(e.contains("--set render.passes=0"), "{e}");
+    let e = err(GOOD, &["render.passes"]);
+    assert!(e.contains("expected KEY=VALUE"), "{e}");
+    let e = err(GOOD, &["render.passes.x=1"]);
+    assert!(e.contains("is not a table"), "{e}");
+}
+
+#[test]
+fn cli_exits_2_on_bad_input_and_names_the_problem() {
+    let dir = tempdir();
+    let p = write(dir.path(), "p.toml", &GOOD.replace("passes = 4", "passes = -1"));
+    let o = snell().args(["run"]).arg(&p).arg("--headless").output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("p.toml:6"), "{stderr}");
+    // missing scene file: exit 2 and the scene's name
+    let p = write(dir.path(), "q.toml", GOOD);
+    let o = snell().args(["validate"]).arg(&p).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("s.scn"));
+    // a malformed scene names its line
+    write(dir.path(), "s.scn", "screen 8 8\nbrdf 1 1 1 0 0 0\n");
+    let o = snell().args(["validate"]).arg(&p).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("s.scn:2") && stderr.contains("expects 7 or 11 values"), "{stderr}");
+}
+
+#[test]
+fn validate_accepts_the_shipped_pipeline() {
+    let o = snell().args(["validate", "pipelines/cornell.toml"]).current_dir(root()).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("ok:") && stdout.contains("integrator path") && stdout.contains("brdf diffuse"), "{stdout}");
+}
