@@ -1,1 +1,60 @@
-fn main() {}
+//! Render throughput on the default scene: camera samples per second for one
+//! pass (the path integrator and diffuse BRDF through the plugin ABI).
+//! Run with `cargo bench --bench render`; rays/s are printed alongside.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use snell::pipeline::Pipeline;
+use snell::pipeline::run::{self, Observer, RunOptions, Stage};
+use snell::render::film::Film;
+use snell::render::{self, Control, Job, PassStats};
+use std::path::Path;
+use std::time::Duration;
+
+struct Quiet;
+impl Observer for Quiet {
+    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
+    fn warning(&mut self, _: &str) {}
+    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
+        Control::Continue
+    }
+}
+
+fn cornell(c: &mut Criterion) {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/cornell.toml");
+    let sets = [
+        "render.width=160".to_string(),
+        "render.height=120".to_string(),
+    ];
+    let p = Pipeline::load(&file, &sets).expect("pipeline");
+    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).expect("prepare");
+    let job = Job {
+        world: &prep.world,
+        camera: prep.camera,
+        integrator: &prep.integrator,
+        seed: 1,
+        passes: 1,
+    };
+    let mut group = c.benchmark_group("cornell");
+    group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
+    group.sample_size(20);
+    let mut rays = (0u64, 0u64);
+    group.bench_function("pass_160x120", |b| {
+        b.iter(|| {
+            let mut film = Film::new(prep.width, prep.height);
+            render::render(&job, &mut film, 0, &mut |s, _| {
+                rays.0 += s.rays;
+                rays.1 += s.samples;
+                Control::Continue
+            })
+            .expect("render")
+        })
+    });
+    group.finish();
+    eprintln!(
+        "rays per camera sample: {:.2}",
+        rays.0 as f64 / rays.1.max(1) as f64
+    );
+}
+
+criterion_group!(benches, cornell);
+criterion_main!(benches);

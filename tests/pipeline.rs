@@ -18,7 +18,9 @@ path = "a.png"
 
 fn err(text: &str, sets: &[&str]) -> String {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    Pipeline::parse(text, Path::new("dir/p.toml"), &sets).unwrap_err().to_string()
+    Pipeline::parse(text, Path::new("dir/p.toml"), &sets)
+        .unwrap_err()
+        .to_string()
 }
 
 #[test]
@@ -43,13 +45,22 @@ fn unknown_key_names_file_line_and_key() {
 #[test]
 fn wrong_type_and_missing_key() {
     let e = err(&GOOD.replace("passes = 4", "passes = \"many\""), &[]);
-    assert!(e.starts_with("dir/p.toml:6:") && e.contains("invalid type"), "{e}");
+    assert!(
+        e.starts_with("dir/p.toml:6:") && e.contains("invalid type"),
+        "{e}"
+    );
     let e = err(&GOOD.replace("passes = 4\n", ""), &[]);
     assert!(e.contains("missing field `passes`"), "{e}");
     let e = err(&GOOD.replace("passes = 4", "passes = 0"), &[]);
-    assert!(e.starts_with("dir/p.toml:6:") && e.contains("render.passes must be"), "{e}");
+    assert!(
+        e.starts_with("dir/p.toml:6:") && e.contains("render.passes must be"),
+        "{e}"
+    );
     let e = err(&GOOD.replace("a.png", "a.tiff"), &[]);
-    assert!(e.starts_with("dir/p.toml:8:") && e.contains("unknown format"), "{e}");
+    assert!(
+        e.starts_with("dir/p.toml:8:") && e.contains("unknown format"),
+        "{e}"
+    );
     let e = err("[load\nscene = 1", &[]);
     assert!(e.starts_with("dir/p.toml:1:"), "{e}");
 }
@@ -58,13 +69,21 @@ fn wrong_type_and_missing_key() {
 fn resource_limits_fail_early() {
     let e = err(&GOOD.replace("passes = 4", "passes = 1000000000"), &[]);
     assert!(e.contains("render.passes must be 1..="), "{e}");
-    let e = err(&GOOD.replace("passes = 4", "passes = 4\nwidth = 100000\nheight = 100000"), &[]);
+    let e = err(
+        &GOOD.replace("passes = 4", "passes = 4\nwidth = 100000\nheight = 100000"),
+        &[],
+    );
     assert!(e.contains("render.width must be 1..="), "{e}");
 }
 
 #[test]
 fn overrides_replace_and_add_keys() {
-    let sets = ["render.passes=16", "render.width=64", "load.scene=other/x.scn", "render.params.mis=\"balance\""];
+    let sets = [
+        "render.passes=16",
+        "render.width=64",
+        "load.scene=other/x.scn",
+        "render.params.mis=\"balance\"",
+    ];
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let p = Pipeline::parse(GOOD, Path::new("dir/p.toml"), &sets).unwrap();
     assert_eq!(p.passes, 16);
@@ -77,9 +96,15 @@ fn overrides_replace_and_add_keys() {
 #[test]
 fn override_errors_name_the_override() {
     let e = err(GOOD, &["render.passes=\"x\""]);
-    assert!(e.contains("--set render.passes=\"x\"") && e.contains("invalid type"), "{e}");
+    assert!(
+        e.contains("--set render.passes=\"x\"") && e.contains("invalid type"),
+        "{e}"
+    );
     let e = err(GOOD, &["render.pases=3"]);
-    assert!(e.contains("--set render.pases=3") && e.contains("unknown field"), "{e}");
+    assert!(
+        e.contains("--set render.pases=3") && e.contains("unknown field"),
+        "{e}"
+    );
     let e = err(GOOD, &["render.passes=0"]);
     assert!(e.contains("--set render.passes=0"), "{e}");
     let e = err(GOOD, &["render.passes"]);
@@ -91,8 +116,17 @@ fn override_errors_name_the_override() {
 #[test]
 fn cli_exits_2_on_bad_input_and_names_the_problem() {
     let dir = tempdir();
-    let p = write(dir.path(), "p.toml", &GOOD.replace("passes = 4", "passes = -1"));
-    let o = snell().args(["run"]).arg(&p).arg("--headless").output().unwrap();
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &GOOD.replace("passes = 4", "passes = -1"),
+    );
+    let o = snell()
+        .args(["run"])
+        .arg(&p)
+        .arg("--headless")
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("p.toml:6"), "{stderr}");
@@ -106,13 +140,29 @@ fn cli_exits_2_on_bad_input_and_names_the_problem() {
     let o = snell().args(["validate"]).arg(&p).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(stderr.contains("s.scn:2") && stderr.contains("expects 7 or 11 values"), "{stderr}");
+    assert!(
+        stderr.contains("s.scn:2") && stderr.contains("expects 7 or 11 values"),
+        "{stderr}"
+    );
 }
 
 #[test]
 fn validate_accepts_the_shipped_pipeline() {
-    let o = snell().args(["validate", "pipelines/cornell.toml"]).current_dir(root()).output().unwrap();
+    let o = snell()
+        .args(["validate", "pipelines/cornell.toml"])
+        .current_dir(root())
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
-    assert!(stdout.contains("ok:") && stdout.contains("integrator path") && stdout.contains("brdf diffuse"), "{stdout}");
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("ok:")
+            && stdout.contains("integrator path")
+            && stdout.contains("brdf diffuse"),
+        "{stdout}"
+    );
 }

@@ -17,17 +17,35 @@ fn shipped_plugins_are_found_and_listed() {
     assert_eq!(p.kind, Kind::Integrator);
     let o = snell().arg("plugins").output().unwrap();
     let s = String::from_utf8_lossy(&o.stdout);
-    assert!(s.contains("brdf") && s.contains("diffuse") && s.contains("integrator") && s.contains("path"), "{s}");
+    assert!(
+        s.contains("brdf")
+            && s.contains("diffuse")
+            && s.contains("integrator")
+            && s.contains("path"),
+        "{s}"
+    );
     assert!(s.contains("abi v1.0"), "{s}");
 }
 
 #[test]
 fn wrong_kind_missing_and_wrong_abi_are_clear_errors() {
-    let e = plugin::find("path", Kind::Brdf, &dirs(), false).unwrap_err().to_string();
-    assert!(e.contains("is a integrator plugin, not a brdf plugin"), "{e}");
-    let e = plugin::find("nope", Kind::Brdf, &dirs(), false).unwrap_err().to_string();
-    assert!(e.contains("no brdf plugin named `nope`") && e.contains("libsnell_nope"), "{e}");
-    let e = plugin::find("test-wrong-abi", Kind::Brdf, &dirs(), false).unwrap_err().to_string();
+    let e = plugin::find("path", Kind::Brdf, &dirs(), false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("is a integrator plugin, not a brdf plugin"),
+        "{e}"
+    );
+    let e = plugin::find("nope", Kind::Brdf, &dirs(), false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no brdf plugin named `nope`") && e.contains("libsnell_nope"),
+        "{e}"
+    );
+    let e = plugin::find("test-wrong-abi", Kind::Brdf, &dirs(), false)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("ABI v99.3") && e.contains("ABI v1.0"), "{e}");
 }
 
@@ -38,7 +56,9 @@ fn explicit_paths_need_permission_outside_the_search_path() {
     let copy = tmp.path().join(plugin::file_name("test-half-lambert"));
     std::fs::copy(&src, &copy).unwrap();
     let spec = copy.to_str().unwrap();
-    let e = plugin::find(spec, Kind::Brdf, &dirs(), false).unwrap_err().to_string();
+    let e = plugin::find(spec, Kind::Brdf, &dirs(), false)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("--allow-plugin-path"), "{e}");
     assert!(plugin::find(spec, Kind::Brdf, &dirs(), true).is_ok());
     // a path inside a search directory is fine without the flag
@@ -46,8 +66,16 @@ fn explicit_paths_need_permission_outside_the_search_path() {
 }
 
 fn scene_and_pipeline(dir: &std::path::Path, extra: &str, brdf: &str) -> std::path::PathBuf {
-    write(dir, "s.scn", "screen 8 8\ncamera 0 0 0 0.5\nlight 1 1 1\nbox -5 -5 -5 10 10 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n");
-    write(dir, "p.toml", &format!("{}{extra}", pipeline_text("s.scn", 4, 8, 8, brdf)))
+    write(
+        dir,
+        "s.scn",
+        "screen 8 8\ncamera 0 0 0 0.5\nlight 1 1 1\nbox -5 -5 -5 10 10 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
+    );
+    write(
+        dir,
+        "p.toml",
+        &format!("{}{extra}", pipeline_text("s.scn", 4, 8, 8, brdf)),
+    )
 }
 
 #[test]
@@ -57,21 +85,46 @@ fn unknown_plugin_options_are_errors_naming_the_table() {
     let o = snell().arg("validate").arg(&p).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("unknown option `miss`") && e.contains("[render.params]") && e.contains("p.toml:14"), "{e}");
-    let p = scene_and_pipeline(dir.path(), "[materials.params]\nscale = \"big\"\n", "test-half-lambert");
+    assert!(
+        e.contains("unknown option `miss`")
+            && e.contains("[render.params]")
+            && e.contains("p.toml:14"),
+        "{e}"
+    );
+    let p = scene_and_pipeline(
+        dir.path(),
+        "[materials.params]\nscale = \"big\"\n",
+        "test-half-lambert",
+    );
     let o = snell().arg("validate").arg(&p).output().unwrap();
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("option `scale` must be a number") && e.contains("[materials.params]"), "{e}");
+    assert!(
+        e.contains("option `scale` must be a number") && e.contains("[materials.params]"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_panicking_plugin_stops_the_render_cleanly() {
     let dir = tempdir();
     let p = scene_and_pipeline(dir.path(), "", "test-panicky");
-    let o = snell().arg("run").arg(&p).arg("--headless").output().unwrap();
-    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .arg("--headless")
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("integrator `path` failed") && e.contains("BRDF plugin panicked in `eval`"), "{e}");
+    assert!(
+        e.contains("integrator `path` failed") && e.contains("BRDF plugin panicked in `eval`"),
+        "{e}"
+    );
     assert!(e.contains("0 passes completed"), "{e}");
     // the partial (empty) image is still written
     assert!(dir.path().join("out/image.exr").is_file());

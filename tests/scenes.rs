@@ -28,7 +28,11 @@ fn every_command_parses() {
         * glam::Quat::from_rotation_y(20f32.to_radians())
         * glam::Quat::from_rotation_z(30f32.to_radians())
         * glam::Quat::from_rotation_y(90f32.to_radians());
-    assert!(cam.rotation.dot(q).abs() > 1.0 - 1e-6, "{:?} vs {q:?}", cam.rotation);
+    assert!(
+        cam.rotation.dot(q).abs() > 1.0 - 1e-6,
+        "{:?} vs {q:?}",
+        cam.rotation
+    );
     assert_eq!(s.shapes.len(), 4);
     assert_eq!(s.surfaces.len(), 3);
     match s.surfaces[1] {
@@ -38,9 +42,21 @@ fn every_command_parses() {
         }
         _ => panic!(),
     }
-    assert_eq!(s.shapes[1].geometry, Geometry::Cuboid { min: Vec3::new(-1.0, 1.0, 1.0), max: Vec3::new(1.0, 4.0, 5.0) });
-    assert!(matches!(s.shapes[2].geometry, Geometry::Cylinder { radius: 0.5, .. }));
-    assert_eq!(s.surfaces[s.shapes[3].surface as usize], Surface::Light(Vec3::splat(5.0)));
+    assert_eq!(
+        s.shapes[1].geometry,
+        Geometry::Cuboid {
+            min: Vec3::new(-1.0, 1.0, 1.0),
+            max: Vec3::new(1.0, 4.0, 5.0)
+        }
+    );
+    assert!(matches!(
+        s.shapes[2].geometry,
+        Geometry::Cylinder { radius: 0.5, .. }
+    ));
+    assert_eq!(
+        s.surfaces[s.shapes[3].surface as usize],
+        Surface::Light(Vec3::splat(5.0))
+    );
 }
 
 #[test]
@@ -49,30 +65,56 @@ fn errors_name_file_line_and_problem() {
         ("screen 10\n", ":1: `screen` expects 2 values, got 1"),
         ("screen 0 10\n", ":1: `screen`: image sides must be"),
         ("screen 100000 100000\n", "image sides must be"),
-        ("\nbrdf 1 1 1 0 0 0 abc\n", ":2: `brdf`: `abc` is not a number"),
-        ("brdf 1 1 1 0 0 0 1 1 1\n", ":1: `brdf` expects 7 or 11 values, got 9"),
+        (
+            "\nbrdf 1 1 1 0 0 0 abc\n",
+            ":2: `brdf`: `abc` is not a number",
+        ),
+        (
+            "brdf 1 1 1 0 0 0 1 1 1\n",
+            ":1: `brdf` expects 7 or 11 values, got 9",
+        ),
         ("brdf 1 1 1 0 0 0 NaN\n", "`NaN` is not a finite number"),
         ("brdf 1 1 1 0 0 0 inf\n", "is not a finite number"),
         ("brdf 1 1 1 0 0 0 1 1 1 1 0\n", "ior must be > 0"),
         ("teapot 1 2 3\n", ":1: unknown command `teapot`"),
         ("sphere 0 0 0 1\n", "comes before any `brdf` or `light`"),
-        ("light 1 1 1\nsphere 0 0 0 -1\n", ":2: `sphere`: radius must be > 0"),
+        (
+            "light 1 1 1\nsphere 0 0 0 -1\n",
+            ":2: `sphere`: radius must be > 0",
+        ),
         ("light 1 1 1\nbox 0 0 0 1 0 1\n", "has a zero side"),
-        ("light 1 1 1\ncylinder 0 0 0 0 0 0 1\n", "axis has zero length"),
+        (
+            "light 1 1 1\ncylinder 0 0 0 0 0 0 1\n",
+            "axis has zero length",
+        ),
         ("camera 0 0 0 0.5 w 3\n", "unknown orientation term `w`"),
         ("camera 0 0 0 0.5 q 0 0 0 0\n", "quaternion has zero length"),
         ("camera 0 0 0 0.5 x\n", "missing value"),
         ("camera 0 0 0 -1\n", "ry = tan(fov/2) must be > 0"),
-        ("light 1 1 1\nmesh nope.obj 0 0 0 1\n", ":2: `mesh nope.obj`:"),
-        ("light 1 1 1\nmesh x.ply 0 0 0 1\n", "is not an OBJ or glTF file"),
+        (
+            "light 1 1 1\nmesh nope.obj 0 0 0 1\n",
+            ":2: `mesh nope.obj`:",
+        ),
+        (
+            "light 1 1 1\nmesh x.ply 0 0 0 1\n",
+            "is not an OBJ or glTF file",
+        ),
         ("ambient 1 1 1\n", "the scene has no shapes"),
     ];
     for (text, want) in cases {
         let e = scn_err(text);
-        assert!(e.contains("t.scn") && e.contains(want), "{text:?}: got `{e}`, wanted `{want}`");
+        assert!(
+            e.contains("t.scn") && e.contains(want),
+            "{text:?}: got `{e}`, wanted `{want}`"
+        );
     }
-    let e = Scene::load(std::path::Path::new("/nonexistent/x.scn")).unwrap_err().to_string();
-    assert!(e.contains("/nonexistent/x.scn") && e.contains("cannot read"), "{e}");
+    let e = Scene::load(std::path::Path::new("/nonexistent/x.scn"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("/nonexistent/x.scn") && e.contains("cannot read"),
+        "{e}"
+    );
 }
 
 const QUAD_OBJ: &str = "mtllib quad.mtl
@@ -108,20 +150,41 @@ fn obj_with_mtl_and_placement() {
     let s = Scene::load(&dir.path().join("quad.obj")).unwrap();
     // 4 faces, one degenerate (skipped with a warning)
     assert_eq!(s.shapes.len(), 3);
-    assert!(s.warnings.iter().any(|w| w.contains("skipped 1 degenerate triangle")), "{:?}", s.warnings);
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("skipped 1 degenerate triangle")),
+        "{:?}",
+        s.warnings
+    );
     let glass = match s.surfaces[s.shapes[0].surface as usize] {
         Surface::Brdf(m) => m,
         other => panic!("{other:?}"),
     };
-    assert_eq!((glass.kd.g, glass.ks.r, glass.alpha, glass.kt.b, glass.ior), (0.2, 0.5, 100.0, 0.7, 1.5));
-    assert_eq!(s.surfaces[s.shapes[2].surface as usize], Surface::Light(Vec3::splat(4.0)));
-    assert!(matches!(s.shapes[0].geometry, Geometry::Triangle { n: Some(_), .. }));
+    assert_eq!(
+        (glass.kd.g, glass.ks.r, glass.alpha, glass.kt.b, glass.ior),
+        (0.2, 0.5, 100.0, 0.7, 1.5)
+    );
+    assert_eq!(
+        s.surfaces[s.shapes[2].surface as usize],
+        Surface::Light(Vec3::splat(4.0))
+    );
+    assert!(matches!(
+        s.shapes[0].geometry,
+        Geometry::Triangle { n: Some(_), .. }
+    ));
 
     // Through a .scn `mesh` line: placed (translate * scale * rotate) and given the current brdf.
-    write(dir.path(), "m.scn", "brdf 0.5 0.5 0.5 0 0 0 0\nmesh quad.obj 10 0 0 2 z 90\n");
+    write(
+        dir.path(),
+        "m.scn",
+        "brdf 0.5 0.5 0.5 0 0 0 0\nmesh quad.obj 10 0 0 2 z 90\n",
+    );
     let s = Scene::load(&dir.path().join("m.scn")).unwrap();
     assert!(s.surfaces.len() == 1 && s.shapes.iter().all(|sh| sh.surface == 0));
-    let Geometry::Triangle { p, n } = s.shapes[0].geometry else { panic!() };
+    let Geometry::Triangle { p, n } = s.shapes[0].geometry else {
+        panic!()
+    };
     // (1, 0, 0) rotated 90 degrees about z is (0, 1, 0), scaled by 2, moved by 10 in x
     assert!((p[1] - Vec3::new(10.0, 2.0, 0.0)).length() < 1e-5, "{p:?}");
     assert!((n.unwrap()[0] - Vec3::Z).length() < 1e-5);
@@ -131,9 +194,18 @@ fn obj_with_mtl_and_placement() {
 fn obj_errors_name_the_line() {
     let dir = tempdir();
     let cases = [
-        ("v 0 0 0\nv 1 0 x\n", "bad.obj:2: `v`: `x` is not a finite number"),
-        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n", "bad.obj:4: `f`: vertex index 7 is out of range"),
-        ("v 0 0 0\nv 1 0 0\nf 1 2\n", "bad.obj:3: `f` needs at least 3 corners"),
+        (
+            "v 0 0 0\nv 1 0 x\n",
+            "bad.obj:2: `v`: `x` is not a finite number",
+        ),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n",
+            "bad.obj:4: `f`: vertex index 7 is out of range",
+        ),
+        (
+            "v 0 0 0\nv 1 0 0\nf 1 2\n",
+            "bad.obj:3: `f` needs at least 3 corners",
+        ),
         ("v 0 0 nan\n", "bad.obj:1:"),
     ];
     for (text, want) in cases {
@@ -199,28 +271,41 @@ fn gltf_hierarchy_camera_and_materials() {
     let p = write_gltf(dir.path());
     let s = Scene::load(&p).unwrap();
     assert_eq!(s.shapes.len(), 2);
-    let Geometry::Triangle { p: v, .. } = s.shapes[0].geometry else { panic!() };
+    let Geometry::Triangle { p: v, .. } = s.shapes[0].geometry else {
+        panic!()
+    };
     // parent translate (0,0,-5) then child scale 2
     assert!((v[1] - Vec3::new(2.0, 0.0, -5.0)).length() < 1e-6, "{v:?}");
-    let Geometry::Triangle { p: v, .. } = s.shapes[1].geometry else { panic!() };
+    let Geometry::Triangle { p: v, .. } = s.shapes[1].geometry else {
+        panic!()
+    };
     assert!((v[0] - Vec3::new(3.0, 0.0, -5.0)).length() < 1e-6);
     let cam = s.camera.unwrap();
     assert!((cam.eye - Vec3::new(0.0, 1.0, 4.0)).length() < 1e-6);
     assert!((cam.ry - 0.4f32.tan()).abs() < 1e-6);
-    let Surface::Brdf(m) = s.surfaces[s.shapes[0].surface as usize] else { panic!() };
+    let Surface::Brdf(m) = s.surfaces[s.shapes[0].surface as usize] else {
+        panic!()
+    };
     assert_eq!(m.kd.r, 0.0); // fully transmissive: no diffuse
     assert_eq!((m.kt.r, m.kt.g, m.ior), (1.0, 0.5, 1.33));
     // attenuation per unit distance: 0.25^(1/2) = 0.5
     assert!((m.attenuation.r - 0.5).abs() < 1e-6 && m.attenuation.g == 1.0);
     // roughness 0.5 -> a = 0.25 -> alpha = 2 / a^2 - 2 = 30
     assert!((m.alpha - 30.0).abs() < 1e-3);
-    assert_eq!(s.surfaces[s.shapes[1].surface as usize], Surface::Light(Vec3::splat(5.0)));
+    assert_eq!(
+        s.surfaces[s.shapes[1].surface as usize],
+        Surface::Light(Vec3::splat(5.0))
+    );
 }
 
 #[test]
 fn gltf_errors_name_the_file() {
     let dir = tempdir();
-    let p = write(dir.path(), "bad.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"buffers\": [{\"uri\": \"missing.bin\", \"byteLength\": 4}]}");
+    let p = write(
+        dir.path(),
+        "bad.gltf",
+        "{\"asset\": {\"version\": \"2.0\"}, \"buffers\": [{\"uri\": \"missing.bin\", \"byteLength\": 4}]}",
+    );
     let e = Scene::load(&p).unwrap_err().to_string();
     assert!(e.contains("bad.gltf"), "{e}");
     let p = write(dir.path(), "junk.glb", "not a glb");

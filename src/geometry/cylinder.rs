@@ -184,10 +184,11 @@ mod tests {
     fn samples_lie_on_the_surface() {
         let c = Cylinder::new(Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 1.0), 0.3);
         for i in 0..200 {
+            // Stay off the rims, where side and cap meet and either normal is right.
             let u = [
-                (i as f32 * 0.618) % 1.0,
+                0.01 + 0.98 * ((i as f32 * 0.618) % 1.0),
                 (i as f32 * 0.414) % 1.0,
-                i as f32 / 200.0,
+                (i as f32 + 0.5) / 200.0,
             ];
             let s = c.sample(u);
             assert!(
