@@ -39,7 +39,13 @@ fn main() {
     }
     // The outer build's profile settings must not leak into the plugin build.
     for (k, _) in std::env::vars() {
-        if k.starts_with("CARGO_PROFILE_") || k == "CARGO_TARGET_DIR" {
+        // `cargo clippy` lints through RUSTC_WORKSPACE_WRAPPER; the plugins
+        // are linted as workspace members, not again inside this build.
+        if k.starts_with("CARGO_PROFILE_")
+            || k == "CARGO_TARGET_DIR"
+            || k == "RUSTC_WORKSPACE_WRAPPER"
+            || k == "CLIPPY_ARGS"
+        {
             cmd.env_remove(k);
         }
     }

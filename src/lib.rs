@@ -7,6 +7,8 @@
 //! loop, host callbacks) with [`plugin`] (loading, ABI checks) → [`image`]
 //! (tone mapping, export). See docs/ARCHITECTURE.md.
 
+// Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 #![warn(missing_docs)]
 
 pub mod accel;

@@ -31,15 +31,15 @@ impl Cylinder {
         }
     }
 
-    fn to_local(&self, p: Vec3) -> Vec3 {
+    fn local(&self, p: Vec3) -> Vec3 {
         Vec3::new(p.dot(self.u), p.dot(self.v), p.dot(self.w))
     }
 
     /// Closest `t` in `(0, tmax)` on the side or the caps.
     #[inline]
     pub fn intersect(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<f32> {
-        let o = self.to_local(o - self.base);
-        let d = self.to_local(d);
+        let o = self.local(o - self.base);
+        let d = self.local(d);
         let mut best = tmax;
         let r2 = self.radius * self.radius;
         // Side: (ox + t dx)^2 + (oy + t dy)^2 = r^2, 0 <= z <= h.
@@ -78,7 +78,7 @@ impl Cylinder {
 
     /// Outward normal at a surface point.
     pub fn normal(&self, p: Vec3) -> Vec3 {
-        let l = self.to_local(p - self.base);
+        let l = self.local(p - self.base);
         let radial = (l.x * l.x + l.y * l.y).sqrt();
         // Whichever surface the point is closest to, relative to its size.
         let d_side = (radial - self.radius).abs() / self.radius;

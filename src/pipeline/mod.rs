@@ -332,8 +332,10 @@ impl Pipeline {
                 }
             }
         }
-        if let (Some(w), Some(h)) = (&f.render.width, &f.render.height) {
-            if *w.get_ref() as u64 * *h.get_ref() as u64 > MAX_PIXELS {
+        if let (Some(w), Some(h)) = (&f.render.width, &f.render.height)
+            && *w.get_ref() as u64 * *h.get_ref() as u64 > MAX_PIXELS
+        {
+            {
                 return Err(err(
                     w.span(),
                     format!("render.width × render.height exceeds {MAX_PIXELS} pixels"),

@@ -30,9 +30,9 @@ impl Pixel {
     #[inline]
     pub fn add(&mut self, l: Rgb) {
         let v = [l.r as f64, l.g as f64, l.b as f64];
-        for c in 0..3 {
-            self.sum[c] += v[c];
-            self.sum_sq[c] += v[c] * v[c];
+        for ((s, s2), x) in self.sum.iter_mut().zip(&mut self.sum_sq).zip(v) {
+            *s += x;
+            *s2 += x * x;
         }
         self.n += 1;
     }
@@ -50,11 +50,9 @@ impl Pixel {
             return [0.0; 3];
         }
         let n = self.n as f64;
-        let mut v = [0.0; 3];
-        for c in 0..3 {
-            v[c] = ((self.sum_sq[c] - self.sum[c] * self.sum[c] / n) / (n - 1.0)).max(0.0);
-        }
-        v
+        std::array::from_fn(|c| {
+            ((self.sum_sq[c] - self.sum[c] * self.sum[c] / n) / (n - 1.0)).max(0.0)
+        })
     }
 }
 

@@ -54,7 +54,7 @@ extern "C" fn occluded(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
     let w = world(ctx);
     RAYS.with(|r| r.set(r.get() + 1));
     let (o, d) = (vec(o), vec(d));
-    if !(o.is_finite() && d.is_finite()) || !(tmax > 0.0) {
+    if !(o.is_finite() && d.is_finite() && tmax > 0.0) {
         return 0;
     }
     w.accel.occluded(&RayPre::new(o, d), tmax) as u32

@@ -88,8 +88,10 @@ impl Ctx<'_> {
                 format!("node {} has a non-finite transform", node.index()),
             ));
         }
-        if let (Some(cam), false) = (node.camera(), self.camera_found) {
-            if let gltf::camera::Projection::Perspective(p) = cam.projection() {
+        if let (Some(cam), false) = (node.camera(), self.camera_found)
+            && let gltf::camera::Projection::Perspective(p) = cam.projection()
+        {
+            {
                 let (_, rotation, eye) = world.to_scale_rotation_translation();
                 let ry = (p.yfov() * 0.5).tan();
                 if ry.is_finite() && ry > 0.0 && scene.camera.is_none() {

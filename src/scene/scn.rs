@@ -298,7 +298,7 @@ impl<'a> Args<'a> {
                     )));
                 }
             };
-            q = q * r;
+            q *= r;
         }
         Ok(q.normalize())
     }

@@ -1,6 +1,6 @@
 //! The integrator's view of the host: tracing, lights, and the BRDF at a hit.
 
-use crate::abi::{BrdfTable, HitC, HostApi, LightSampleC, U3};
+use crate::abi::{HitC, HostApi, LightSampleC, U3};
 use crate::brdf::{BrdfHandle, BrdfSample, Lobes};
 use crate::math::{Frame, Ray, Rgb, V3};
 
@@ -112,7 +112,7 @@ impl Hit {
         }
         Some(Bsdf {
             handle: BrdfHandle {
-                table: self.c.bsdf.table as *const BrdfTable,
+                table: self.c.bsdf.table,
                 inst: self.c.bsdf.inst,
             },
             lobes: Lobes(self.c.bsdf.lobes),

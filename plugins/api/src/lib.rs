@@ -19,6 +19,11 @@
 //! - [`BrdfSample::weight`] is `f(wo, wi) |cos θi| / pdf`; delta lobes return
 //!   zero from `eval`/`pdf` and flag the sample with [`Lobes::SPECULAR`].
 
+// Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+#![warn(missing_docs)]
+
 pub mod abi;
 pub mod brdf;
 pub mod host;

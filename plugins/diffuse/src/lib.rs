@@ -4,6 +4,9 @@
 //! distribution so `weight = Kd` exactly. Takes no options; uses only the
 //! material's `Kd` (Ks, Kt, alpha and ior belong to the micro-facet plugins).
 
+// Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
 use std::f32::consts::{FRAC_1_PI, PI};
 

@@ -12,6 +12,9 @@
 //! - `max_depth = 0`: longest path in segments from the camera; 0 is unbounded
 //!   (Russian roulette alone ends paths and the estimator stays unbiased).
 
+// Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use snell_plugin::{Host, Integrator, Lobes, Params, Ray, Rgb, Sampler, export_integrator};
 
 /// How the two strategies' contributions are weighted.
@@ -128,14 +131,15 @@ impl Integrator for Path {
             };
 
             // Explicit light connection.
-            if bsdf.lobes().has_non_delta() && within(depth + 1) {
-                if let Some(ls) = host.sample_light(&hit, s.next_u3()) {
-                    let wi = hit.to_local(ls.wi);
-                    let f = bsdf.eval(wo, wi);
-                    if !f.is_black() && !host.occluded(hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
-                        let w = self.mis.weight(ls.pdf, bsdf.pdf(wo, wi) * q_rr);
-                        l += beta * f * ls.le * (wi.z.abs() * w / ls.pdf);
-                    }
+            if bsdf.lobes().has_non_delta()
+                && within(depth + 1)
+                && let Some(ls) = host.sample_light(&hit, s.next_u3())
+            {
+                let wi = hit.to_local(ls.wi);
+                let f = bsdf.eval(wo, wi);
+                if !f.is_black() && !host.occluded(hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
+                    let w = self.mis.weight(ls.pdf, bsdf.pdf(wo, wi) * q_rr);
+                    l += beta * f * ls.le * (wi.z.abs() * w / ls.pdf);
                 }
             }
 
