@@ -222,3 +222,45 @@ fn nan_free_sphere_light_seen_from_inside() {
     let (mean, se) = film.region_mean(6, 6, 10, 10, 1);
     assert!((mean - 0.5).abs() < 4.0 * se, "{mean} ± {se}");
 }
+
+#[test]
+fn nan_samples_are_dropped_counted_and_reported() {
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "s.scn",
+        "screen 8 8\ncamera 0 0 0 0.5\nlight 1 1 1\nbox -5 -5 -5 10 10 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
+    );
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &pipeline_text("s.scn", 2, 8, 8, "test-half-lambert"),
+    );
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .args(["--headless", "--set", "materials.params.poison=true"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("dropped") && stdout.contains("NaN/Inf"),
+        "{stdout}"
+    );
+    let (_, _, px) = snell::image::export::read_exr(&dir.path().join("out/image.exr")).unwrap();
+    assert!(px.iter().flatten().all(|c| c.is_finite()));
+    // Pixels that see the sphere lost every sample; the walls kept theirs (exactly 1).
+    assert_eq!(px[0], [1.0; 3]);
+    // No temporary files are left behind by the atomic writes.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path().join("out"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty());
+}

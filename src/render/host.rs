@@ -79,16 +79,21 @@ extern "C" fn sample_light(
         return 0;
     }
     let wi = d / dist;
-    // Stop the shadow ray short of the light by its own offset, so it does
-    // not hit the light it aims at.
-    let tmax = dist - 2.0 * offset_at(s.point.p, w.extent);
+    let tmax = shadow_tmax(
+        w,
+        hit,
+        s.light_prim,
+        wi,
+        dist,
+        offset_at(s.point.p, w.extent),
+    );
     // SAFETY: `out` is valid for writing (ABI contract).
     unsafe {
         *out = LightSampleC {
             wi: V3::new(wi.x, wi.y, wi.z),
             le: Rgb::new(s.le.x, s.le.y, s.le.z),
             pdf: s.pdf,
-            tmax: tmax.max(0.0),
+            tmax,
         }
     };
     1
@@ -108,6 +113,36 @@ extern "C" fn light_pdf(
     }
     w.lights
         .pdf(&w.accel, on.light, vec(from.p), vec(on.p), vec(on.ng))
+}
+
+/// Length of the shadow ray towards a light point at `dist`: it must stop
+/// just before the light's own surface. Near a light's silhouette a ray from
+/// the offset origin meets the surface well before `dist − offset` (a sphere
+/// seen at grazing angles lost 3.5% of its light that way), so the light's
+/// own primitive is intersected from the exact origin the integrator will
+/// use, and the ray ends right before that hit. If that hit is well short of
+/// the sampled point, the point lies behind the light's own front surface
+/// and the full length lets the occlusion test find the front.
+fn shadow_tmax(
+    w: &World,
+    hit: &HitC,
+    light_prim: u32,
+    wi: Vec3,
+    dist: f32,
+    light_offset: f32,
+) -> f32 {
+    let o = vec(snell_plugin::host::spawn_origin(
+        hit,
+        V3::new(wi.x, wi.y, wi.z),
+    ));
+    let prim = &w.accel.prims[light_prim as usize];
+    match prim.intersect(&RayPre::new(o, wi), f32::INFINITY, &w.accel.cylinders) {
+        // `intersect` accepts t < tmax strictly, and the occlusion test
+        // recomputes the very same t, so tmax = t excludes exactly this hit.
+        Some(h) if h.t >= dist - 4.0 * light_offset - 1e-3 * dist => h.t,
+        Some(_) => dist,
+        None => (dist - 2.0 * light_offset).max(0.0),
+    }
 }
 
 /// The callback table for `world`, valid while `world` lives.

@@ -35,6 +35,8 @@ pub struct Sampled {
     pub le: Vec3,
     /// solid-angle pdf including light selection
     pub pdf: f32,
+    /// the light's primitive (BVH order)
+    pub light_prim: u32,
 }
 
 /// Rec. 709 luminance, the light-selection weight per unit area.
@@ -115,6 +117,7 @@ impl Lights {
                     point: SurfacePoint { p: q, n },
                     le: light.le,
                     pdf: sel * sphere::cone_pdf(radius, dist2),
+                    light_prim: light.prim,
                 });
             }
         }
@@ -129,6 +132,7 @@ impl Lights {
             point,
             le: light.le,
             pdf: sel * dist2 / (light.area * cos_l),
+            light_prim: light.prim,
         })
     }
 

@@ -28,6 +28,8 @@ pub struct SurfaceRt {
     pub bsdf: BsdfRef,
     /// emitted radiance
     pub le: Rgb,
+    /// Beer's-law transmittance per unit distance inside
+    pub attenuation: Rgb,
 }
 
 /// Everything the render callbacks read; immutable during a render.
@@ -100,6 +102,7 @@ impl World {
                     SurfaceRt {
                         bsdf,
                         le: Rgb::BLACK,
+                        attenuation: m.attenuation,
                     }
                 }
                 Surface::Light(le) => SurfaceRt {
@@ -109,6 +112,7 @@ impl World {
                         lobes: 0,
                     },
                     le: Rgb::new(le.x, le.y, le.z),
+                    attenuation: Rgb::WHITE,
                 },
             });
         }
@@ -212,6 +216,7 @@ impl World {
             ns: v3(ns),
             offset: offset_at(p, self.extent),
             le: surface.le,
+            attenuation: surface.attenuation,
             light: attr.light,
             prim,
             bsdf: surface.bsdf,

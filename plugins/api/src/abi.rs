@@ -257,6 +257,8 @@ pub struct HitC {
     pub offset: f32,
     /// emitted radiance if the surface is a light
     pub le: Rgb,
+    /// transmittance over a unit distance inside the object (Beer's law; white: clear)
+    pub attenuation: Rgb,
     /// light index or `u32::MAX`
     pub light: u32,
     /// primitive index

@@ -99,6 +99,11 @@ impl Hit {
     pub fn le(&self) -> Rgb {
         self.c.le
     }
+    /// Transmittance over a unit distance inside the object (Beer's law).
+    #[inline]
+    pub fn attenuation(&self) -> Rgb {
+        self.c.attenuation
+    }
     /// True if the surface is a light.
     #[inline]
     pub fn is_light(&self) -> bool {
@@ -132,8 +137,7 @@ impl Hit {
     /// by the host's scale-aware offset, to the side `d` points to.
     #[inline]
     pub fn spawn_origin(&self, d: V3) -> V3 {
-        let side = if d.dot(self.c.ng) >= 0.0 { 1.0 } else { -1.0 };
-        self.c.p + self.c.ng * (self.c.offset * side)
+        spawn_origin(&self.c, d)
     }
     /// A ray leaving the surface along `d`.
     #[inline]
@@ -144,6 +148,15 @@ impl Hit {
             tmax: f32::INFINITY,
         }
     }
+}
+
+/// Origin of a ray leaving `hit` along `d`: the hit point moved off the
+/// surface by the host's offset, to the side `d` points to. The host uses
+/// the same function to aim shadow rays, so both agree to the bit.
+#[inline]
+pub fn spawn_origin(hit: &HitC, d: V3) -> V3 {
+    let side = if d.dot(hit.ng) >= 0.0 { 1.0 } else { -1.0 };
+    hit.p + hit.ng * (hit.offset * side)
 }
 
 impl Bsdf {

@@ -1,7 +1,9 @@
 //! Test fixture BRDF `test-half-lambert`: Lambert with half the material's Kd.
 //!
 //! Exists so the host's tests can swap one BRDF plugin for another by name
-//! and see the image change by a known factor. Not shipped with snell.
+//! and see the image change by a known factor. With `poison = true` its
+//! `eval` returns NaN, so tests can check that such samples are dropped and
+//! counted. Not shipped with snell.
 
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -9,23 +11,28 @@ use std::f32::consts::{FRAC_1_PI, PI};
 /// Lambertian reflector with albedo Kd/2.
 pub struct HalfLambert {
     kd: Rgb,
+    poison: bool,
 }
 
 impl Brdf for HalfLambert {
     const NAME: &'static str = "test-half-lambert";
     const DESCRIPTION: &'static str = "test fixture: Lambert with albedo Kd/2, uniform sampling";
-    const OPTIONS: &'static [&'static str] = &["scale"];
+    const OPTIONS: &'static [&'static str] = &["scale", "poison"];
 
     fn create(material: &MaterialParams, options: &mut Params) -> Result<Self, String> {
         let scale = options.number("scale")?.unwrap_or(0.5) as f32;
         Ok(HalfLambert {
             kd: material.kd * scale,
+            poison: options.bool("poison")?.unwrap_or(false),
         })
     }
     fn lobes(&self) -> Lobes {
         Lobes(Lobes::DIFFUSE | Lobes::REFLECTION)
     }
     fn eval(&self, wo: V3, wi: V3) -> Rgb {
+        if self.poison {
+            return Rgb::splat(f32::NAN);
+        }
         if wo.z * wi.z > 0.0 {
             self.kd * FRAC_1_PI
         } else {
