@@ -10,6 +10,20 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// Prints a line to stdout, ignoring a closed pipe (`snell … | head` must not panic).
+macro_rules! say {
+    ($($t:tt)*) => {{
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// Prints a line to stderr, ignoring a closed stream.
+macro_rules! esay {
+    ($($t:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 /// snell: a physically based path tracer driven by TOML pipelines.
 #[derive(Parser, Debug)]
 #[command(name = "snell", version, about)]
@@ -164,7 +178,7 @@ pub fn main() -> i32 {
             let p = match Pipeline::load(&pipeline, &sets) {
                 Ok(p) => p,
                 Err(e) => {
-                    eprintln!("error: {e}");
+                    esay!("error: {e}");
                     return 2;
                 }
             };
@@ -183,11 +197,11 @@ pub fn main() -> i32 {
             match result {
                 Ok(Ok(report)) => {
                     for f in &report.files {
-                        println!("wrote {}", f.display());
+                        say!("wrote {}", f.display());
                     }
                     if let Some(e) = report.failure {
-                        eprintln!("error: {e}");
-                        eprintln!(
+                        esay!("error: {e}");
+                        esay!(
                             "the files above hold the {} passes completed before the failure",
                             report.passes
                         );
@@ -196,11 +210,11 @@ pub fn main() -> i32 {
                     0
                 }
                 Ok(Err(e)) => {
-                    eprintln!("error: {e}");
+                    esay!("error: {e}");
                     e.exit_code()
                 }
                 Err(e) => {
-                    eprintln!("error: {e}");
+                    esay!("error: {e}");
                     2
                 }
             }
@@ -213,7 +227,7 @@ pub fn main() -> i32 {
             let p = match Pipeline::load(&pipeline, &sets) {
                 Ok(p) => p,
                 Err(e) => {
-                    eprintln!("error: {e}");
+                    esay!("error: {e}");
                     return 2;
                 }
             };
@@ -225,7 +239,7 @@ pub fn main() -> i32 {
             match run::prepare(&p, &opts, &mut obs) {
                 Ok(prep) => {
                     drop(obs);
-                    println!(
+                    say!(
                         "ok: {} ({} × {}, {} passes; {})",
                         pipeline.display(),
                         prep.width,
@@ -237,7 +251,7 @@ pub fn main() -> i32 {
                 }
                 Err(e) => {
                     drop(obs);
-                    eprintln!("error: {e}");
+                    esay!("error: {e}");
                     e.exit_code()
                 }
             }
@@ -246,12 +260,12 @@ pub fn main() -> i32 {
             let dirs = plugin::search_dirs(&dirs);
             let found = plugin::discover(&dirs);
             if found.is_empty() {
-                println!("no plugins found");
+                say!("no plugins found");
             }
             let mut failed = false;
             for p in found {
                 match p {
-                    Ok(p) => println!(
+                    Ok(p) => say!(
                         "{:<10} {:<20} abi v{}.{}  {}  {}\n           {}",
                         p.kind.to_string(),
                         p.name,
@@ -263,11 +277,11 @@ pub fn main() -> i32 {
                     ),
                     Err(e) => {
                         failed = true;
-                        println!("{:<10} {e}", "invalid");
+                        say!("{:<10} {e}", "invalid");
                     }
                 }
             }
-            println!(
+            say!(
                 "search path: {}",
                 dirs.iter()
                     .map(|d| d.display().to_string())

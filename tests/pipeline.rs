@@ -166,3 +166,18 @@ fn validate_accepts_the_shipped_pipeline() {
         "{stdout}"
     );
 }
+
+#[test]
+fn paths_are_cleaned_for_display() {
+    let p = Pipeline::parse(
+        &GOOD.replace("\"s.scn\"", "\"../scenes/./s.scn\""),
+        Path::new("pipelines/p.toml"),
+        &[],
+    )
+    .unwrap();
+    assert_eq!(p.scene, Path::new("scenes/s.scn"));
+    assert_eq!(
+        snell::pipeline::clean(Path::new("../a/../b")),
+        Path::new("../b")
+    );
+}

@@ -246,7 +246,7 @@ impl Locator<'_> {
         if p.is_absolute() || self.is_override(&s.span()) {
             p
         } else {
-            self.dir.join(p)
+            clean(&self.dir.join(p))
         }
     }
 
@@ -260,6 +260,27 @@ impl Locator<'_> {
                 + 1;
             format!("{}:{line} [{what}]", self.file.display())
         }
+    }
+}
+
+/// Removes `.` and `name/..` pairs so paths print the way people write them
+/// (`output/cornell`, not `pipelines/../output/cornell`).
+pub fn clean(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    if out.is_empty() {
+        PathBuf::from(".")
+    } else {
+        out.iter().collect()
     }
 }
 
@@ -347,7 +368,7 @@ impl Pipeline {
         }
         let output_dir = match &f.pipeline.output_dir {
             Some(d) => loc.path(d),
-            None => loc.dir.join("output"),
+            None => clean(&loc.dir.join("output")),
         };
         let mut exports = Vec::new();
         for e in &f.export {
