@@ -12,7 +12,13 @@ use std::path::PathBuf;
 use std::process::Command;
 
 /// Plugins shipped with snell (found by name at run time).
-const SHIPPED: &[&str] = &["snell-diffuse", "snell-path"];
+const SHIPPED: &[&str] = &[
+    "snell-diffuse",
+    "snell-path",
+    "snell-phong",
+    "snell-ggx",
+    "snell-beckmann",
+];
 /// Test fixtures, kept in a directory only the tests put on the search path.
 const FIXTURES: &[&str] = &[
     "snell-test-half-lambert",

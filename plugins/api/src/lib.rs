@@ -28,8 +28,10 @@ pub mod brdf;
 pub mod host;
 pub mod integrator;
 pub mod math;
+pub mod microfacet;
 pub mod params;
 pub mod sampler;
+pub mod sampling;
 
 pub use abi::{ABI_MAJOR, ABI_MINOR};
 pub use brdf::{Brdf, BrdfSample, Lobes, MaterialParams};

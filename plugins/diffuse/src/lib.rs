@@ -7,27 +7,13 @@
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
-use std::f32::consts::{FRAC_1_PI, PI};
+use std::f32::consts::FRAC_1_PI;
 
 /// Lambertian reflector.
 pub struct Diffuse {
     kd: Rgb,
-}
-
-/// Cosine-weighted direction on the +Z hemisphere (Malley's method over a
-/// concentric disk mapping, Shirley & Chiu 1997, which keeps strata compact).
-pub fn cosine_hemisphere(u1: f32, u2: f32) -> V3 {
-    let (a, b) = (2.0 * u1 - 1.0, 2.0 * u2 - 1.0);
-    let (r, phi) = if a == 0.0 && b == 0.0 {
-        (0.0, 0.0)
-    } else if a * a > b * b {
-        (a, (PI / 4.0) * (b / a))
-    } else {
-        (b, (PI / 2.0) - (PI / 4.0) * (a / b))
-    };
-    let (x, y) = (r * phi.cos(), r * phi.sin());
-    V3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt())
 }
 
 impl Brdf for Diffuse {
@@ -89,6 +75,7 @@ export_brdf!(Diffuse);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f32::consts::PI;
 
     fn lambert(kd: f32) -> Diffuse {
         Diffuse { kd: Rgb::splat(kd) }

@@ -11,6 +11,12 @@
 //!   inside the MIS weights, as the seed does.
 //! - `max_depth = 0`: longest path in segments from the camera; 0 is unbounded
 //!   (Russian roulette alone ends paths and the estimator stays unbiased).
+//!
+//! Beer's law: after a BRDF sample transmits into an object, every segment
+//! until the path leaves it is attenuated by `attenuation^t` per channel
+//! (`exp(t ln Kt)` for the seed's materials), computed with `powf`, so a zero
+//! channel gives 0 and `t = 0` gives 1, never NaN. Paths that never transmit
+//! only test an empty `Option` per hit.
 
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -50,6 +56,12 @@ impl Mis {
             Mis::Half => 0.5,
         }
     }
+}
+
+/// Transmittance `a^t` per channel over a distance `t` inside a medium.
+#[inline]
+fn beer(a: Rgb, t: f32) -> Rgb {
+    Rgb::new(a.r.powf(t), a.g.powf(t), a.b.powf(t))
 }
 
 /// The `path` integrator.
@@ -109,7 +121,12 @@ impl Integrator for Path {
         let mut prev: Option<(snell_plugin::Hit, f32, bool)> = None;
         let within = |segments: u32| self.max_depth == 0 || segments <= self.max_depth;
         let mut depth = 1u32; // segments from the camera to the current vertex
+        // Attenuation per unit distance of the object the path is inside.
+        let mut medium: Option<Rgb> = None;
         while let Some(hit) = host.trace(&ray) {
+            if let Some(a) = medium {
+                beta *= beer(a, hit.c.t);
+            }
             if hit.is_light() {
                 let le = hit.le();
                 let w = match prev {
@@ -139,7 +156,8 @@ impl Integrator for Path {
                 let f = bsdf.eval(wo, wi);
                 if !f.is_black() && !host.occluded(hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
                     let w = self.mis.weight(ls.pdf, bsdf.pdf(wo, wi) * q_rr);
-                    l += beta * f * ls.le * (wi.z.abs() * w / ls.pdf);
+                    let tr = medium.map_or(Rgb::WHITE, |a| beer(a, ls.tmax));
+                    l += beta * tr * f * ls.le * (wi.z.abs() * w / ls.pdf);
                 }
             }
 
@@ -161,6 +179,9 @@ impl Integrator for Path {
                 beta = beta / self.rr;
             }
             let wi = hit.to_world(bs.wi);
+            if bs.lobe.has(Lobes::TRANSMISSION) {
+                medium = (wi.dot(hit.c.ng) < 0.0).then(|| hit.attenuation());
+            }
             prev = Some((hit, bs.pdf * q_rr, bs.lobe.has(Lobes::SPECULAR)));
             ray = hit.spawn_ray(wi);
             depth += 1;
@@ -174,6 +195,14 @@ export_integrator!(Path);
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn beer_has_no_nan_at_the_edges() {
+        let a = Rgb::new(0.0, 0.5, 1.0);
+        assert_eq!(beer(a, 0.0), Rgb::WHITE);
+        assert_eq!(beer(a, 2.0), Rgb::new(0.0, 0.25, 1.0));
+        assert!(beer(a, f32::INFINITY).is_finite());
+    }
 
     #[test]
     fn mis_weights_sum_to_one_and_survive_extremes() {

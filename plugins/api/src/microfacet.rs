@@ -1,0 +1,546 @@
+//! The seed's micro-facet material, shared by the `phong`, `ggx` and
+//! `beckmann` plugins (and open to any plugin with another distribution):
+//! `f = Kd/π + reflection + transmission`, with reflection
+//! `D G F / (4 |wi·N| |wo·N|)` and transmission after Walter et al. 2007.
+//!
+//! Conventions (local frame, `N = +Z` the outward normal; `wo` to the viewer,
+//! `wi` to the light): `η_o` is the index on `wo`'s side, `η_i` on `wi`'s.
+//! The transmission term is the radiance form of Walter's eq. 21,
+//! `|wi·m||wo·m| η_o² (1−F) D G / (|wi·N||wo·N| (η_i (wi·m) + η_o (wo·m))²)`,
+//! which satisfies `f(wo→wi)/η_i² = f(wi→wo)/η_o²`. (SEED-NOTES writes the
+//! numerator with the index of `wi`'s side; that is the adjoint, importance
+//! form, so this module follows the paper.) Beer's law is the integrator's.
+//!
+//! Lobes are chosen as the seed does, by `|Kd|`, `|Ks|`, `|Kt|`; the
+//! transmission lobe turns into reflection under total internal reflection
+//! and, with exact (dielectric) Fresnel, also reflects with probability `F`,
+//! so that the glass's own reflection is sampled even when `Ks = 0`. `pdf` is
+//! always the full mixture, and `sample`'s weight is `f |cos| / pdf`.
+
+use crate::brdf::{BrdfSample, Lobes, MaterialParams};
+use crate::math::{Rgb, V3};
+use crate::params::Params;
+use std::f32::consts::{FRAC_1_PI, PI};
+
+/// A micro-facet normal distribution with its Smith shadowing term.
+pub trait Distribution: Copy + Send + Sync + 'static {
+    /// True if [`Distribution::sample_visible`] is implemented.
+    const HAS_VNDF: bool = false;
+    /// `D(m)`, zero for `m.z <= 0`.
+    fn d(&self, m: V3) -> f32;
+    /// Smith `G1(v, m)`, zero when `(v·m)/(v·N) <= 0`.
+    fn g1(&self, v: V3, m: V3) -> f32;
+    /// Samples `m` with density `D(m) |m·N|`.
+    fn sample_m(&self, u1: f32, u2: f32) -> V3;
+    /// Samples `m` with density `G1(v, m) max(0, v·m) D(m) / v.z` for `v.z > 0`
+    /// (visible normals), if the distribution supports it.
+    fn sample_visible(&self, _v: V3, _u1: f32, _u2: f32) -> Option<V3> {
+        None
+    }
+}
+
+#[inline]
+fn tan2(v: V3) -> f32 {
+    let c2 = v.z * v.z;
+    ((1.0 - c2).max(0.0) / c2).max(0.0)
+}
+
+#[inline]
+fn chi_plus(v: V3, m: V3) -> bool {
+    v.dot(m) * v.z > 0.0
+}
+
+/// The rational approximation of Smith's G1 for Beckmann-like distributions (Walter et al. 2007, eq. 27).
+#[inline]
+fn rational_g1(b: f32) -> f32 {
+    if b >= 1.6 {
+        1.0
+    } else {
+        (3.535 * b + 2.181 * b * b) / (1.0 + 2.276 * b + 2.577 * b * b)
+    }
+}
+
+#[inline]
+fn spherical(cos_t: f32, phi: f32) -> V3 {
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    V3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
+}
+
+/// Normalised Phong distribution, `D = (α+2)/(2π) cos^α θm`.
+#[derive(Clone, Copy, Debug)]
+pub struct Phong {
+    /// the Phong exponent
+    pub alpha: f32,
+}
+
+impl Distribution for Phong {
+    fn d(&self, m: V3) -> f32 {
+        if m.z <= 0.0 {
+            return 0.0;
+        }
+        (self.alpha + 2.0) / (2.0 * PI) * m.z.powf(self.alpha)
+    }
+    fn g1(&self, v: V3, m: V3) -> f32 {
+        if !chi_plus(v, m) {
+            return 0.0;
+        }
+        let t = tan2(v).sqrt();
+        if t == 0.0 {
+            return 1.0;
+        }
+        rational_g1((self.alpha / 2.0 + 1.0).sqrt() / t)
+    }
+    fn sample_m(&self, u1: f32, u2: f32) -> V3 {
+        spherical(u1.powf(1.0 / (self.alpha + 1.0)), 2.0 * PI * u2)
+    }
+}
+
+/// Beckmann distribution, `D = exp(−tan²θm / a²) / (π a² cos⁴θm)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Beckmann {
+    /// roughness
+    pub a: f32,
+}
+
+impl Distribution for Beckmann {
+    fn d(&self, m: V3) -> f32 {
+        if m.z <= 0.0 {
+            return 0.0;
+        }
+        let a2 = self.a * self.a;
+        let c2 = m.z * m.z;
+        let v = (-tan2(m) / a2).exp() / (PI * a2 * c2 * c2);
+        if v.is_finite() { v } else { 0.0 }
+    }
+    fn g1(&self, v: V3, m: V3) -> f32 {
+        if !chi_plus(v, m) {
+            return 0.0;
+        }
+        let t = tan2(v).sqrt();
+        if t == 0.0 {
+            return 1.0;
+        }
+        rational_g1(1.0 / (self.a * t))
+    }
+    fn sample_m(&self, u1: f32, u2: f32) -> V3 {
+        let t2 = -self.a * self.a * (1.0 - u1).max(f32::MIN_POSITIVE).ln();
+        spherical(1.0 / (1.0 + t2).sqrt(), 2.0 * PI * u2)
+    }
+}
+
+/// GGX (Trowbridge–Reitz), `D = a² / (π cos⁴θm (a² + tan²θm)²)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Ggx {
+    /// roughness
+    pub a: f32,
+}
+
+impl Distribution for Ggx {
+    const HAS_VNDF: bool = true;
+    fn d(&self, m: V3) -> f32 {
+        if m.z <= 0.0 {
+            return 0.0;
+        }
+        // a² / (π (m.z² (a² − 1) + 1)²): the same value without tan², so it stays finite at m.z → 1.
+        let a2 = self.a * self.a;
+        let k = m.z * m.z * (a2 - 1.0) + 1.0;
+        a2 / (PI * k * k)
+    }
+    fn g1(&self, v: V3, m: V3) -> f32 {
+        if !chi_plus(v, m) {
+            return 0.0;
+        }
+        2.0 / (1.0 + (1.0 + self.a * self.a * tan2(v)).sqrt())
+    }
+    fn sample_m(&self, u1: f32, u2: f32) -> V3 {
+        // tan θ = a sqrt(u1 / (1 − u1)), written through cos² to avoid 0/0.
+        let a2 = self.a * self.a;
+        let c2 = (1.0 - u1) / (1.0 + (a2 - 1.0) * u1);
+        spherical(c2.max(0.0).sqrt(), 2.0 * PI * u2)
+    }
+    /// Heitz 2018, "Sampling the GGX distribution of visible normals".
+    fn sample_visible(&self, v: V3, u1: f32, u2: f32) -> Option<V3> {
+        let vh = V3::new(self.a * v.x, self.a * v.y, v.z).normalize();
+        let l2 = vh.x * vh.x + vh.y * vh.y;
+        let t1 = if l2 > 0.0 {
+            V3::new(-vh.y, vh.x, 0.0) * (1.0 / l2.sqrt())
+        } else {
+            V3::new(1.0, 0.0, 0.0)
+        };
+        let t2 = vh.cross(t1);
+        let r = u1.sqrt();
+        let phi = 2.0 * PI * u2;
+        let p1 = r * phi.cos();
+        let s = 0.5 * (1.0 + vh.z);
+        let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+        let nh = t1 * p1 + t2 * p2 + vh * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+        let m = V3::new(self.a * nh.x, self.a * nh.y, nh.z.max(0.0)).normalize();
+        (m.z > 0.0).then_some(m)
+    }
+}
+
+/// How reflectance at a micro-facet is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fresnel {
+    /// the seed: Schlick's approximation with `F0 = Ks`
+    Schlick,
+    /// exact dielectric Fresnel from the material's ior
+    Dielectric,
+}
+
+/// How micro-facet normals are sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampling {
+    /// the seed: `D(m) |m·N|`
+    Seed,
+    /// visible normals (Heitz 2018), where the distribution has it
+    Vndf,
+}
+
+/// Exact Fresnel reflectance of a dielectric interface for `cos_i` on the
+/// side of index 1, `eta` the other side's index relative to it; 1 under
+/// total internal reflection.
+#[inline]
+pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
+    let (cos_i, eta) = if cos_i < 0.0 {
+        (-cos_i, 1.0 / eta)
+    } else {
+        (cos_i, eta)
+    };
+    let sin2_t = (1.0 - cos_i * cos_i).max(0.0) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
+    let r_par = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    0.5 * (r_par * r_par + r_perp * r_perp)
+}
+
+/// Refracts `wo` through the micro-normal `m` (Snell's law); `eta` = η_o/η_i.
+/// `None` under total internal reflection.
+#[inline]
+pub fn refract(wo: V3, m: V3, eta: f32) -> Option<V3> {
+    let c = wo.dot(m);
+    let r = 1.0 - eta * eta * (1.0 - c * c);
+    if r < 0.0 {
+        return None;
+    }
+    // wi = (η c − sign(c) √r) m − η wo, the seed's formula with the sign taken
+    // from wo·m (the side of the micro-facet wo sees).
+    let s = if c >= 0.0 { 1.0 } else { -1.0 };
+    Some((m * (eta * c - s * r.sqrt()) - wo * eta).normalize())
+}
+
+#[inline]
+fn reflect(wo: V3, m: V3) -> V3 {
+    m * (2.0 * wo.dot(m)) - wo
+}
+
+/// The seed's full material with distribution `D`.
+#[derive(Clone, Copy, Debug)]
+pub struct Microfacet<D: Distribution> {
+    /// diffuse reflectance
+    pub kd: Rgb,
+    /// specular reflectance (Schlick's F0)
+    pub ks: Rgb,
+    /// index of refraction inside
+    pub ior: f32,
+    /// the distribution
+    pub dist: D,
+    /// Fresnel mode
+    pub fresnel: Fresnel,
+    /// sampling of micro-normals
+    pub sampling: Sampling,
+    /// lobe probabilities (diffuse, reflection, transmission)
+    pub p: [f32; 3],
+}
+
+/// Options shared by the micro-facet plugins, read from `[materials.params]`.
+pub const OPTIONS: &[&str] = &["fresnel", "roughness", "sampling"];
+
+impl<D: Distribution> Microfacet<D> {
+    /// Builds the material; `make` turns (roughness a, Phong exponent) into the distribution.
+    pub fn create(
+        m: &MaterialParams,
+        options: &mut Params,
+        default_sampling: Sampling,
+        make: impl Fn(f32, f32) -> D,
+    ) -> Result<Self, String> {
+        let fresnel = match options.string("fresnel")?.unwrap_or("schlick") {
+            "schlick" => Fresnel::Schlick,
+            "dielectric" => Fresnel::Dielectric,
+            o => {
+                return Err(format!(
+                    "option `fresnel` must be \"schlick\" or \"dielectric\", got \"{o}\""
+                ));
+            }
+        };
+        let sampling = match options.string("sampling")? {
+            None => default_sampling,
+            Some("seed") => Sampling::Seed,
+            Some("vndf") if D::HAS_VNDF => Sampling::Vndf,
+            Some("vndf") => return Err("option `sampling = \"vndf\"` needs a distribution with visible-normal sampling (ggx)".into()),
+            Some(o) => return Err(format!("option `sampling` must be \"seed\" or \"vndf\", got \"{o}\"")),
+        };
+        // Roughness directly, or the seed's a = sqrt(2 / (alpha + 2)).
+        let (a, alpha) = match options.number("roughness")? {
+            Some(r) if r > 0.0 && r.is_finite() => (r as f32, 2.0 / (r * r) as f32 - 2.0),
+            Some(r) => return Err(format!("option `roughness` must be > 0, got {r}")),
+            None => ((2.0 / (m.alpha + 2.0)).sqrt(), m.alpha),
+        };
+        if !(m.ior > 0.0) {
+            return Err(format!("ior must be > 0, got {}", m.ior));
+        }
+        let (nd, ns, nt) = (m.kd.norm(), m.ks.norm(), m.kt.norm());
+        let sum = nd + ns + nt;
+        let p = if sum > 0.0 {
+            [nd / sum, ns / sum, (1.0 - nd / sum - ns / sum).max(0.0)]
+        } else {
+            [1.0, 0.0, 0.0]
+        };
+        Ok(Microfacet {
+            kd: m.kd,
+            ks: m.ks,
+            ior: m.ior,
+            dist: make(a.max(1e-4), alpha.max(0.0)),
+            fresnel,
+            sampling,
+            p,
+        })
+    }
+
+    /// Lobe flags.
+    pub fn lobes(&self) -> Lobes {
+        let mut l = 0;
+        if self.p[0] > 0.0 {
+            l |= Lobes::DIFFUSE | Lobes::REFLECTION;
+        }
+        if self.p[1] > 0.0 || self.p[2] > 0.0 {
+            l |= Lobes::GLOSSY | Lobes::REFLECTION;
+        }
+        if self.p[2] > 0.0 {
+            l |= Lobes::GLOSSY | Lobes::TRANSMISSION;
+        }
+        Lobes(l)
+    }
+
+    /// (η_o, η_i): indices on wo's side and on the other side.
+    #[inline]
+    fn etas(&self, wo: V3) -> (f32, f32) {
+        if wo.z > 0.0 {
+            (1.0, self.ior)
+        } else {
+            (self.ior, 1.0)
+        }
+    }
+
+    /// Whether the reflection term is in `f`: the reflection lobe, or the
+    /// interface of a transmissive dielectric.
+    #[inline]
+    fn has_reflection(&self) -> bool {
+        self.p[1] > 0.0 || (self.fresnel == Fresnel::Dielectric && self.p[2] > 0.0)
+    }
+
+    /// Fresnel reflectance at micro-normal `m` seen from `wo` (RGB for Schlick).
+    #[inline]
+    fn f_term(&self, wo: V3, wi: V3, m: V3) -> Rgb {
+        match self.fresnel {
+            Fresnel::Schlick => {
+                let d = (1.0 - wi.dot(m).abs()).clamp(0.0, 1.0);
+                let d5 = d * d * d * d * d;
+                self.ks + (Rgb::WHITE + self.ks * -1.0) * d5
+            }
+            Fresnel::Dielectric => {
+                let (eo, ei) = self.etas(wo);
+                Rgb::splat(fresnel_dielectric(wo.dot(m).abs(), ei / eo))
+            }
+        }
+    }
+
+    /// Probability that the transmission lobe reflects at `m` (TIR, or Fresnel in dielectric mode).
+    #[inline]
+    fn q_reflect(&self, wo: V3, m: V3) -> f32 {
+        let (eo, ei) = self.etas(wo);
+        match self.fresnel {
+            Fresnel::Dielectric => fresnel_dielectric(wo.dot(m).abs(), ei / eo),
+            Fresnel::Schlick => {
+                let c = wo.dot(m);
+                if 1.0 - (eo / ei) * (eo / ei) * (1.0 - c * c) < 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// Density of the sampled micro-normal `m` given `wo`.
+    #[inline]
+    fn pdf_m(&self, wo: V3, m: V3) -> f32 {
+        if self.sampling == Sampling::Vndf {
+            let v = if wo.z < 0.0 { -wo } else { wo };
+            return self.dist.g1(v, m) * v.dot(m).max(0.0) * self.dist.d(m) / v.z;
+        }
+        self.dist.d(m) * m.z
+    }
+
+    #[inline]
+    fn sample_m(&self, wo: V3, u1: f32, u2: f32) -> Option<V3> {
+        if self.sampling == Sampling::Vndf {
+            let v = if wo.z < 0.0 { -wo } else { wo };
+            return self.dist.sample_visible(v, u1, u2);
+        }
+        let m = self.dist.sample_m(u1, u2);
+        (m.z > 0.0).then_some(m)
+    }
+
+    /// The generalised half vector of a refraction pair, facing +Z; `None` if
+    /// the pair is not a consistent refraction (back-facing micro-facets).
+    #[inline]
+    fn half_t(&self, wo: V3, wi: V3) -> Option<V3> {
+        let (eo, ei) = self.etas(wo);
+        let mut m = (wo * eo + wi * ei).normalize();
+        if m.length() == 0.0 {
+            return None;
+        }
+        if m.z < 0.0 {
+            m = -m;
+        }
+        if wo.dot(m) * wo.z <= 0.0 || wi.dot(m) * wi.z <= 0.0 || m.z == 0.0 {
+            return None;
+        }
+        Some(m)
+    }
+
+    /// `f(wo, wi)` without the cosine.
+    pub fn eval(&self, wo: V3, wi: V3) -> Rgb {
+        let (co, ci) = (wo.z, wi.z);
+        if co == 0.0 || ci == 0.0 {
+            return Rgb::BLACK;
+        }
+        if co * ci > 0.0 {
+            let mut f = self.kd * FRAC_1_PI;
+            if self.has_reflection() {
+                let mut m = (wo + wi).normalize();
+                if m.z < 0.0 {
+                    m = -m;
+                }
+                if m.z > 0.0 {
+                    let g = self.dist.g1(wo, m) * self.dist.g1(wi, m);
+                    let s = self.dist.d(m) * g / (4.0 * ci.abs() * co.abs());
+                    if s > 0.0 && s.is_finite() {
+                        f += self.f_term(wo, wi, m) * s;
+                    }
+                }
+            }
+            return f;
+        }
+        if self.p[2] <= 0.0 {
+            return Rgb::BLACK;
+        }
+        let Some(m) = self.half_t(wo, wi) else {
+            return Rgb::BLACK;
+        };
+        let (eo, ei) = self.etas(wo);
+        let (dm_i, dm_o) = (wi.dot(m), wo.dot(m));
+        let denom = ei * dm_i + eo * dm_o;
+        if denom == 0.0 {
+            return Rgb::BLACK;
+        }
+        let g = self.dist.g1(wo, m) * self.dist.g1(wi, m);
+        let t =
+            (dm_i * dm_o).abs() * eo * eo * self.dist.d(m) * g / ((ci * co).abs() * denom * denom);
+        if !(t > 0.0) || !t.is_finite() {
+            return Rgb::BLACK;
+        }
+        (Rgb::WHITE + self.f_term(wo, wi, m) * -1.0) * t
+    }
+
+    /// Solid-angle pdf of `sample` producing `wi` (the full lobe mixture).
+    pub fn pdf(&self, wo: V3, wi: V3) -> f32 {
+        let (co, ci) = (wo.z, wi.z);
+        if co == 0.0 || ci == 0.0 {
+            return 0.0;
+        }
+        if co * ci > 0.0 {
+            let mut pdf = self.p[0] * ci.abs() * FRAC_1_PI;
+            let mut m = (wo + wi).normalize();
+            if m.z < 0.0 {
+                m = -m;
+            }
+            if m.z > 0.0 && wo.dot(m) * co > 0.0 {
+                let q = self.p[1] + self.p[2] * self.q_reflect(wo, m);
+                if q > 0.0 {
+                    let pr = self.pdf_m(wo, m) / (4.0 * wi.dot(m).abs());
+                    if pr.is_finite() {
+                        pdf += q * pr;
+                    }
+                }
+            }
+            return pdf;
+        }
+        if self.p[2] <= 0.0 {
+            return 0.0;
+        }
+        let Some(m) = self.half_t(wo, wi) else {
+            return 0.0;
+        };
+        let (eo, ei) = self.etas(wo);
+        let denom = ei * wi.dot(m) + eo * wo.dot(m);
+        let jac = ei * ei * wi.dot(m).abs() / (denom * denom);
+        let pt = self.p[2] * (1.0 - self.q_reflect(wo, m)) * self.pdf_m(wo, m) * jac;
+        if pt.is_finite() { pt.max(0.0) } else { 0.0 }
+    }
+
+    /// Samples `wi`: lobe by `u[2]`, then the lobe's direction.
+    pub fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample> {
+        if wo.z == 0.0 {
+            return None;
+        }
+        let [pd, pr, _] = self.p;
+        let (wi, lobe) = if u[2] < pd {
+            let mut wi = crate::sampling::cosine_hemisphere(u[0], u[1]);
+            if wo.z < 0.0 {
+                wi.z = -wi.z;
+            }
+            (wi, Lobes::DIFFUSE | Lobes::REFLECTION)
+        } else {
+            let m = self.sample_m(wo, u[0], u[1])?;
+            if u[2] < pd + pr {
+                (reflect(wo, m), Lobes::GLOSSY | Lobes::REFLECTION)
+            } else {
+                // Reuse the lobe uniform to choose reflection at the interface.
+                let ut = (u[2] - pd - pr) / (1.0 - pd - pr).max(f32::MIN_POSITIVE);
+                let (eo, ei) = self.etas(wo);
+                if ut < self.q_reflect(wo, m) {
+                    (reflect(wo, m), Lobes::GLOSSY | Lobes::REFLECTION)
+                } else {
+                    match refract(wo, m, eo / ei) {
+                        Some(wi) => (wi, Lobes::GLOSSY | Lobes::TRANSMISSION),
+                        None => (reflect(wo, m), Lobes::GLOSSY | Lobes::REFLECTION),
+                    }
+                }
+            }
+        };
+        if !wi.is_finite() || wi.z == 0.0 {
+            return None;
+        }
+        let pdf = self.pdf(wo, wi);
+        if !(pdf > 0.0) || !pdf.is_finite() {
+            return None;
+        }
+        let weight = self.eval(wo, wi) * (wi.z.abs() / pdf);
+        if !weight.is_finite() {
+            return None;
+        }
+        let (eo, ei) = self.etas(wo);
+        Some(BrdfSample {
+            wi,
+            weight,
+            pdf,
+            lobe: Lobes(lobe),
+            eta: if wo.z * wi.z < 0.0 { ei / eo } else { 1.0 },
+        })
+    }
+}
