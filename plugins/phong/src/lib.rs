@@ -4,7 +4,7 @@
 //!
 //! Options: `fresnel = "schlick" | "dielectric"` (default schlick, the seed),
 //! `roughness = a` (sets the exponent alpha = 2/a² − 2; default: the material's alpha),
-//! `sampling = "seed"` (cos θm = u^(1/(alpha+1))).
+//! `sampling = "seed"` (cos θm = u^(1/(alpha+2)), the density D(m) cos θm).
 
 use snell_plugin::microfacet::{Microfacet, OPTIONS, Phong as PhongD, Sampling};
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
