@@ -24,6 +24,7 @@ const FIXTURES: &[&str] = &[
     "snell-test-half-lambert",
     "snell-test-panicky",
     "snell-test-wrong-abi",
+    "snell-test-wrong-pdf",
 ];
 
 fn main() {

@@ -65,11 +65,58 @@ enum Command {
         #[arg(long)]
         allow_plugin_path: bool,
     },
+    /// Check a BRDF plugin, or query it: `check`, `eval`, `sample`.
+    ///
+    /// Material parameters are `--param kd=R,G,B`, `ks=…`, `kt=…`, `alpha=…`,
+    /// `ior=…`; any other key is a plugin option (`--param fresnel=dielectric`).
+    Brdf {
+        /// plugin name or path
+        plugin: String,
+        /// material parameter or plugin option
+        #[arg(long = "param", value_name = "KEY=VALUE")]
+        params: Vec<String>,
+        /// also search this directory for plugins
+        #[arg(long = "dir", value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// allow a plugin given by an explicit path
+        #[arg(long)]
+        allow_plugin_path: bool,
+        #[command(subcommand)]
+        action: BrdfAction,
+    },
     /// List the plugins on the search path.
     Plugins {
         /// also search this directory
         #[arg(long = "dir", value_name = "DIR")]
         dirs: Vec<PathBuf>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum BrdfAction {
+    /// Run the conformance battery and print a table; exit 1 on a failure.
+    Check {
+        /// samples per chi-square test
+        #[arg(long, default_value_t = 1_000_000)]
+        samples: usize,
+    },
+    /// Print {"f":[r,g,b],"pdf":p} for one pair (local frame, N = +Z; f without the cosine).
+    Eval {
+        /// outgoing direction X,Y,Z (towards the viewer)
+        #[arg(long, allow_hyphen_values = true)]
+        wo: String,
+        /// incoming direction X,Y,Z (towards the light)
+        #[arg(long, allow_hyphen_values = true)]
+        wi: String,
+    },
+    /// Print {"wi":[…],"weight":[…],"pdf":p,"lobe":"…"} for one sample (weight = f|cos|/pdf).
+    Sample {
+        /// outgoing direction X,Y,Z
+        #[arg(long, allow_hyphen_values = true)]
+        wo: String,
+        /// three uniforms U1,U2,U3 in [0, 1)
+        #[arg(long)]
+        u: String,
     },
 }
 
@@ -253,6 +300,71 @@ pub fn main() -> i32 {
                     drop(obs);
                     esay!("error: {e}");
                     e.exit_code()
+                }
+            }
+        }
+        Command::Brdf {
+            plugin,
+            params,
+            dirs,
+            allow_plugin_path,
+            action,
+        } => {
+            let search = plugin::search_dirs(&dirs);
+            let p = match plugin::find(&plugin, plugin::Kind::Brdf, &search, allow_plugin_path) {
+                Ok(p) => p,
+                Err(e) => {
+                    esay!("error: {e}");
+                    return 2;
+                }
+            };
+            let (material, options) = match crate::conformance::parse_params(&params) {
+                Ok(x) => x,
+                Err(e) => {
+                    esay!("error: {e}");
+                    return 2;
+                }
+            };
+            let m = material.unwrap_or(crate::conformance::default_sets()[1].material);
+            let result = match action {
+                BrdfAction::Check { samples } => {
+                    let sets = match material {
+                        Some(m) => vec![crate::conformance::ParamSet {
+                            name: "given".into(),
+                            material: m,
+                            energy_conserving: m.kd.max_channel() == 0.0,
+                        }],
+                        None => crate::conformance::default_sets(),
+                    };
+                    crate::conformance::check(&p, &sets, &options, samples.max(1000)).map(|rows| {
+                        let failed = rows.iter().filter(|r| !r.pass).count();
+                        say!("{}", crate::conformance::table(&rows));
+                        say!(
+                            "{}: {} passed, {} failed",
+                            p.name,
+                            rows.len() - failed,
+                            failed
+                        );
+                        if failed > 0 { 1 } else { 0 }
+                    })
+                }
+                BrdfAction::Eval { wo, wi } => crate::conformance::eval(&p, &m, &options, &wo, &wi)
+                    .map(|j| {
+                        say!("{j}");
+                        0
+                    }),
+                BrdfAction::Sample { wo, u } => {
+                    crate::conformance::sample(&p, &m, &options, &wo, &u).map(|j| {
+                        say!("{j}");
+                        0
+                    })
+                }
+            };
+            match result {
+                Ok(code) => code,
+                Err(e) => {
+                    esay!("error: {e}");
+                    2
                 }
             }
         }

@@ -13,6 +13,7 @@
 
 pub mod accel;
 pub mod cli;
+pub mod conformance;
 pub mod geometry;
 pub mod image;
 pub mod pipeline;

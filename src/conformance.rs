@@ -1,0 +1,326 @@
+//! `snell brdf`: the conformance battery of `snell_plugin::conformance`, run
+//! on a BRDF plugin through its C ABI, plus one-off `eval` and `sample`
+//! queries that print JSON.
+
+use crate::plugin::{BrdfInstance, OwnedParams, Plugin};
+use snell_plugin::abi::{MaterialParams, U3};
+use snell_plugin::brdf::{BrdfHandle, BrdfSample, Lobes};
+use snell_plugin::conformance::{self, Config, Row, Subject};
+use snell_plugin::{Rgb, V3};
+
+/// Material keys of `--param`; every other key is a plugin option.
+pub const MATERIAL_KEYS: [&str; 5] = ["kd", "ks", "alpha", "kt", "ior"];
+
+/// A BRDF instance seen through the ABI; a panic inside the plugin becomes
+/// NaN, which the battery's finiteness test reports.
+struct ViaAbi(BrdfHandle);
+
+impl Subject for ViaAbi {
+    fn eval(&self, wo: V3, wi: V3) -> Rgb {
+        self.0.eval(wo, wi).unwrap_or(Rgb::splat(f32::NAN))
+    }
+    fn pdf(&self, wo: V3, wi: V3) -> f32 {
+        self.0.pdf(wo, wi).unwrap_or(f32::NAN)
+    }
+    fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample> {
+        match self.0.sample(
+            wo,
+            U3 {
+                u1: u[0],
+                u2: u[1],
+                u3: u[2],
+            },
+        ) {
+            Ok(s) => s,
+            Err(_) => Some(BrdfSample {
+                wi: V3::ZERO,
+                weight: Rgb::splat(f32::NAN),
+                pdf: f32::NAN,
+                lobe: Lobes(0),
+                eta: 1.0,
+            }),
+        }
+    }
+}
+
+/// A parameter set of the battery.
+#[derive(Clone, Debug)]
+pub struct ParamSet {
+    /// label for the report
+    pub name: String,
+    /// material
+    pub material: MaterialParams,
+    /// whether the albedo bound applies
+    pub energy_conserving: bool,
+}
+
+fn mat(kd: f32, ks: f32, alpha: f32, kt: f32, ior: f32) -> MaterialParams {
+    let kt = Rgb::splat(kt);
+    MaterialParams {
+        kd: Rgb::splat(kd),
+        ks: Rgb::splat(ks),
+        alpha,
+        kt,
+        ior,
+        attenuation: kt,
+    }
+}
+
+/// The default parameter sets, hard cases included: diffuse, plastic,
+/// glass, rough glass, and glass with ior < 1 (total internal reflection
+/// from outside). The seed adds Kd/π to the specular terms unweighted, so a
+/// set with both is not bounded by albedo 1.
+pub fn default_sets() -> Vec<ParamSet> {
+    let s = |name: &str, material, energy_conserving| ParamSet {
+        name: name.into(),
+        material,
+        energy_conserving,
+    };
+    vec![
+        s("diffuse kd 0.8", mat(0.8, 0.0, 0.0, 0.0, 1.5), true),
+        s(
+            "plastic kd 0.4 ks 0.3 alpha 50",
+            mat(0.4, 0.3, 50.0, 0.0, 1.5),
+            false,
+        ),
+        s(
+            "glass ks 0.04 kt 0.96 alpha 50 ior 1.5",
+            mat(0.0, 0.04, 50.0, 0.96, 1.5),
+            true,
+        ),
+        s(
+            "rough glass alpha 5 ior 1.33",
+            mat(0.0, 0.04, 5.0, 0.96, 1.33),
+            true,
+        ),
+        s("glass ior 0.7", mat(0.0, 0.04, 50.0, 0.96, 0.7), true),
+    ]
+}
+
+fn parse_rgb(key: &str, v: &str) -> Result<Rgb, String> {
+    let xs: Vec<f32> = v
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("--param {key}={v}: expected a number or r,g,b"))?;
+    match xs[..] {
+        [x] => Ok(Rgb::splat(x)),
+        [r, g, b] => Ok(Rgb::new(r, g, b)),
+        _ => Err(format!("--param {key}={v}: expected a number or r,g,b")),
+    }
+}
+
+/// Splits `--param KEY=VALUE` into material overrides and plugin options.
+pub fn parse_params(params: &[String]) -> Result<(Option<MaterialParams>, OwnedParams), String> {
+    let mut m = mat(0.5, 0.0, 0.0, 0.0, 1.5);
+    let mut any_material = false;
+    let mut options = toml::Table::new();
+    for p in params {
+        let (k, v) = p
+            .split_once('=')
+            .ok_or_else(|| format!("--param {p}: expected KEY=VALUE"))?;
+        let (k, v) = (k.trim(), v.trim());
+        if MATERIAL_KEYS.contains(&k) {
+            any_material = true;
+            match k {
+                "kd" => m.kd = parse_rgb(k, v)?,
+                "ks" => m.ks = parse_rgb(k, v)?,
+                "kt" => {
+                    m.kt = parse_rgb(k, v)?;
+                    m.attenuation = m.kt;
+                }
+                "alpha" => {
+                    m.alpha = v
+                        .parse()
+                        .map_err(|_| format!("--param alpha={v}: not a number"))?
+                }
+                _ => {
+                    m.ior = v
+                        .parse()
+                        .map_err(|_| format!("--param ior={v}: not a number"))?
+                }
+            }
+        } else {
+            let value = toml::from_str::<toml::Table>(&format!("v = {v}"))
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(v.to_string()));
+            options.insert(k.to_string(), value);
+        }
+    }
+    let options = OwnedParams::from_table(&options)?;
+    Ok((any_material.then_some(m), options))
+}
+
+fn instance(
+    plugin: &Plugin,
+    m: &MaterialParams,
+    options: &OwnedParams,
+) -> Result<BrdfInstance, String> {
+    plugin.create_brdf(m, options).map_err(|e| e.to_string())
+}
+
+fn handle(i: &BrdfInstance) -> BrdfHandle {
+    BrdfHandle {
+        table: i.table,
+        inst: i.inst,
+    }
+}
+
+/// Runs the battery; returns the rows (all sets × directions × tests).
+pub fn check(
+    plugin: &Plugin,
+    sets: &[ParamSet],
+    options: &OwnedParams,
+    samples: usize,
+) -> Result<Vec<Row>, String> {
+    let wos = conformance::wo_grid();
+    let mut rows = Vec::new();
+    for set in sets {
+        let inst = instance(plugin, &set.material, options)?;
+        let subject = ViaAbi(handle(&inst));
+        let cfg = Config {
+            samples,
+            chi2_tests: sets.len() * wos.len(),
+            ior: set.material.ior,
+            energy_conserving: set.energy_conserving,
+        };
+        for (label, wo) in &wos {
+            rows.extend(conformance::run(
+                &subject,
+                &format!("{} | {label}", set.name),
+                *wo,
+                &cfg,
+            ));
+        }
+    }
+    Ok(rows)
+}
+
+/// The report as an aligned table.
+pub fn table(rows: &[Row]) -> String {
+    let w = |f: &dyn Fn(&Row) -> usize| rows.iter().map(f).max().unwrap_or(0);
+    let (wt, ws, wst) = (
+        w(&|r| r.test.len()).max(4),
+        w(&|r| r.setting.chars().count()).max(7),
+        w(&|r| r.statistic.chars().count()).max(9),
+    );
+    let mut out = format!(
+        "{:<wt$}  {:<ws$}  {:<wst$}  {}  {}\n",
+        "test", "setting", "statistic", "result", "threshold"
+    );
+    for r in rows {
+        out += &format!(
+            "{:<wt$}  {:<ws$}  {:<wst$}  {}  {}\n",
+            r.test,
+            r.setting,
+            r.statistic,
+            if r.pass { "pass  " } else { "FAIL  " },
+            r.threshold
+        );
+    }
+    out
+}
+
+fn v3(s: &str, what: &str) -> Result<V3, String> {
+    let xs: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{what} {s}: expected X,Y,Z"))?;
+    match xs[..] {
+        [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(V3::new(x, y, z)),
+        _ => Err(format!("{what} {s}: expected three finite numbers X,Y,Z")),
+    }
+}
+
+fn json_num(x: f32) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        "null".into()
+    }
+}
+
+fn json_rgb(c: Rgb) -> String {
+    format!("[{},{},{}]", json_num(c.r), json_num(c.g), json_num(c.b))
+}
+
+/// `eval --wo --wi`: one JSON line `{"f":[r,g,b],"pdf":p}` (f without the cosine).
+pub fn eval(
+    plugin: &Plugin,
+    m: &MaterialParams,
+    options: &OwnedParams,
+    wo: &str,
+    wi: &str,
+) -> Result<String, String> {
+    let (wo, wi) = (v3(wo, "--wo")?.normalize(), v3(wi, "--wi")?.normalize());
+    let inst = instance(plugin, m, options)?;
+    let h = handle(&inst);
+    let f = h
+        .eval(wo, wi)
+        .map_err(|_| "the plugin panicked in eval".to_string())?;
+    let pdf = h
+        .pdf(wo, wi)
+        .map_err(|_| "the plugin panicked in pdf".to_string())?;
+    Ok(format!(
+        "{{\"f\":{},\"pdf\":{}}}",
+        json_rgb(f),
+        json_num(pdf)
+    ))
+}
+
+/// Names of the bits of a lobe, e.g. `glossy transmission`.
+pub fn lobe_name(l: Lobes) -> String {
+    let mut parts = Vec::new();
+    for (bit, name) in [
+        (Lobes::DIFFUSE, "diffuse"),
+        (Lobes::GLOSSY, "glossy"),
+        (Lobes::SPECULAR, "specular"),
+        (Lobes::REFLECTION, "reflection"),
+        (Lobes::TRANSMISSION, "transmission"),
+    ] {
+        if l.0 & bit != 0 {
+            parts.push(name);
+        }
+    }
+    parts.join(" ")
+}
+
+/// `sample --wo --u`: one JSON line `{"wi":[…],"weight":[…],"pdf":p,"lobe":"…"}`.
+pub fn sample(
+    plugin: &Plugin,
+    m: &MaterialParams,
+    options: &OwnedParams,
+    wo: &str,
+    u: &str,
+) -> Result<String, String> {
+    let wo = v3(wo, "--wo")?.normalize();
+    let u = v3(u, "--u")?;
+    if [u.x, u.y, u.z].iter().any(|x| !(0.0..1.0).contains(x)) {
+        return Err("--u: each of U1,U2,U3 must be in [0, 1)".into());
+    }
+    let inst = instance(plugin, m, options)?;
+    match handle(&inst)
+        .sample(
+            wo,
+            U3 {
+                u1: u.x,
+                u2: u.y,
+                u3: u.z,
+            },
+        )
+        .map_err(|_| "the plugin panicked in sample".to_string())?
+    {
+        Some(s) => Ok(format!(
+            "{{\"wi\":[{},{},{}],\"weight\":{},\"pdf\":{},\"lobe\":\"{}\"}}",
+            json_num(s.wi.x),
+            json_num(s.wi.y),
+            json_num(s.wi.z),
+            json_rgb(s.weight),
+            json_num(s.pdf),
+            lobe_name(s.lobe)
+        )),
+        None => Ok("{\"wi\":null,\"weight\":[0,0,0],\"pdf\":0,\"lobe\":\"none\"}".into()),
+    }
+}

@@ -1,0 +1,172 @@
+//! `snell brdf`: the conformance battery through the ABI on every shipped
+//! BRDF plugin, a deliberately broken plugin that must fail it, the JSON
+//! queries, and an end-to-end Beer's-law render with a closed form.
+
+mod common;
+use common::*;
+
+fn brdf(args: &[&str]) -> (i32, String, String) {
+    let o = snell()
+        .arg("brdf")
+        .args(args)
+        .env("SNELL_PLUGIN_PATH", snell::plugin::test_plugin_dir())
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into(),
+        String::from_utf8_lossy(&o.stderr).into(),
+    )
+}
+
+fn failures(out: &str) -> Vec<&str> {
+    out.lines().filter(|l| l.contains("  FAIL  ")).collect()
+}
+
+#[test]
+fn ggx_and_diffuse_pass_the_battery() {
+    for args in [
+        &["ggx", "check", "--samples", "100000"][..],
+        &[
+            "ggx",
+            "--param",
+            "fresnel=dielectric",
+            "check",
+            "--samples",
+            "100000",
+        ],
+        &["diffuse", "check", "--samples", "100000"],
+    ] {
+        let (code, out, err) = brdf(args);
+        assert_eq!(code, 0, "{args:?}\n{}{err}", failures(&out).join("\n"));
+        assert!(out.contains(" 0 failed"), "{out}");
+    }
+}
+
+#[test]
+fn seed_sampling_passes_except_the_known_grazing_chi2() {
+    // Known limitation (docs/brdf-check.md): at cos θo = 0.001 the chi-square
+    // test of seed-sampled (D(m)|m·N|) glass lobes fails; VNDF passes there.
+    for plugin in ["phong", "beckmann", "ggx"] {
+        for fresnel in ["schlick", "dielectric"] {
+            let p = format!("fresnel={fresnel}");
+            let mut args = vec![plugin, "--param", &p];
+            if plugin == "ggx" {
+                args.extend(["--param", "sampling=seed"]);
+            }
+            args.extend(["check", "--samples", "100000"]);
+            let (_, out, err) = brdf(&args);
+            assert!(out.contains("passed"), "{err}");
+            for f in failures(&out) {
+                assert!(
+                    f.starts_with("chi2") && f.contains("grazing cos 0.001") && f.contains("glass"),
+                    "{plugin} {fresnel}: {f}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_plugin_with_a_wrong_pdf_fails_the_chi2_test() {
+    let (code, out, _) = brdf(&["test-wrong-pdf", "check", "--samples", "100000"]);
+    assert_eq!(code, 1);
+    assert!(
+        failures(&out).iter().any(|l| l.starts_with("chi2")),
+        "{out}"
+    );
+}
+
+#[test]
+fn eval_and_sample_print_json() {
+    let (code, out, err) = brdf(&[
+        "diffuse",
+        "--param",
+        "kd=0.5",
+        "eval",
+        "--wo",
+        "0,0,1",
+        "--wi",
+        "0,0.6,0.8",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let want = format!(
+        "{{\"f\":[{0},{0},{0}],\"pdf\":{1}}}",
+        0.5f32 * std::f32::consts::FRAC_1_PI,
+        0.8f32 * std::f32::consts::FRAC_1_PI
+    );
+    assert_eq!(out.trim(), want);
+    let (code, out, _) = brdf(&[
+        "ggx",
+        "--param",
+        "kt=1",
+        "--param",
+        "ior=1.5",
+        "--param",
+        "ks=0",
+        "--param",
+        "kd=0",
+        "sample",
+        "--wo",
+        "0,0,1",
+        "--u",
+        "0.5,0.5,0.5",
+    ]);
+    assert_eq!(code, 0);
+    assert!(
+        out.starts_with("{\"wi\":[") && out.contains("\"lobe\":\"glossy transmission\""),
+        "{out}"
+    );
+    let (code, _, err) = brdf(&["ggx", "eval", "--wo", "0,0", "--wi", "0,0,1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("expected"), "{err}");
+    let (code, _, err) = brdf(&[
+        "ggx",
+        "--param",
+        "fresnel=maybe",
+        "eval",
+        "--wo",
+        "0,0,1",
+        "--wi",
+        "0,0,1",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("fresnel"), "{err}");
+}
+
+/// An index-matched, absorbing slab of thickness 0.5 in front of an emitter
+/// of radiance 1: with exact Fresnel (F = 0 at ior 1) the camera sees
+/// Kt^0.5 through it — Beer's law, with no noise at all. (The lens is
+/// narrow so every ray is within 1e-3 rad of normal incidence; the ray
+/// offsets change the path inside by about 1e-4 of its length.)
+#[test]
+fn beers_law_through_an_index_matched_slab() {
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "slab.scn",
+        "screen 8 8\ncamera 0 0 0 0.001\nlight 1 1 1\nbox -10 -10 -10 20 20 20\nbrdf 0 0 0  0 0 0  50  0.5 0.25 0  1\nbox -3 -3 -1.5  6 6 0.5\n",
+    );
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &pipeline_text("slab.scn", 4, 8, 8, "ggx"),
+    );
+    let film = render_film(
+        &p,
+        &[
+            "materials.params.fresnel=\"dielectric\"",
+            "render.params.rr_depth=16",
+        ],
+    );
+    let m = film.pixels[4 * 8 + 4].mean();
+    let want = [0.5f64.sqrt(), 0.5, 0.0];
+    for c in 0..3 {
+        assert!(
+            (m[c] - want[c]).abs() < 2e-4,
+            "channel {c}: {} vs {}",
+            m[c],
+            want[c]
+        );
+    }
+}
