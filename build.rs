@@ -73,8 +73,13 @@ fn main() {
                 c.replace('-', "_"),
                 std::env::consts::DLL_SUFFIX
             );
-            std::fs::copy(built.join(&file), dir.join(&file))
+            // Copy, then rename into place: a running snell has the old
+            // library mapped, and overwriting it in place would crash it.
+            let tmp = dir.join(format!(".{file}.tmp"));
+            std::fs::copy(built.join(&file), &tmp)
                 .unwrap_or_else(|e| panic!("build.rs: copying {file}: {e}"));
+            std::fs::rename(&tmp, dir.join(&file))
+                .unwrap_or_else(|e| panic!("build.rs: installing {file}: {e}"));
         }
     }
     println!(

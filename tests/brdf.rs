@@ -170,3 +170,52 @@ fn beers_law_through_an_index_matched_slab() {
         );
     }
 }
+
+/// The out-of-tree template builds on its own, passes the battery, and
+/// renders by being named in a pipeline — no host rebuild involved.
+#[test]
+fn out_of_tree_plugin_builds_checks_and_renders() {
+    let target = tempdir();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let o = std::process::Command::new(cargo)
+        .args(["build", "--release", "--locked", "--manifest-path"])
+        .arg(root().join("plugins/examples/tinted/Cargo.toml"))
+        .arg("--target-dir")
+        .arg(target.path())
+        .env_remove("RUSTC_WORKSPACE_WRAPPER")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lib_dir = target.path().join("release");
+    let lib = lib_dir.join(snell::plugin::file_name("tinted"));
+    assert!(lib.is_file());
+
+    let o = snell()
+        .args(["brdf", "tinted", "--param", "tint=0.5", "--dir"])
+        .arg(&lib_dir)
+        .args(["check", "--samples", "50000"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains(" 0 failed"),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+
+    // In a furnace of radiance 1 a sphere of albedo 0.5 · tint 0.5 shows 0.25.
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "f.scn",
+        "screen 16 16\ncamera 0 0 0 0.5\nlight 1 1 1\nbox -5 -5 -5 10 10 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
+    );
+    let text = pipeline_text("f.scn", 128, 16, 16, "tinted").replace(
+        "plugin_dirs = [",
+        &format!("plugin_dirs = [\"{}\", ", lib_dir.display()),
+    ) + "[materials.params]\ntint = 0.5\n";
+    let p = write(dir.path(), "p.toml", &text);
+    let film = render_film(&p, &[]);
+    let (mean, se) = film.region_mean(6, 6, 10, 10, 0);
+    assert!((mean - 0.25).abs() < 4.0 * se && se < 0.01, "{mean} ± {se}");
+}

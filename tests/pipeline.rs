@@ -181,3 +181,37 @@ fn paths_are_cleaned_for_display() {
         Path::new("../b")
     );
 }
+
+#[test]
+fn exports_can_snapshot_chosen_passes() {
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "s.scn",
+        "screen 8 8\ncamera 0 0 0 0.5\nlight 1 1 1\nbox -5 -5 -5 10 10 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
+    );
+    let text = GOOD.replace("passes = 4", "passes = 3").replace(
+        "path = \"a.png\"",
+        "path = \"a.png\"\nat_passes = [1, 3]\n[[export]]\npath = \"final.exr\"",
+    );
+    let p = write(dir.path(), "p.toml", &text);
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .arg("--headless")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["out/a-pass0001.png", "out/a-pass0003.png", "out/final.exr"] {
+        assert!(dir.path().join(f).is_file(), "{f} missing");
+    }
+    assert!(!dir.path().join("out/a.png").exists());
+    let e = err(
+        &GOOD.replace("path = \"a.png\"", "path = \"a.png\"\nat_passes = [2, 9]"),
+        &[],
+    );
+    assert!(
+        e.contains("dir/p.toml:9") && e.contains("at_passes must list passes in 1..=4"),
+        "{e}"
+    );
+}

@@ -312,3 +312,16 @@ fn gltf_errors_name_the_file() {
     let e = Scene::load(&p).unwrap_err().to_string();
     assert!(e.contains("junk.glb") && e.contains("invalid glTF"), "{e}");
 }
+
+#[test]
+fn kd_plus_ks_above_one_is_accepted_with_a_warning() {
+    let s = scn("light 1 1 1\nsphere 0 0 0 1\nbrdf 0.8 0.8 0.8 0.5 0.5 0.5 10\nsphere 0 3 0 1\n")
+        .unwrap();
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("t.scn:3") && w.contains("Kd + Ks > 1")),
+        "{:?}",
+        s.warnings
+    );
+}

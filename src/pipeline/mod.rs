@@ -116,6 +116,7 @@ struct TonemapSection {
 #[serde(deny_unknown_fields)]
 struct ExportSection {
     path: Spanned<String>,
+    at_passes: Option<Spanned<Vec<u32>>>,
 }
 
 fn default_integrator() -> Spanned<String> {
@@ -148,6 +149,22 @@ pub struct Export {
     pub path: PathBuf,
     /// format from the extension
     pub format: Format,
+    /// write snapshots after these passes (file names get `-pass<N>`), instead of once at the end
+    pub at_passes: Vec<u32>,
+}
+
+impl Export {
+    /// The file for a snapshot after `pass`: `name-pass0064.png`.
+    pub fn snapshot_path(&self, pass: u32) -> PathBuf {
+        let stem = self
+            .path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("image");
+        let ext = self.path.extension().and_then(|s| s.to_str()).unwrap_or("");
+        self.path
+            .with_file_name(format!("{stem}-pass{pass:04}.{ext}"))
+    }
 }
 
 /// A checked pipeline with every path resolved.
@@ -395,7 +412,26 @@ impl Pipeline {
                     ),
                 ));
             }
-            exports.push(Export { path, format });
+            let at_passes = match &e.at_passes {
+                None => Vec::new(),
+                Some(a) => {
+                    let mut v = a.get_ref().clone();
+                    v.sort_unstable();
+                    v.dedup();
+                    if v.is_empty() || v[0] == 0 || *v.last().unwrap() > passes {
+                        return Err(err(
+                            a.span(),
+                            format!("export.at_passes must list passes in 1..={passes}"),
+                        ));
+                    }
+                    v
+                }
+            };
+            exports.push(Export {
+                path,
+                format,
+                at_passes,
+            });
         }
         if exports.is_empty() {
             return Err(loc.error(None, "no [[export]] entries: the render would write nothing (add e.g. [[export]] path = \"image.png\")"));

@@ -235,6 +235,19 @@ pub fn prepare(
     })
 }
 
+fn write(
+    format: Format,
+    path: &std::path::Path,
+    film: &Film,
+    rgb: &[[f32; 3]],
+    p: &Pipeline,
+) -> Result<(), export::ExportError> {
+    match format {
+        Format::Exr => export::write_exr(path, film.width, film.height, rgb),
+        Format::Png => export::write_png(path, film.width, film.height, rgb, &p.tonemap),
+    }
+}
+
 /// Runs the whole pipeline.
 pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<RunReport, RunError> {
     let prep = prepare(p, opts, obs)?;
@@ -249,14 +262,38 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         passes: p.passes,
     };
     let mut dropped = 0;
+    let mut files = Vec::new();
+    let mut snapshot_error = None;
     let mut on_pass = |s: &PassStats, f: &Film| {
         dropped = s.dropped_total;
+        // Snapshots like the seed's figure (1, 8, 64, … passes).
+        let due: Vec<_> = p
+            .exports
+            .iter()
+            .filter(|e| e.at_passes.contains(&s.pass))
+            .collect();
+        if !due.is_empty() {
+            let rgb = f.mean_rgb();
+            for e in due {
+                let path = out_dir.join(e.snapshot_path(s.pass));
+                match write(e.format, &path, f, &rgb, p) {
+                    Ok(()) => files.push(path),
+                    Err(err) => {
+                        snapshot_error = Some(err);
+                        return Control::Stop;
+                    }
+                }
+            }
+        }
         obs.pass_done(s, f)
     };
     let (passes, failure) = match render::render(&job, &mut film, 0, &mut on_pass) {
         Ok(n) => (n, None),
         Err(e) => (e.pass - 1, Some(e)),
     };
+    if let Some(e) = snapshot_error {
+        return Err(e.into());
+    }
     obs.stage_done(
         Stage::Render,
         t.elapsed(),
@@ -278,13 +315,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     );
 
     let t = Instant::now();
-    let mut files = Vec::new();
-    for e in &p.exports {
+    for e in p.exports.iter().filter(|e| e.at_passes.is_empty()) {
         let path = out_dir.join(&e.path);
-        match e.format {
-            Format::Exr => export::write_exr(&path, film.width, film.height, &rgb)?,
-            Format::Png => export::write_png(&path, film.width, film.height, &rgb, &p.tonemap)?,
-        }
+        write(e.format, &path, &film, &rgb, p)?;
         files.push(path);
     }
     obs.stage_done(

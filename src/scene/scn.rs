@@ -87,6 +87,13 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                         return Err(at(format!("`brdf`: {name} must be >= 0, got {k:?}")));
                     }
                 }
+                let over = |c: usize| [kd.r, kd.g, kd.b][c] + [ks.r, ks.g, ks.b][c] > 1.0;
+                if (0..3).any(over) {
+                    scene.warnings.push(format!(
+                        "{}:{line}: `brdf`: Kd + Ks > 1 in some channel; the seed's model adds them, so this material can reflect more light than it receives",
+                        path.display()
+                    ));
+                }
                 let m = MaterialParams {
                     kd,
                     ks,

@@ -123,6 +123,18 @@ impl Hit {
             lobes: Lobes(self.c.bsdf.lobes),
         })
     }
+    /// The hit with its shading frame made consistent with the viewer at
+    /// `wo` (world): where the interpolated shading normal puts `wo` on the
+    /// other side than the geometric normal does, shade with the geometric
+    /// normal, so a BRDF never mistakes outside for inside.
+    #[inline]
+    pub fn facing(mut self, wo: V3) -> Hit {
+        if wo.dot(self.c.ns) * wo.dot(self.c.ng) <= 0.0 {
+            self.c.ns = self.c.ng;
+            self.frame = Frame::from_normal(self.c.ng);
+        }
+        self
+    }
     /// World direction to the local shading frame.
     #[inline]
     pub fn to_local(&self, w: V3) -> V3 {

@@ -124,6 +124,7 @@ impl Integrator for Path {
         // Attenuation per unit distance of the object the path is inside.
         let mut medium: Option<Rgb> = None;
         while let Some(hit) = host.trace(&ray) {
+            let hit = hit.facing(-ray.d);
             if let Some(a) = medium {
                 beta *= beer(a, hit.c.t);
             }
