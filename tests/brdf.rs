@@ -24,46 +24,18 @@ fn failures(out: &str) -> Vec<&str> {
 }
 
 #[test]
-fn ggx_and_diffuse_pass_the_battery() {
-    for args in [
-        &["ggx", "check", "--samples", "100000"][..],
-        &[
-            "ggx",
-            "--param",
-            "fresnel=dielectric",
-            "check",
-            "--samples",
-            "100000",
-        ],
-        &["diffuse", "check", "--samples", "100000"],
-    ] {
-        let (code, out, err) = brdf(args);
+fn every_shipped_brdf_passes_the_battery() {
+    let mut runs: Vec<Vec<&str>> = vec![vec!["diffuse"], vec!["ggx", "--param", "sampling=seed"]];
+    for plugin in ["ggx", "phong", "beckmann"] {
+        for fresnel in ["fresnel=schlick", "fresnel=dielectric"] {
+            runs.push(vec![plugin, "--param", fresnel]);
+        }
+    }
+    for mut args in runs {
+        args.extend(["check", "--samples", "100000"]);
+        let (code, out, err) = brdf(&args);
         assert_eq!(code, 0, "{args:?}\n{}{err}", failures(&out).join("\n"));
         assert!(out.contains(" 0 failed"), "{out}");
-    }
-}
-
-#[test]
-fn seed_sampling_passes_except_the_known_grazing_chi2() {
-    // Known limitation (docs/brdf-check.md): at cos θo = 0.001 the chi-square
-    // test of seed-sampled (D(m)|m·N|) glass lobes fails; VNDF passes there.
-    for plugin in ["phong", "beckmann", "ggx"] {
-        for fresnel in ["schlick", "dielectric"] {
-            let p = format!("fresnel={fresnel}");
-            let mut args = vec![plugin, "--param", &p];
-            if plugin == "ggx" {
-                args.extend(["--param", "sampling=seed"]);
-            }
-            args.extend(["check", "--samples", "100000"]);
-            let (_, out, err) = brdf(&args);
-            assert!(out.contains("passed"), "{err}");
-            for f in failures(&out) {
-                assert!(
-                    f.starts_with("chi2") && f.contains("grazing cos 0.001") && f.contains("glass"),
-                    "{plugin} {fresnel}: {f}"
-                );
-            }
-        }
     }
 }
 

@@ -167,6 +167,22 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
             expected[ci.min(N_COS - 1) * N_PHI + pi / sub] += pdf as f64 * dc * dp;
         }
     }
+    // The grid above checks values; the expected counts come from adaptive
+    // integration per cell, which follows the 1/r peaks that grazing lobes
+    // have at the horizon (a fixed grid over- or under-shoots them by ~10%).
+    let (wc, wp) = (2.0 / N_COS as f64, 2.0 * PI / N_PHI as f64);
+    let pdf_at = |c: f64, p: f64| {
+        let v = s.pdf(wo, dir(c, p));
+        if v.is_finite() && v > 0.0 {
+            v as f64
+        } else {
+            0.0
+        }
+    };
+    for (k, e) in expected.iter_mut().enumerate() {
+        let (c0, p0) = (-1.0 + (k / N_PHI) as f64 * wc, (k % N_PHI) as f64 * wp);
+        *e = adaptive(&pdf_at, [c0, c0 + wc, p0, p0 + wp], 10);
+    }
     let integral: f64 = expected.iter().sum();
 
     // Sample.
@@ -391,6 +407,46 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
         worst <= 1e-3,
     );
     rows
+}
+
+/// 4 × 4 midpoint rule over `r = [c0, c1, p0, p1]`.
+fn midpoint(f: &dyn Fn(f64, f64) -> f64, r: [f64; 4]) -> f64 {
+    let (dc, dp) = ((r[1] - r[0]) / 4.0, (r[3] - r[2]) / 4.0);
+    let mut sum = 0.0;
+    for i in 0..4 {
+        for j in 0..4 {
+            sum += f(r[0] + (i as f64 + 0.5) * dc, r[2] + (j as f64 + 0.5) * dp);
+        }
+    }
+    sum * dc * dp
+}
+
+/// Integral of `f` over `r` by quadtree refinement: always split twice (so
+/// no cell is judged on fewer than 16 × 16 points: a narrow lobe can hide
+/// between 4 × 4), then split a quadrant again while its four children
+/// disagree with it by more than 1e-4 relative (1e-9 absolute), up to
+/// `depth` levels.
+fn adaptive(f: &dyn Fn(f64, f64) -> f64, r: [f64; 4], depth: u32) -> f64 {
+    fn rec(f: &dyn Fn(f64, f64) -> f64, r: [f64; 4], whole: f64, level: u32, depth: u32) -> f64 {
+        let (cm, pm) = (0.5 * (r[0] + r[1]), 0.5 * (r[2] + r[3]));
+        let quads = [
+            [r[0], cm, r[2], pm],
+            [cm, r[1], r[2], pm],
+            [r[0], cm, pm, r[3]],
+            [cm, r[1], pm, r[3]],
+        ];
+        let parts = quads.map(|q| midpoint(f, q));
+        let sum: f64 = parts.iter().sum();
+        if level >= depth || (level >= 2 && (sum - whole).abs() <= 1e-4 * sum.abs() + 1e-9) {
+            return sum;
+        }
+        quads
+            .iter()
+            .zip(parts)
+            .map(|(q, w)| rec(f, *q, w, level + 1, depth))
+            .sum()
+    }
+    rec(f, r, midpoint(f, r), 0, depth)
 }
 
 /// Regularised upper incomplete gamma function Q(a, x) (series for x < a+1,
