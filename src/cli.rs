@@ -222,12 +222,8 @@ pub fn main() -> i32 {
             threads,
             allow_plugin_path,
         } => {
-            let p = match Pipeline::load(&pipeline, &sets) {
-                Ok(p) => p,
-                Err(e) => {
-                    esay!("error: {e}");
-                    return 2;
-                }
+            let Some(p) = load_pipeline(&pipeline, &sets) else {
+                return 2;
             };
             let opts = RunOptions {
                 out,
@@ -271,12 +267,8 @@ pub fn main() -> i32 {
             sets,
             allow_plugin_path,
         } => {
-            let p = match Pipeline::load(&pipeline, &sets) {
-                Ok(p) => p,
-                Err(e) => {
-                    esay!("error: {e}");
-                    return 2;
-                }
+            let Some(p) = load_pipeline(&pipeline, &sets) else {
+                return 2;
             };
             let opts = RunOptions {
                 out: None,
@@ -403,6 +395,13 @@ pub fn main() -> i32 {
             if failed { 1 } else { 0 }
         }
     }
+}
+
+/// Loads a pipeline, printing its error (the caller exits with 2).
+fn load_pipeline(file: &std::path::Path, sets: &[String]) -> Option<Pipeline> {
+    Pipeline::load(file, sets)
+        .map_err(|e| esay!("error: {e}"))
+        .ok()
 }
 
 /// Sizes the global worker pool (`None`: one thread per core).

@@ -120,6 +120,32 @@ pub struct StaticHeader(pub PluginHeader);
 // SAFETY: every pointer in a StaticHeader points to immutable 'static data.
 unsafe impl Sync for StaticHeader {}
 
+impl StaticHeader {
+    /// A header of this ABI version for a plugin of `kind` whose table is
+    /// `table` (`table_size` bytes).
+    pub const fn new(
+        kind: u32,
+        name: &'static str,
+        version: &'static str,
+        description: &'static str,
+        table: *const c_void,
+        table_size: usize,
+    ) -> StaticHeader {
+        StaticHeader(PluginHeader {
+            magic: MAGIC,
+            abi_major: ABI_MAJOR,
+            abi_minor: ABI_MINOR,
+            header_size: std::mem::size_of::<PluginHeader>() as u32,
+            kind,
+            name: StrRef::new(name),
+            version: StrRef::new(version),
+            description: StrRef::new(description),
+            table_size: table_size as u32,
+            table,
+        })
+    }
+}
+
 /// The kind of a parameter value.
 pub type ParamKind = u32;
 /// `number` holds the value.

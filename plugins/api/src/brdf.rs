@@ -1,8 +1,7 @@
 //! The safe side of a BRDF plugin: the [`Brdf`] trait and its C shims.
 
 use crate::abi::{
-    self, BrdfSampleC, BrdfTable, ErrorSink, ParamList, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
-    Status, U3,
+    self, BrdfSampleC, BrdfTable, ErrorSink, ParamList, STATUS_OK, STATUS_PANIC, Status, U3,
 };
 use crate::math::{Rgb, V3};
 use crate::params::Params;
@@ -89,36 +88,14 @@ extern "C" fn create_shim<T: Brdf>(
     err: ErrorSink,
     out: *mut *mut c_void,
 ) -> Status {
-    let r = catch_unwind(AssertUnwindSafe(|| {
+    crate::shim::create(err, out, || {
         // SAFETY: the host passes a valid material and options for this call.
         let mut params = unsafe { Params::from_abi(options) };
         let material = unsafe { &*material };
         let b = T::create(material, &mut params)?;
         params.finish(T::OPTIONS)?;
         Ok::<T, String>(b)
-    }));
-    match r {
-        Ok(Ok(b)) => {
-            // SAFETY: `out` is a valid slot provided by the host.
-            unsafe { *out = Box::into_raw(Box::new(b)) as *mut c_void };
-            STATUS_OK
-        }
-        Ok(Err(msg)) => {
-            err.report(&msg);
-            STATUS_ERROR
-        }
-        Err(_) => {
-            err.report("the plugin panicked while creating a material");
-            STATUS_PANIC
-        }
-    }
-}
-
-extern "C" fn destroy_shim<T: Brdf>(p: *mut c_void) {
-    if !p.is_null() {
-        // SAFETY: `p` came from `Box::into_raw` in `create_shim::<T>`.
-        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(p as *mut T) }));
-    }
+    })
 }
 
 extern "C" fn lobes_shim<T: Brdf>(p: *const c_void) -> u32 {
@@ -170,7 +147,7 @@ extern "C" fn sample_shim<T: Brdf>(
 pub const fn table<T: Brdf>() -> BrdfTable {
     BrdfTable {
         create: create_shim::<T>,
-        destroy: destroy_shim::<T>,
+        destroy: crate::shim::destroy::<T>,
         lobes: lobes_shim::<T>,
         eval: eval_shim::<T>,
         pdf: pdf_shim::<T>,
@@ -183,18 +160,15 @@ pub const fn header<T: Brdf>(
     table: &'static BrdfTable,
     version: &'static str,
 ) -> abi::StaticHeader {
-    abi::StaticHeader(abi::PluginHeader {
-        magic: abi::MAGIC,
-        abi_major: abi::ABI_MAJOR,
-        abi_minor: abi::ABI_MINOR,
-        header_size: std::mem::size_of::<abi::PluginHeader>() as u32,
-        kind: abi::KIND_BRDF,
-        name: abi::StrRef::new(T::NAME),
-        version: abi::StrRef::new(version),
-        description: abi::StrRef::new(T::DESCRIPTION),
-        table_size: std::mem::size_of::<BrdfTable>() as u32,
-        table: table as *const BrdfTable as *const c_void,
-    })
+    let t = table as *const BrdfTable as *const c_void;
+    abi::StaticHeader::new(
+        abi::KIND_BRDF,
+        T::NAME,
+        version,
+        T::DESCRIPTION,
+        t,
+        std::mem::size_of::<BrdfTable>(),
+    )
 }
 
 /// Exports a [`Brdf`] implementation as this library's plugin.

@@ -1,8 +1,7 @@
 //! The safe side of an integrator plugin: the [`Integrator`] trait and its C shims.
 
 use crate::abi::{
-    self, ErrorSink, HostApi, IntegratorTable, ParamList, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
-    SamplerC, Status,
+    self, ErrorSink, HostApi, IntegratorTable, ParamList, STATUS_OK, STATUS_PANIC, SamplerC, Status,
 };
 use crate::host::Host;
 use crate::math::{Ray, Rgb};
@@ -42,35 +41,13 @@ extern "C" fn create_shim<T: Integrator>(
     err: ErrorSink,
     out: *mut *mut c_void,
 ) -> Status {
-    let r = catch_unwind(AssertUnwindSafe(|| {
+    crate::shim::create(err, out, || {
         // SAFETY: the host passes valid options for the duration of the call.
         let mut params = unsafe { Params::from_abi(options) };
         let i = T::create(&mut params)?;
         params.finish(T::OPTIONS)?;
         Ok::<T, String>(i)
-    }));
-    match r {
-        Ok(Ok(i)) => {
-            // SAFETY: `out` is a valid slot provided by the host.
-            unsafe { *out = Box::into_raw(Box::new(i)) as *mut c_void };
-            STATUS_OK
-        }
-        Ok(Err(msg)) => {
-            err.report(&msg);
-            STATUS_ERROR
-        }
-        Err(p) => {
-            err.report(&format!("panicked in create: {}", panic_message(&*p)));
-            STATUS_PANIC
-        }
-    }
-}
-
-extern "C" fn destroy_shim<T: Integrator>(p: *mut c_void) {
-    if !p.is_null() {
-        // SAFETY: `p` came from `Box::into_raw` in `create_shim::<T>`.
-        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(p as *mut T) }));
-    }
+    })
 }
 
 extern "C" fn li_shim<T: Integrator>(
@@ -107,7 +84,7 @@ extern "C" fn li_shim<T: Integrator>(
 pub const fn table<T: Integrator>() -> IntegratorTable {
     IntegratorTable {
         create: create_shim::<T>,
-        destroy: destroy_shim::<T>,
+        destroy: crate::shim::destroy::<T>,
         li: li_shim::<T>,
     }
 }
@@ -117,18 +94,15 @@ pub const fn header<T: Integrator>(
     table: &'static IntegratorTable,
     version: &'static str,
 ) -> abi::StaticHeader {
-    abi::StaticHeader(abi::PluginHeader {
-        magic: abi::MAGIC,
-        abi_major: abi::ABI_MAJOR,
-        abi_minor: abi::ABI_MINOR,
-        header_size: std::mem::size_of::<abi::PluginHeader>() as u32,
-        kind: abi::KIND_INTEGRATOR,
-        name: abi::StrRef::new(T::NAME),
-        version: abi::StrRef::new(version),
-        description: abi::StrRef::new(T::DESCRIPTION),
-        table_size: std::mem::size_of::<IntegratorTable>() as u32,
-        table: table as *const IntegratorTable as *const c_void,
-    })
+    let t = table as *const IntegratorTable as *const c_void;
+    abi::StaticHeader::new(
+        abi::KIND_INTEGRATOR,
+        T::NAME,
+        version,
+        T::DESCRIPTION,
+        t,
+        std::mem::size_of::<IntegratorTable>(),
+    )
 }
 
 /// Exports an [`Integrator`] implementation as this library's plugin.

@@ -33,6 +33,7 @@ pub mod microfacet;
 pub mod params;
 pub mod sampler;
 pub mod sampling;
+mod shim;
 
 pub use abi::{ABI_MAJOR, ABI_MINOR};
 pub use brdf::{Brdf, BrdfSample, Lobes, MaterialParams};

@@ -606,6 +606,44 @@ impl<D: Distribution> Microfacet<D> {
     }
 }
 
+/// Defines and exports a BRDF plugin `$ty` named `$name`: the seed's
+/// material over distribution `$dist`, built by `$make(a, alpha)`, with
+/// `$sampling` as the default micro-normal sampling.
+#[macro_export]
+macro_rules! export_microfacet {
+    ($ty:ident, $name:literal, $desc:literal, $dist:ty, $sampling:expr, $make:expr) => {
+        /// The seed's micro-facet material with this plugin's distribution.
+        pub struct $ty($crate::microfacet::Microfacet<$dist>);
+
+        impl $crate::Brdf for $ty {
+            const NAME: &'static str = $name;
+            const DESCRIPTION: &'static str = $desc;
+            const OPTIONS: &'static [&'static str] = $crate::microfacet::OPTIONS;
+
+            fn create(
+                m: &$crate::MaterialParams,
+                options: &mut $crate::Params,
+            ) -> Result<Self, String> {
+                $crate::microfacet::Microfacet::create(m, options, $sampling, $make).map($ty)
+            }
+            fn lobes(&self) -> $crate::Lobes {
+                self.0.lobes()
+            }
+            fn eval(&self, wo: $crate::V3, wi: $crate::V3) -> $crate::Rgb {
+                self.0.eval(wo, wi)
+            }
+            fn pdf(&self, wo: $crate::V3, wi: $crate::V3) -> f32 {
+                self.0.pdf(wo, wi)
+            }
+            fn sample(&self, wo: $crate::V3, u: [f32; 3]) -> Option<$crate::BrdfSample> {
+                self.0.sample(wo, u)
+            }
+        }
+
+        $crate::export_brdf!($ty);
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
