@@ -53,6 +53,9 @@ enum Command {
         /// allow plugins given by a path outside the plugin search path (loading runs their code)
         #[arg(long)]
         allow_plugin_path: bool,
+        /// continue from the checkpoint in the output directory
+        #[arg(long)]
+        resume: bool,
     },
     /// Check a pipeline, its scene and its plugins without rendering.
     Validate {
@@ -221,6 +224,7 @@ pub fn main() -> i32 {
             headless,
             threads,
             allow_plugin_path,
+            resume,
         } => {
             let Some(p) = load_pipeline(&pipeline, &sets) else {
                 return 2;
@@ -228,7 +232,9 @@ pub fn main() -> i32 {
             let opts = RunOptions {
                 out,
                 allow_plugin_path,
+                resume,
             };
+            install_stop_handler();
             // The dashboard arrives with its own issue; an interactive
             // terminal gets the same lines, one per pass.
             let stdout = std::io::stdout();
@@ -241,6 +247,14 @@ pub fn main() -> i32 {
                 Ok(Ok(report)) => {
                     for f in &report.files {
                         say!("wrote {}", f.display());
+                    }
+                    if report.stopped {
+                        esay!(
+                            "stopped after pass {} of {}: the files above hold those passes; continue with --resume",
+                            report.passes,
+                            p.passes
+                        );
+                        return 130;
                     }
                     if let Some(e) = report.failure {
                         esay!("error: {e}");
@@ -273,6 +287,7 @@ pub fn main() -> i32 {
             let opts = RunOptions {
                 out: None,
                 allow_plugin_path,
+                resume: false,
             };
             let mut obs = LogObserver::new(std::io::stdout().lock());
             match run::prepare(&p, &opts, &mut obs) {
@@ -395,6 +410,27 @@ pub fn main() -> i32 {
             if failed { 1 } else { 0 }
         }
     }
+}
+
+/// Ctrl-C and SIGTERM ask the render to stop after the current pass (it
+/// then checkpoints and exports); a second one exits at once (the last
+/// checkpoint stays). SIGHUP is ignored: a render whose terminal or SSH
+/// session goes away carries on and finishes.
+fn install_stop_handler() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let stop = run::stop_flag();
+    for sig in [SIGINT, SIGTERM] {
+        // Registered first, so it sees the flag before this signal sets it:
+        // exits only on the second signal.
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, stop.clone());
+        let _ = signal_hook::flag::register(sig, stop.clone());
+    }
+    // A handler that only sets an unused flag replaces SIGHUP's default
+    // action (terminate).
+    let _ = signal_hook::flag::register(
+        SIGHUP,
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    );
 }
 
 /// Loads a pipeline, printing its error (the caller exits with 2).

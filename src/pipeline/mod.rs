@@ -52,12 +52,31 @@ struct File {
     export: Vec<ExportSection>,
 }
 
-#[derive(Deserialize, Debug, Default)]
+#[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct PipelineSection {
     output_dir: Option<Spanned<String>>,
     #[serde(default)]
     plugin_dirs: Vec<Spanned<String>>,
+    #[serde(default)]
+    checkpoint_every: u32,
+    #[serde(default = "default_checkpoint_seconds")]
+    checkpoint_seconds: f64,
+}
+
+fn default_checkpoint_seconds() -> f64 {
+    60.0
+}
+
+impl Default for PipelineSection {
+    fn default() -> Self {
+        PipelineSection {
+            output_dir: None,
+            plugin_dirs: Vec::new(),
+            checkpoint_every: 0,
+            checkpoint_seconds: default_checkpoint_seconds(),
+        }
+    }
 }
 
 #[derive(Deserialize, Debug)]
@@ -174,6 +193,10 @@ pub struct Pipeline {
     pub file: PathBuf,
     /// where outputs go
     pub output_dir: PathBuf,
+    /// write a checkpoint every this many passes (0: only by time)
+    pub checkpoint_every: u32,
+    /// and at least this often, in seconds (0: only by passes)
+    pub checkpoint_seconds: f64,
     /// extra plugin directories
     pub plugin_dirs: Vec<PathBuf>,
     /// the scene file
@@ -380,6 +403,12 @@ impl Pipeline {
                 ));
             }
         }
+        if !(f.pipeline.checkpoint_seconds >= 0.0) || !f.pipeline.checkpoint_seconds.is_finite() {
+            return Err(loc.error(
+                None,
+                "pipeline.checkpoint_seconds must be a finite number >= 0",
+            ));
+        }
         if !f.tonemap.exposure.is_finite() {
             return Err(loc.error(None, "tonemap.exposure must be finite"));
         }
@@ -449,6 +478,8 @@ impl Pipeline {
         Ok(Pipeline {
             file: loc.file.to_path_buf(),
             output_dir,
+            checkpoint_every: f.pipeline.checkpoint_every,
+            checkpoint_seconds: f.pipeline.checkpoint_seconds,
             plugin_dirs: f.pipeline.plugin_dirs.iter().map(|d| loc.path(d)).collect(),
             scene: loc.path(&f.load.scene),
             bvh: f.bvh.quality,

@@ -7,11 +7,14 @@ use super::{Pipeline, PluginChoice};
 use crate::image::export::{self, Format};
 use crate::plugin::{self, IntegratorInstance, Kind, OwnedParams, PluginError};
 use crate::render::camera::PixelCamera;
+use crate::render::checkpoint;
 use crate::render::film::Film;
 use crate::render::world::{self, World, WorldSummary};
 use crate::render::{self, Control, Job, PassStats};
 use crate::scene::{Scene, SceneError};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 /// The stages of a pipeline.
@@ -81,9 +84,22 @@ impl RunError {
     }
 }
 
+/// Set by Ctrl-C or SIGTERM (or the dashboard's `q`): the render stops
+/// after the current pass, then checkpoints and exports what it has.
+pub fn stop_flag() -> Arc<AtomicBool> {
+    static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    STOP.get_or_init(|| Arc::new(AtomicBool::new(false)))
+        .clone()
+}
+
+/// Name of the checkpoint file in the output directory.
+pub const CHECKPOINT_FILE: &str = "checkpoint.snellck";
+
 /// Options from the command line.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
+    /// continue from the checkpoint in the output directory
+    pub resume: bool,
     /// replaces the pipeline's output directory
     pub out: Option<PathBuf>,
     /// allow plugins given by path outside the search path
@@ -121,6 +137,63 @@ pub struct RunReport {
     pub dropped: u64,
     /// the render failure, if the render stopped early (files hold the passes before it)
     pub failure: Option<render::RenderError>,
+    /// true if a stop was requested before all passes were done
+    pub stopped: bool,
+}
+
+/// Hash of everything that determines the film: the loaded scene (so mesh
+/// files count too), the plugins and their options, the BVH preset. Not
+/// the pass count (a finished render can be extended) nor the tone map.
+pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
+    use crate::scene::{Geometry, Surface};
+    let mut h = xxhash_rust::xxh3::Xxh3::new();
+    let mut f = |v: &[f32]| v.iter().for_each(|x| h.update(&x.to_bits().to_le_bytes()));
+    for s in &scene.shapes {
+        match s.geometry {
+            Geometry::Sphere { center, radius } => f(&[0.0, center.x, center.y, center.z, radius]),
+            Geometry::Cuboid { min, max } => f(&[1.0, min.x, min.y, min.z, max.x, max.y, max.z]),
+            Geometry::Cylinder { base, axis, radius } => {
+                f(&[2.0, base.x, base.y, base.z, axis.x, axis.y, axis.z, radius])
+            }
+            Geometry::Triangle { p, n } => {
+                f(&[3.0]);
+                for v in p.iter().chain(n.iter().flatten()) {
+                    f(&[v.x, v.y, v.z]);
+                }
+            }
+        }
+        f(&[s.surface as f32]);
+    }
+    for s in &scene.surfaces {
+        match s {
+            Surface::Brdf(m) => {
+                let c = |c: snell_plugin::Rgb| [c.r, c.g, c.b];
+                f(&[4.0, m.alpha, m.ior]);
+                for k in [m.kd, m.ks, m.kt, m.attenuation] {
+                    f(&c(k));
+                }
+            }
+            Surface::Light(le) => f(&[5.0, le.x, le.y, le.z]),
+        }
+    }
+    if let Some(c) = scene.camera {
+        f(&[
+            c.eye.x,
+            c.eye.y,
+            c.eye.z,
+            c.rotation.x,
+            c.rotation.y,
+            c.rotation.z,
+            c.rotation.w,
+            c.ry,
+        ]);
+    }
+    let text = format!(
+        "{}|{:?}|{}|{:?}|{:?}",
+        p.integrator.spec, p.integrator.params, p.brdf.spec, p.brdf.params, p.bvh
+    );
+    h.update(text.as_bytes());
+    h.digest()
 }
 
 fn plugin_params(choice: &PluginChoice) -> Result<OwnedParams, RunError> {
@@ -252,7 +325,28 @@ fn write(
 pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<RunReport, RunError> {
     let prep = prepare(p, opts, obs)?;
     let out_dir = opts.out.clone().unwrap_or_else(|| p.output_dir.clone());
-    let mut film = Film::new(prep.width, prep.height);
+    let ck_path = out_dir.join(CHECKPOINT_FILE);
+    let hash = config_hash(&prep.scene, p);
+    let (mut film, first_pass) = if opts.resume {
+        let (film, meta) = checkpoint::load(&ck_path, prep.width, prep.height, p.seed, hash)
+            .map_err(|e| RunError::Input(e.to_string()))?;
+        obs.warning(&format!(
+            "resuming after pass {} from {}",
+            meta.passes_done,
+            ck_path.display()
+        ));
+        (film, meta.passes_done)
+    } else {
+        (Film::new(prep.width, prep.height), 0)
+    };
+    let meta = |passes_done| checkpoint::Meta {
+        passes_done,
+        seed: p.seed,
+        config_hash: hash,
+    };
+    let mut last_checkpoint = Instant::now();
+    let mut stopped = false;
+    let stop_requested = stop_flag();
     let t = Instant::now();
     let job = Job {
         world: &prep.world,
@@ -285,15 +379,37 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
                 }
             }
         }
-        obs.pass_done(s, f)
+        let stop = stop_requested.load(Ordering::Relaxed) && s.pass < s.passes;
+        let by_passes = p.checkpoint_every > 0 && s.pass % p.checkpoint_every == 0;
+        let by_time = p.checkpoint_seconds > 0.0
+            && last_checkpoint.elapsed().as_secs_f64() >= p.checkpoint_seconds;
+        if (by_passes || by_time || stop) && s.pass < s.passes {
+            if let Err(err) = checkpoint::save(&ck_path, f, &meta(s.pass)) {
+                snapshot_error = Some(err);
+                return Control::Stop;
+            }
+            last_checkpoint = Instant::now();
+        }
+        let go_on = obs.pass_done(s, f);
+        if stop {
+            stopped = true;
+            return Control::Stop;
+        }
+        go_on
     };
-    let (passes, failure) = match render::render(&job, &mut film, 0, &mut on_pass) {
-        Ok(n) => (n, None),
-        Err(e) => (e.pass - 1, Some(e)),
+    let (passes, failure) = if first_pass >= p.passes {
+        (first_pass, None)
+    } else {
+        match render::render(&job, &mut film, first_pass, &mut on_pass) {
+            Ok(n) => (n, None),
+            Err(e) => (e.pass - 1, Some(e)),
+        }
     };
     if let Some(e) = snapshot_error {
         return Err(e.into());
     }
+    // The final film too: a finished render can be extended with more passes.
+    checkpoint::save(&ck_path, &film, &meta(passes))?;
     obs.stage_done(
         Stage::Render,
         t.elapsed(),
@@ -325,10 +441,12 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         t.elapsed(),
         &format!("{} files", files.len()),
     );
+    files.push(ck_path);
     Ok(RunReport {
         passes,
         files,
         dropped,
         failure,
+        stopped,
     })
 }

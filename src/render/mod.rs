@@ -2,6 +2,7 @@
 //! parallel bands, each (pixel, pass) with its own random stream.
 
 pub mod camera;
+pub mod checkpoint;
 pub mod film;
 pub mod host;
 pub mod lights;
@@ -38,6 +39,8 @@ pub struct PassStats {
     pub dropped: u64,
     /// samples dropped so far
     pub dropped_total: u64,
+    /// passes already in the film when this run started (a resumed render)
+    pub resumed_from: u32,
 }
 
 impl PassStats {
@@ -51,7 +54,7 @@ impl PassStats {
     }
     /// Estimated time to finish, from the mean pass time so far.
     pub fn eta(&self) -> Duration {
-        let per = self.elapsed.as_secs_f64() / self.pass.max(1) as f64;
+        let per = self.elapsed.as_secs_f64() / (self.pass - self.resumed_from).max(1) as f64;
         Duration::from_secs_f64(per * (self.passes - self.pass) as f64)
     }
 }
@@ -136,6 +139,7 @@ pub fn render(
             rays,
             dropped,
             dropped_total,
+            resumed_from: first_pass,
         };
         if on_pass(&stats, film) == Control::Stop {
             break;

@@ -1,0 +1,146 @@
+//! Long renders lose nothing: checkpoints every N passes, Ctrl-C / SIGTERM
+//! stop cleanly with outputs and a checkpoint, `--resume` continues to the
+//! bit-identical image, and foreign or damaged checkpoints are refused.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+const SCENE: &str = "screen 32 24\ncamera 0 1 3 0.5\nbrdf 0.7 0.7 0.7 0 0 0 0\nbox -1 0 -1 2 2 2\nlight 5 5 5\nsphere 0 1.7 0 0.15\nbrdf 0.2 0.5 0.8 0 0 0 0\nsphere 0.3 0.3 0 0.3\n";
+
+fn setup(dir: &Path) -> std::path::PathBuf {
+    write(dir, "s.scn", SCENE);
+    write(
+        dir,
+        "p.toml",
+        &pipeline_text("s.scn", 6, 32, 24, "diffuse")
+            .replace("[load]", "checkpoint_every = 2\n[load]"),
+    )
+}
+
+fn run(p: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    snell()
+        .arg("run")
+        .arg(p)
+        .arg("--headless")
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn resumed_render_is_bit_identical() {
+    let dir = tempdir();
+    let p = setup(dir.path());
+    let whole = dir.path().join("whole");
+    assert!(run(&p, &whole, &[]).status.success());
+    // Three passes, then three more from the checkpoint.
+    let parts = dir.path().join("parts");
+    assert!(
+        run(&p, &parts, &["--set", "render.passes=3"])
+            .status
+            .success()
+    );
+    let o = run(&p, &parts, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("resuming after pass 3"));
+    let a = std::fs::read(whole.join("image.exr")).unwrap();
+    let b = std::fs::read(parts.join("image.exr")).unwrap();
+    assert!(a == b, "resumed image differs from the uninterrupted one");
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_and_resume_finishes() {
+    let dir = tempdir();
+    let p = setup(dir.path());
+    let out = dir.path().join("out");
+    let child = snell()
+        .arg("run")
+        .arg(&p)
+        .args([
+            "--headless",
+            "--set",
+            "render.passes=1000000",
+            "--set",
+            "pipeline.checkpoint_every=0",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(
+        Command::new("kill")
+            .arg("-INT")
+            .arg(child.id().to_string())
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let done: u32 = err
+        .split("stopped after pass ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no pass count in: {err}"));
+    assert!(
+        done >= 1 && out.join("image.exr").is_file() && out.join("checkpoint.snellck").is_file()
+    );
+    // Finish two more passes from the checkpoint; compare with a fresh render.
+    let total = format!("render.passes={}", done + 2);
+    let o = run(&p, &out, &["--resume", "--set", &total]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fresh = dir.path().join("fresh");
+    assert!(run(&p, &fresh, &["--set", &total]).status.success());
+    assert!(
+        std::fs::read(out.join("image.exr")).unwrap()
+            == std::fs::read(fresh.join("image.exr")).unwrap()
+    );
+}
+
+#[test]
+fn foreign_damaged_or_missing_checkpoints_are_refused() {
+    let dir = tempdir();
+    let p = setup(dir.path());
+    let out = dir.path().join("out");
+    assert!(
+        run(&p, &out, &["--set", "render.passes=2"])
+            .status
+            .success()
+    );
+    let o = run(&p, &out, &["--resume", "--set", "render.seed=7"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different seed"));
+    let o = run(
+        &p,
+        &out,
+        &["--resume", "--set", "render.params.mis=\"balance\""],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different pipeline or scene"));
+    write(
+        dir.path(),
+        "s.scn",
+        &SCENE.replace("0.2 0.5 0.8", "0.2 0.5 0.9"),
+    );
+    let o = run(&p, &out, &["--resume"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different pipeline or scene"));
+    write(dir.path(), "s.scn", SCENE);
+    let ck = out.join("checkpoint.snellck");
+    let bytes = std::fs::read(&ck).unwrap();
+    std::fs::write(&ck, &bytes[..bytes.len() / 2]).unwrap();
+    let o = run(&p, &out, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("corrupt checkpoint"));
+    let o = run(&p, &dir.path().join("empty"), &["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read checkpoint"));
+}
