@@ -380,7 +380,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             }
         }
         let stop = stop_requested.load(Ordering::Relaxed) && s.pass < s.passes;
-        let by_passes = p.checkpoint_every > 0 && s.pass % p.checkpoint_every == 0;
+        let by_passes = p.checkpoint_every > 0 && s.pass.is_multiple_of(p.checkpoint_every);
         let by_time = p.checkpoint_seconds > 0.0
             && last_checkpoint.elapsed().as_secs_f64() >= p.checkpoint_seconds;
         if (by_passes || by_time || stop) && s.pass < s.passes {
