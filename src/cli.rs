@@ -235,14 +235,21 @@ pub fn main() -> i32 {
                 resume,
             };
             install_stop_handler();
-            // The dashboard arrives with its own issue; an interactive
-            // terminal gets the same lines, one per pass.
-            let stdout = std::io::stdout();
-            let interactive = stdout.is_terminal() && !headless;
-            let mut obs = LogObserver::new(stdout.lock());
-            obs.every_pass = interactive;
-            let result = set_threads(threads).map(|()| run::run(&p, &opts, &mut obs));
-            drop(obs);
+            let interactive = std::io::stdout().is_terminal() && !headless;
+            let result = set_threads(threads).map(|()| {
+                let hint = format!("integrator {} · brdf {}", p.integrator.spec, p.brdf.spec);
+                // The dashboard in a terminal; plain lines when piped, with
+                // --headless, or if the terminal cannot be set up.
+                let dashboard = if interactive {
+                    crate::tui::app::run(&p, &opts, &hint).ok()
+                } else {
+                    None
+                };
+                dashboard.unwrap_or_else(|| {
+                    let mut obs = LogObserver::new(std::io::stdout().lock());
+                    run::run(&p, &opts, &mut obs)
+                })
+            });
             match result {
                 Ok(Ok(report)) => {
                     for f in &report.files {

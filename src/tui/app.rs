@@ -1,0 +1,209 @@
+//! The dashboard's event loop: the render on its own thread, reporting
+//! through a channel; the UI thread draws at most 4 times a second and reads
+//! keys. Quitting, pausing and the display transform never block the render
+//! longer than the pause the user asked for.
+
+use super::{Dashboard, PreviewImage};
+use crate::pipeline::Pipeline;
+use crate::pipeline::run::{self, Observer, RunError, RunOptions, RunReport, Stage};
+use crate::render::film::Film;
+use crate::render::{Control, PassStats};
+use ratatui::crossterm::event::{self, Event as TermEvent, KeyCode, KeyEventKind, KeyModifiers};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::{Duration, Instant};
+
+/// What the render thread tells the UI.
+pub enum Event {
+    /// a stage finished
+    Stage(Stage, Duration, String),
+    /// a warning
+    Warning(String),
+    /// a pass finished, with a new preview if one was due
+    Pass(PassStats, Option<PreviewImage>),
+}
+
+/// Largest preview sent to the UI (the terminal shows far fewer pixels).
+const PREVIEW_MAX: u32 = 320;
+/// Fastest preview refresh.
+const PREVIEW_EVERY: Duration = Duration::from_millis(250);
+
+/// Box-filters the film's mean down to at most `max` pixels a side.
+pub fn downsample(film: &Film, max: u32) -> PreviewImage {
+    let f = film.width.max(film.height).div_ceil(max).max(1);
+    let (w, h) = (film.width.div_ceil(f), film.height.div_ceil(f));
+    let mut rgb = vec![[0.0f32; 3]; (w * h) as usize];
+    let mut n = vec![0u32; (w * h) as usize];
+    for y in 0..film.height {
+        for x in 0..film.width {
+            let i = ((y / f) * w + x / f) as usize;
+            let m = film.pixels[(y * film.width + x) as usize].mean();
+            for c in 0..3 {
+                rgb[i][c] += m[c] as f32;
+            }
+            n[i] += 1;
+        }
+    }
+    for (p, k) in rgb.iter_mut().zip(n) {
+        *p = p.map(|v| v / k.max(1) as f32);
+    }
+    PreviewImage {
+        width: w,
+        height: h,
+        rgb,
+    }
+}
+
+/// Sends the run's progress to the UI thread.
+struct ChannelObserver {
+    tx: Sender<Event>,
+    paused: Arc<AtomicBool>,
+    last_preview: Option<Instant>,
+}
+
+impl Observer for ChannelObserver {
+    fn stage_done(&mut self, stage: Stage, time: Duration, detail: &str) {
+        let _ = self.tx.send(Event::Stage(stage, time, detail.to_string()));
+    }
+    fn warning(&mut self, message: &str) {
+        let _ = self.tx.send(Event::Warning(message.to_string()));
+    }
+    fn pass_done(&mut self, stats: &PassStats, film: &Film) -> Control {
+        let due = stats.pass == stats.passes
+            || self
+                .last_preview
+                .is_none_or(|t| t.elapsed() >= PREVIEW_EVERY);
+        let preview = due.then(|| {
+            self.last_preview = Some(Instant::now());
+            downsample(film, PREVIEW_MAX)
+        });
+        let _ = self.tx.send(Event::Pass(*stats, preview));
+        // Paused: wait here, between passes, until resumed or stopped.
+        let stop = run::stop_flag();
+        while self.paused.load(Ordering::Relaxed) && !stop.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Control::Continue
+    }
+}
+
+/// Resident memory of this process, from /proc (Linux).
+fn resident_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = s.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096)
+}
+
+fn apply(d: &mut Dashboard, e: Event, samples: &mut u64, rays: &mut u64) {
+    match e {
+        Event::Stage(s, t, detail) => d.stage_done(s, t, &detail),
+        Event::Warning(w) => d.log.push(format!("warning: {w}")),
+        Event::Pass(s, preview) => {
+            *samples += s.samples;
+            *rays += s.rays;
+            let secs = s.elapsed.as_secs_f64().max(1e-9);
+            d.pass = (s.pass, s.passes);
+            d.samples_per_sec = (s.samples_per_sec(), *samples as f64 / secs);
+            d.rays_per_sec = (s.rays_per_sec(), *rays as f64 / secs);
+            d.elapsed = s.elapsed;
+            d.eta = s.eta();
+            if s.dropped > 0 {
+                d.log.push(format!(
+                    "pass {}: dropped {} NaN/Inf samples",
+                    s.pass, s.dropped
+                ));
+            }
+            d.dropped = s.dropped_total;
+            if let Some(p) = preview {
+                d.preview = p;
+            }
+        }
+    }
+}
+
+/// Runs the pipeline under the dashboard. `Err` from the terminal means it
+/// could not be set up (the caller falls back to plain lines).
+pub fn run(
+    p: &Pipeline,
+    opts: &RunOptions,
+    plugins_hint: &str,
+) -> std::io::Result<Result<RunReport, RunError>> {
+    let mut terminal = ratatui::try_init()?;
+    let mut d = Dashboard::new(&p.file.display().to_string(), p.tonemap, p.passes);
+    d.plugins = plugins_hint.to_string();
+    let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
+    let paused = Arc::new(AtomicBool::new(false));
+    let stop = run::stop_flag();
+    let result = std::thread::scope(|scope| {
+        let paused_r = paused.clone();
+        let worker = scope.spawn(move || {
+            let mut obs = ChannelObserver {
+                tx,
+                paused: paused_r,
+                last_preview: None,
+            };
+            run::run(p, opts, &mut obs)
+        });
+        let (mut samples, mut rays) = (0u64, 0u64);
+        let mut last_draw = Instant::now() - Duration::from_secs(1);
+        let mut dirty = true;
+        loop {
+            while let Ok(e) = rx.try_recv() {
+                apply(&mut d, e, &mut samples, &mut rays);
+                dirty = true;
+            }
+            if worker.is_finished() {
+                d.finished = true;
+                let _ = terminal.draw(|f| super::draw(f, &d));
+                break;
+            }
+            if dirty && last_draw.elapsed() >= Duration::from_millis(250) {
+                d.memory = resident_bytes();
+                let _ = terminal.draw(|f| super::draw(f, &d));
+                last_draw = Instant::now();
+                dirty = false;
+            }
+            if event::poll(Duration::from_millis(100)).unwrap_or(false) {
+                match event::read() {
+                    Ok(TermEvent::Key(k)) if k.kind == KeyEventKind::Press => {
+                        let ctrl_c = k.code == KeyCode::Char('c')
+                            && k.modifiers.contains(KeyModifiers::CONTROL);
+                        match k.code {
+                            _ if ctrl_c && d.stopping => std::process::exit(130),
+                            KeyCode::Char('q') | KeyCode::Esc => {
+                                stop.store(true, Ordering::Relaxed);
+                                paused.store(false, Ordering::Relaxed);
+                                d.stopping = true;
+                                d.paused = false;
+                            }
+                            _ if ctrl_c => {
+                                stop.store(true, Ordering::Relaxed);
+                                paused.store(false, Ordering::Relaxed);
+                                d.stopping = true;
+                                d.paused = false;
+                            }
+                            KeyCode::Char('p') => {
+                                d.paused = !d.paused;
+                                paused.store(d.paused, Ordering::Relaxed);
+                            }
+                            KeyCode::Char('+') | KeyCode::Char('=') => d.tonemap.exposure += 0.5,
+                            KeyCode::Char('-') => d.tonemap.exposure -= 0.5,
+                            KeyCode::Char('t') => d.next_operator(),
+                            KeyCode::Char('?') => d.help = !d.help,
+                            _ => {}
+                        }
+                        dirty = true;
+                    }
+                    Ok(TermEvent::Resize(..)) => dirty = true,
+                    _ => {}
+                }
+            }
+        }
+        worker
+            .join()
+            .unwrap_or_else(|_| Err(RunError::Input("the render thread panicked".into())))
+    });
+    ratatui::restore();
+    Ok(result)
+}

@@ -1,0 +1,429 @@
+//! The terminal dashboard: the pipeline's stages, pass progress and rates,
+//! a live half-block preview of the image, and a log — drawn with ratatui,
+//! fit for SSH (no mouse, at most 4 redraws a second).
+//!
+//! The dashboard only listens: the render runs on its own thread and sends
+//! [`Event`]s (see `app.rs`); nothing renders through the UI.
+
+pub mod app;
+pub mod preview;
+
+use crate::image::tonemap::{Operator, ToneMap};
+use crate::pipeline::run::Stage;
+use ratatui::Frame;
+use ratatui::layout::{Constraint, Direction, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Borders, Gauge, Paragraph, Wrap};
+use std::time::Duration;
+
+/// A stage's place in the timeline.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StageState {
+    /// not started
+    Waiting,
+    /// running
+    Running,
+    /// finished in this time, with a summary
+    Done(Duration, String),
+}
+
+/// A downsampled copy of the film's mean, for the preview.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PreviewImage {
+    /// width in pixels
+    pub width: u32,
+    /// height in pixels
+    pub height: u32,
+    /// linear RGB, row-major from the top
+    pub rgb: Vec<[f32; 3]>,
+}
+
+/// Everything the dashboard shows.
+#[derive(Clone, Debug)]
+pub struct Dashboard {
+    /// pipeline file, for the title
+    pub title: String,
+    /// integrator and BRDF in use
+    pub plugins: String,
+    /// the five stages
+    pub stages: Vec<(Stage, StageState)>,
+    /// passes done and total
+    pub pass: (u32, u32),
+    /// samples/s in the last pass and on average
+    pub samples_per_sec: (f64, f64),
+    /// rays/s in the last pass and on average
+    pub rays_per_sec: (f64, f64),
+    /// elapsed render time
+    pub elapsed: Duration,
+    /// estimated time left
+    pub eta: Duration,
+    /// NaN/Inf samples dropped so far
+    pub dropped: u64,
+    /// resident memory in bytes, if known
+    pub memory: Option<u64>,
+    /// the preview
+    pub preview: PreviewImage,
+    /// display transform of the preview (keys `+`, `-`, `t`)
+    pub tonemap: ToneMap,
+    /// warnings and messages
+    pub log: Vec<String>,
+    /// paused between passes (`p`)
+    pub paused: bool,
+    /// a stop was requested (`q`)
+    pub stopping: bool,
+    /// the help overlay (`?`)
+    pub help: bool,
+    /// the run ended
+    pub finished: bool,
+}
+
+impl Dashboard {
+    /// A dashboard before anything happened.
+    pub fn new(title: &str, tonemap: ToneMap, passes: u32) -> Dashboard {
+        Dashboard {
+            title: title.to_string(),
+            plugins: String::new(),
+            stages: [
+                Stage::Load,
+                Stage::Bvh,
+                Stage::Render,
+                Stage::Tonemap,
+                Stage::Export,
+            ]
+            .into_iter()
+            .map(|s| {
+                (
+                    s,
+                    if s == Stage::Load {
+                        StageState::Running
+                    } else {
+                        StageState::Waiting
+                    },
+                )
+            })
+            .collect(),
+            pass: (0, passes),
+            samples_per_sec: (0.0, 0.0),
+            rays_per_sec: (0.0, 0.0),
+            elapsed: Duration::ZERO,
+            eta: Duration::ZERO,
+            dropped: 0,
+            memory: None,
+            preview: PreviewImage::default(),
+            tonemap,
+            log: Vec::new(),
+            paused: false,
+            stopping: false,
+            help: false,
+            finished: false,
+        }
+    }
+
+    /// Marks `stage` done and the next one running.
+    pub fn stage_done(&mut self, stage: Stage, time: Duration, detail: &str) {
+        let mut next = false;
+        for (s, st) in &mut self.stages {
+            if next && *st == StageState::Waiting {
+                *st = StageState::Running;
+                next = false;
+            }
+            if *s == stage {
+                *st = StageState::Done(time, detail.to_string());
+                next = true;
+            }
+        }
+    }
+
+    /// Cycles the preview's tone-mapping operator.
+    pub fn next_operator(&mut self) {
+        self.tonemap.operator = match self.tonemap.operator {
+            Operator::Linear => Operator::Reinhard,
+            Operator::Reinhard => Operator::Aces,
+            Operator::Aces => Operator::Linear,
+        };
+    }
+}
+
+/// Draws the whole dashboard into `frame`.
+pub fn draw(frame: &mut Frame, d: &Dashboard) {
+    let area = frame.area();
+    let rows = Layout::default()
+        .direction(Direction::Vertical)
+        .constraints([
+            Constraint::Length(7),
+            Constraint::Min(6),
+            Constraint::Length(6),
+            Constraint::Length(1),
+        ])
+        .split(area);
+    draw_stages(frame, rows[0], d);
+    let mid = Layout::default()
+        .direction(Direction::Horizontal)
+        .constraints([Constraint::Length(44), Constraint::Min(10)])
+        .split(rows[1]);
+    draw_progress(frame, mid[0], d);
+    let block = Block::default().borders(Borders::ALL).title(format!(
+        " preview ({:?}, {:+.1} stops) ",
+        d.tonemap.operator, d.tonemap.exposure
+    ));
+    let inner = block.inner(mid[1]);
+    frame.render_widget(block, mid[1]);
+    frame.render_widget(
+        preview::HalfBlocks {
+            image: &d.preview,
+            tonemap: d.tonemap,
+        },
+        inner,
+    );
+    let log: Vec<Line> = d
+        .log
+        .iter()
+        .rev()
+        .take(4)
+        .rev()
+        .map(|l| Line::from(l.as_str()))
+        .collect();
+    frame.render_widget(
+        Paragraph::new(log)
+            .wrap(Wrap { trim: true })
+            .block(Block::default().borders(Borders::ALL).title(" log ")),
+        rows[2],
+    );
+    let footer = " q stop & save   p pause   +/- exposure   t tone map   ? help ";
+    frame.render_widget(
+        Paragraph::new(footer).style(Style::default().add_modifier(Modifier::REVERSED)),
+        rows[3],
+    );
+    if d.help {
+        let r = centered(area, 50, 10);
+        frame.render_widget(ratatui::widgets::Clear, r);
+        frame.render_widget(
+            Paragraph::new(vec![
+                Line::from("q   stop after this pass, write checkpoint and outputs"),
+                Line::from("p   pause / resume between passes"),
+                Line::from("+/- preview exposure by 1/2 stop"),
+                Line::from("t   cycle preview operator (linear, reinhard, aces)"),
+                Line::from("?   this help"),
+                Line::from("Ctrl-C works as q; a second one quits at once."),
+            ])
+            .block(Block::default().borders(Borders::ALL).title(" keys ")),
+            r,
+        );
+    }
+}
+
+fn centered(area: Rect, w: u16, h: u16) -> Rect {
+    let w = w.min(area.width);
+    let h = h.min(area.height);
+    Rect::new(
+        area.x + (area.width - w) / 2,
+        area.y + (area.height - h) / 2,
+        w,
+        h,
+    )
+}
+
+fn draw_stages(frame: &mut Frame, area: Rect, d: &Dashboard) {
+    let lines: Vec<Line> = d
+        .stages
+        .iter()
+        .map(|(s, st)| {
+            let (mark, color, rest) = match st {
+                StageState::Waiting => ("·", Color::DarkGray, String::new()),
+                StageState::Running => ("▶", Color::Yellow, "running".to_string()),
+                StageState::Done(t, detail) => (
+                    "✓",
+                    Color::Green,
+                    format!("{}  {detail}", crate::cli::fmt_duration(*t)),
+                ),
+            };
+            Line::from(vec![
+                Span::styled(format!(" {mark} "), Style::default().fg(color)),
+                Span::styled(
+                    format!("{:<8}", s.to_string()),
+                    Style::default().add_modifier(Modifier::BOLD),
+                ),
+                Span::raw(rest),
+            ])
+        })
+        .collect();
+    frame.render_widget(
+        Paragraph::new(lines).block(
+            Block::default()
+                .borders(Borders::ALL)
+                .title(format!(" snell — {} ", d.title)),
+        ),
+        area,
+    );
+}
+
+fn draw_progress(frame: &mut Frame, area: Rect, d: &Dashboard) {
+    use crate::cli::{fmt_duration, fmt_rate};
+    let block = Block::default().borders(Borders::ALL).title(" render ");
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let parts = Layout::default()
+        .direction(Direction::Vertical)
+        .constraints([Constraint::Length(1), Constraint::Min(1)])
+        .split(inner);
+    let (done, total) = d.pass;
+    let ratio = if total > 0 {
+        done as f64 / total as f64
+    } else {
+        0.0
+    };
+    frame.render_widget(
+        Gauge::default()
+            .gauge_style(Style::default().fg(if d.paused { Color::Yellow } else { Color::Cyan }))
+            .ratio(ratio.clamp(0.0, 1.0))
+            .label(format!(
+                "pass {done}/{total}{}",
+                if d.paused {
+                    " (paused)"
+                } else if d.stopping {
+                    " (stopping)"
+                } else {
+                    ""
+                }
+            )),
+        parts[0],
+    );
+    let mut lines = vec![
+        Line::from(format!(
+            "samples/s {} (avg {})",
+            fmt_rate(d.samples_per_sec.0),
+            fmt_rate(d.samples_per_sec.1)
+        )),
+        Line::from(format!(
+            "rays/s    {} (avg {})",
+            fmt_rate(d.rays_per_sec.0),
+            fmt_rate(d.rays_per_sec.1)
+        )),
+        Line::from(format!(
+            "elapsed   {}   eta {}",
+            fmt_duration(d.elapsed),
+            fmt_duration(d.eta)
+        )),
+        Line::from(format!("NaN/Inf   {} dropped", d.dropped)),
+    ];
+    if let Some(m) = d.memory {
+        lines.push(Line::from(format!(
+            "memory    {:.1} MiB",
+            m as f64 / (1024.0 * 1024.0)
+        )));
+    }
+    lines.push(Line::from(d.plugins.clone()));
+    frame.render_widget(Paragraph::new(lines).wrap(Wrap { trim: true }), parts[1]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ratatui::Terminal;
+    use ratatui::backend::TestBackend;
+
+    fn text(t: &Terminal<TestBackend>) -> String {
+        let b = t.backend().buffer();
+        (0..b.area.height)
+            .map(|y| {
+                (0..b.area.width)
+                    .map(|x| b[(x, y)].symbol().to_string())
+                    .collect::<String>()
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    fn dashboard() -> Dashboard {
+        let mut d = Dashboard::new(
+            "cornell.toml",
+            ToneMap {
+                operator: Operator::Linear,
+                exposure: 0.0,
+            },
+            64,
+        );
+        d.stage_done(
+            Stage::Load,
+            Duration::from_millis(12),
+            "scenes/cornell.scn: 9 shapes",
+        );
+        d.stage_done(
+            Stage::Bvh,
+            Duration::from_millis(3),
+            "9 primitives, 2 nodes",
+        );
+        d.pass = (16, 64);
+        d.samples_per_sec = (1.25e6, 1.2e6);
+        d.rays_per_sec = (7.5e6, 7.0e6);
+        d.dropped = 3;
+        d.log.push("warning: something harmless".into());
+        // left half pure red, right half black
+        d.preview = PreviewImage {
+            width: 4,
+            height: 4,
+            rgb: (0..16)
+                .map(|i| if i % 4 < 2 { [1.0, 0.0, 0.0] } else { [0.0; 3] })
+                .collect(),
+        };
+        d
+    }
+
+    #[test]
+    fn layout_shows_progress_stats_and_stages() {
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        let d = dashboard();
+        t.draw(|f| draw(f, &d)).unwrap();
+        let s = text(&t);
+        for want in [
+            "pass 16/64",
+            "samples/s 1.25M",
+            "rays/s    7.50M",
+            "3 dropped",
+            "load",
+            "bvh",
+            "render",
+            "running",
+            "something harmless",
+            "q stop & save",
+        ] {
+            assert!(s.contains(want), "missing {want:?} in\n{s}");
+        }
+    }
+
+    #[test]
+    fn preview_cells_carry_the_image_colours() {
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        let d = dashboard();
+        t.draw(|f| draw(f, &d)).unwrap();
+        let b = t.backend().buffer();
+        // the preview panel: find a half-block cell with red on both halves and one with black
+        let (mut red, mut black) = (0, 0);
+        for y in 0..b.area.height {
+            for x in 45..b.area.width {
+                let c = &b[(x, y)];
+                if c.symbol() == "▀" {
+                    match (c.fg, c.bg) {
+                        (Color::Rgb(255, 0, 0), Color::Rgb(255, 0, 0)) => red += 1,
+                        (Color::Rgb(0, 0, 0), Color::Rgb(0, 0, 0)) => black += 1,
+                        _ => {}
+                    }
+                }
+            }
+        }
+        assert!(red > 10 && black > 10, "red {red}, black {black}");
+    }
+
+    #[test]
+    fn keys_change_the_display_transform_and_resizing_relayouts() {
+        let mut d = dashboard();
+        d.next_operator();
+        assert_eq!(d.tonemap.operator, Operator::Reinhard);
+        d.help = true;
+        for (w, h) in [(100, 30), (60, 20), (30, 12)] {
+            let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+            t.draw(|f| draw(f, &d)).unwrap();
+        }
+    }
+}

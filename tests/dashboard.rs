@@ -1,0 +1,79 @@
+//! The dashboard driven as a person would, in tmux: it shows progress, `p`
+//! pauses, `q` stops with every output written, and the terminal comes back.
+//! Skipped (with a message) where tmux is not installed.
+
+mod common;
+use common::*;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn tmux(args: &[&str]) -> String {
+    let o = Command::new("tmux").args(args).output().unwrap();
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn wait_for(session: &str, what: &str, secs: u64) -> String {
+    let t = Instant::now();
+    loop {
+        let screen = tmux(&["capture-pane", "-p", "-t", session]);
+        if screen.contains(what) || t.elapsed() > Duration::from_secs(secs) {
+            return screen;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn dashboard_pauses_stops_and_restores_the_terminal() {
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("skipped: tmux is not installed");
+        return;
+    }
+    let dir = tempdir();
+    let out = dir.path().join("out");
+    let session = format!("snell-test-{}", std::process::id());
+    let cmd = format!(
+        "{} run pipelines/cornell.toml --set render.passes=100000 --set render.width=64 --set render.height=48 --out {}; echo EXIT=$?; sleep 20",
+        env!("CARGO_BIN_EXE_snell"),
+        out.display()
+    );
+    let started = Command::new("tmux")
+        .args([
+            "new-session",
+            "-d",
+            "-s",
+            &session,
+            "-x",
+            "120",
+            "-y",
+            "36",
+            "-c",
+        ])
+        .arg(root())
+        .arg(&cmd)
+        .status()
+        .unwrap();
+    assert!(started.success());
+    let screen = wait_for(&session, "samples/s", 20);
+    assert!(
+        screen.contains("pass ") && screen.contains("snell — pipelines/cornell.toml"),
+        "{screen}"
+    );
+    tmux(&["send-keys", "-t", &session, "p"]);
+    let screen = wait_for(&session, "(paused)", 10);
+    assert!(screen.contains("(paused)"), "{screen}");
+    tmux(&["send-keys", "-t", &session, "q"]);
+    let screen = wait_for(&session, "EXIT=", 30);
+    tmux(&["kill-session", "-t", &session]);
+    assert!(
+        screen.contains("EXIT=130") && screen.contains("stopped after pass"),
+        "{screen}"
+    );
+    assert!(
+        !screen.contains("q stop & save"),
+        "the dashboard is still on screen:\n{screen}"
+    );
+    for f in ["cornell.exr", "cornell.png", "checkpoint.snellck"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+}
