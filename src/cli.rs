@@ -87,6 +87,11 @@ enum Command {
         #[command(subcommand)]
         action: BrdfAction,
     },
+    /// Follow a render running elsewhere through its output directory.
+    Watch {
+        /// the render's output directory (holding status.json)
+        dir: PathBuf,
+    },
     /// List the plugins on the search path.
     Plugins {
         /// also search this directory
@@ -382,6 +387,7 @@ pub fn main() -> i32 {
                 }
             }
         }
+        Command::Watch { dir } => crate::tui::watch::watch(&dir, std::io::stdout().is_terminal()),
         Command::Plugins { dirs } => {
             let dirs = plugin::search_dirs(&dirs);
             let found = plugin::discover(&dirs);

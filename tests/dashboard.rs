@@ -77,3 +77,50 @@ fn dashboard_pauses_stops_and_restores_the_terminal() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
 }
+
+#[test]
+fn status_files_and_watch_follow_a_headless_render() {
+    let dir = tempdir();
+    let out = dir.path().join("out");
+    let mut render = snell()
+        .args([
+            "run",
+            "pipelines/cornell.toml",
+            "--headless",
+            "--set",
+            "render.passes=2000",
+            "--set",
+            "render.width=48",
+        ])
+        .args(["--set", "render.height=36", "--out"])
+        .arg(&out)
+        .current_dir(root())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let watch = snell().arg("watch").arg(&out).output().unwrap();
+    assert!(render.wait().unwrap().success());
+    let text = String::from_utf8_lossy(&watch.stdout);
+    assert!(
+        watch.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&watch.stderr)
+    );
+    assert!(
+        text.lines().last().unwrap_or("").contains("pass 2000/2000") && text.contains("[done]"),
+        "{text}"
+    );
+    let s = snell::pipeline::status::read(&out).unwrap();
+    assert_eq!(
+        (s.stage.as_str(), s.pass, s.passes, s.width, s.height),
+        ("done", 2000, 2000, 48, 36)
+    );
+    let preview = image::open(out.join("preview.png")).unwrap();
+    assert_eq!((preview.width(), preview.height()), (48, 36));
+    let e = snell()
+        .arg("watch")
+        .arg(dir.path().join("nothing"))
+        .output()
+        .unwrap();
+    assert_eq!(e.status.code(), Some(2));
+}

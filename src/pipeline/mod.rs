@@ -3,6 +3,7 @@
 
 pub mod overrides;
 pub mod run;
+pub mod status;
 
 use crate::accel::Quality;
 use crate::image::export::Format;

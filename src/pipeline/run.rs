@@ -3,6 +3,7 @@
 //! This is the one place that wires the stages together. It reports to an
 //! [`Observer`] (plain log lines, or later the dashboard) and never waits on it.
 
+use super::status;
 use super::{Pipeline, PluginChoice};
 use crate::image::export::{self, Format};
 use crate::plugin::{self, IntegratorInstance, Kind, OwnedParams, PluginError};
@@ -91,6 +92,9 @@ pub fn stop_flag() -> Arc<AtomicBool> {
     STOP.get_or_init(|| Arc::new(AtomicBool::new(false)))
         .clone()
 }
+
+/// How often `status.json` and `preview.png` are rewritten.
+pub const STATUS_EVERY: Duration = Duration::from_secs(2);
 
 /// Name of the checkpoint file in the output directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.snellck";
@@ -345,6 +349,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         config_hash: hash,
     };
     let mut last_checkpoint = Instant::now();
+    let mut last_status: Option<Instant> = None;
+    let mut status = status::Status::default();
+    let name = p.file.display().to_string();
     let mut stopped = false;
     let stop_requested = stop_flag();
     let t = Instant::now();
@@ -390,6 +397,14 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             }
             last_checkpoint = Instant::now();
         }
+        status = status::Status::from_pass(&name, s, f);
+        if last_status.is_none_or(|t| t.elapsed() >= STATUS_EVERY) {
+            // A failed status write loses nothing but the watcher's view.
+            if let Err(e) = status::write(&out_dir, &status, f, &p.tonemap) {
+                obs.warning(&e.to_string());
+            }
+            last_status = Some(Instant::now());
+        }
         let go_on = obs.pass_done(s, f);
         if stop {
             stopped = true;
@@ -410,6 +425,20 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     }
     // The final film too: a finished render can be extended with more passes.
     checkpoint::save(&ck_path, &film, &meta(passes))?;
+    status.stage = if failure.is_some() {
+        "failed"
+    } else if stopped {
+        "stopped"
+    } else {
+        "done"
+    }
+    .into();
+    status.pipeline = name.clone();
+    status.pass = passes;
+    status.passes = p.passes;
+    status.eta_s = 0.0;
+    (status.width, status.height) = (film.width, film.height);
+    status::write(&out_dir, &status, &film, &p.tonemap)?;
     obs.stage_done(
         Stage::Render,
         t.elapsed(),

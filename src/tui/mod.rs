@@ -7,6 +7,7 @@
 
 pub mod app;
 pub mod preview;
+pub mod watch;
 
 use crate::image::tonemap::{Operator, ToneMap};
 use crate::pipeline::run::Stage;

@@ -1,0 +1,100 @@
+//! `status.json` and `preview.png` in the output directory, rewritten
+//! atomically every few seconds, so a render started with `--headless`,
+//! `nohup` or a job scheduler can be followed by `snell watch` from
+//! anywhere that sees the directory.
+
+use crate::image::export::{self, ExportError};
+use crate::image::tonemap::ToneMap;
+use crate::render::PassStats;
+use crate::render::film::Film;
+use crate::tui::app::downsample;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// File name of the status record.
+pub const STATUS_FILE: &str = "status.json";
+/// File name of the small preview.
+pub const PREVIEW_FILE: &str = "preview.png";
+/// Largest side of the preview.
+pub const PREVIEW_SIDE: u32 = 256;
+
+/// A render's state as `snell watch` reads it.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Status {
+    /// the pipeline file
+    pub pipeline: String,
+    /// `render` while passes run, then `done`, `stopped` or `failed`
+    pub stage: String,
+    /// passes done (= samples per pixel)
+    pub pass: u32,
+    /// passes asked for
+    pub passes: u32,
+    /// samples per second in the last pass
+    pub samples_per_sec: f64,
+    /// rays per second in the last pass
+    pub rays_per_sec: f64,
+    /// seconds since the render started
+    pub elapsed_s: f64,
+    /// estimated seconds left
+    pub eta_s: f64,
+    /// NaN/Inf samples dropped
+    pub dropped: u64,
+    /// image size
+    pub width: u32,
+    /// image size
+    pub height: u32,
+    /// Unix time of this update
+    pub updated_unix: f64,
+}
+
+fn now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+impl Status {
+    /// The status after a pass.
+    pub fn from_pass(pipeline: &str, s: &PassStats, film: &Film) -> Status {
+        Status {
+            pipeline: pipeline.to_string(),
+            stage: "render".into(),
+            pass: s.pass,
+            passes: s.passes,
+            samples_per_sec: s.samples_per_sec(),
+            rays_per_sec: s.rays_per_sec(),
+            elapsed_s: s.elapsed.as_secs_f64(),
+            eta_s: s.eta().as_secs_f64(),
+            dropped: s.dropped_total,
+            width: film.width,
+            height: film.height,
+            updated_unix: now(),
+        }
+    }
+}
+
+/// Writes `status.json` and `preview.png` (both atomically).
+pub fn write(
+    dir: &Path,
+    status: &Status,
+    film: &Film,
+    tonemap: &ToneMap,
+) -> Result<(), ExportError> {
+    let mut st = status.clone();
+    st.updated_unix = now();
+    let json = serde_json::to_string_pretty(&st).unwrap_or_default();
+    let p = downsample(film, PREVIEW_SIDE);
+    export::write_png(&dir.join(PREVIEW_FILE), p.width, p.height, &p.rgb, tonemap)?;
+    export::atomic_write(&dir.join(STATUS_FILE), |tmp| {
+        std::fs::write(tmp, json.as_bytes()).map_err(|e| e.to_string())
+    })
+}
+
+/// Reads `status.json` from `dir`.
+pub fn read(dir: &Path) -> Result<Status, String> {
+    let path = dir.join(STATUS_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
