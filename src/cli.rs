@@ -56,6 +56,9 @@ enum Command {
         /// continue from the checkpoint in the output directory
         #[arg(long)]
         resume: bool,
+        /// how the dashboard draws the image
+        #[arg(long, value_enum, default_value = "auto")]
+        preview: crate::tui::preview::PreviewMode,
     },
     /// Check a pipeline, its scene and its plugins without rendering.
     Validate {
@@ -91,6 +94,9 @@ enum Command {
     Watch {
         /// the render's output directory (holding status.json)
         dir: PathBuf,
+        /// how the image is drawn
+        #[arg(long, value_enum, default_value = "auto")]
+        preview: crate::tui::preview::PreviewMode,
     },
     /// List the plugins on the search path.
     Plugins {
@@ -230,6 +236,7 @@ pub fn main() -> i32 {
             threads,
             allow_plugin_path,
             resume,
+            preview,
         } => {
             let Some(p) = load_pipeline(&pipeline, &sets) else {
                 return 2;
@@ -246,7 +253,7 @@ pub fn main() -> i32 {
                 // The dashboard in a terminal; plain lines when piped, with
                 // --headless, or if the terminal cannot be set up.
                 let dashboard = if interactive {
-                    crate::tui::app::run(&p, &opts, &hint).ok()
+                    crate::tui::app::run(&p, &opts, &hint, preview.resolve()).ok()
                 } else {
                     None
                 };
@@ -387,7 +394,9 @@ pub fn main() -> i32 {
                 }
             }
         }
-        Command::Watch { dir } => crate::tui::watch::watch(&dir, std::io::stdout().is_terminal()),
+        Command::Watch { dir, preview } => {
+            crate::tui::watch::watch(&dir, std::io::stdout().is_terminal(), preview.resolve())
+        }
         Command::Plugins { dirs } => {
             let dirs = plugin::search_dirs(&dirs);
             let found = plugin::discover(&dirs);

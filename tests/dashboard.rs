@@ -59,6 +59,9 @@ fn dashboard_pauses_stops_and_restores_the_terminal() {
         screen.contains("pass ") && screen.contains("snell — pipelines/cornell.toml"),
         "{screen}"
     );
+    tmux(&["send-keys", "-t", &session, "s"]);
+    let screen = wait_for(&session, "snapshot after this pass", 10);
+    assert!(screen.contains("snapshot after this pass"), "{screen}");
     tmux(&["send-keys", "-t", &session, "p"]);
     let screen = wait_for(&session, "(paused)", 10);
     assert!(screen.contains("(paused)"), "{screen}");
@@ -76,6 +79,12 @@ fn dashboard_pauses_stops_and_restores_the_terminal() {
     for f in ["cornell.exr", "cornell.png", "checkpoint.snellck"] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
+    let snapshots = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with("cornell-pass"))
+        .count();
+    assert_eq!(snapshots, 2, "the `s` key writes both exports as snapshots");
 }
 
 #[test]

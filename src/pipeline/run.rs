@@ -93,6 +93,14 @@ pub fn stop_flag() -> Arc<AtomicBool> {
         .clone()
 }
 
+/// Set by the dashboard's `s`: after the current pass every export is also
+/// written as a snapshot (`name-pass0042.png`).
+pub fn snapshot_flag() -> Arc<AtomicBool> {
+    static SNAP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    SNAP.get_or_init(|| Arc::new(AtomicBool::new(false)))
+        .clone()
+}
+
 /// How often `status.json` and `preview.png` are rewritten.
 pub const STATUS_EVERY: Duration = Duration::from_secs(2);
 
@@ -354,6 +362,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     let name = p.file.display().to_string();
     let mut stopped = false;
     let stop_requested = stop_flag();
+    let snapshot_requested = snapshot_flag();
     let t = Instant::now();
     let job = Job {
         world: &prep.world,
@@ -367,11 +376,12 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     let mut snapshot_error = None;
     let mut on_pass = |s: &PassStats, f: &Film| {
         dropped = s.dropped_total;
-        // Snapshots like the seed's figure (1, 8, 64, … passes).
+        // Snapshots like the seed's figure (1, 8, 64, … passes), and on request.
+        let asked = snapshot_requested.swap(false, Ordering::Relaxed);
         let due: Vec<_> = p
             .exports
             .iter()
-            .filter(|e| e.at_passes.contains(&s.pass))
+            .filter(|e| asked || e.at_passes.contains(&s.pass))
             .collect();
         if !due.is_empty() {
             let rgb = f.mean_rgb();

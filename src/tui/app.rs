@@ -128,9 +128,11 @@ pub fn run(
     p: &Pipeline,
     opts: &RunOptions,
     plugins_hint: &str,
+    mode: super::preview::PreviewMode,
 ) -> std::io::Result<Result<RunReport, RunError>> {
     let mut terminal = ratatui::try_init()?;
     let mut d = Dashboard::new(&p.file.display().to_string(), p.tonemap, p.passes);
+    d.preview_mode = mode;
     d.plugins = plugins_hint.to_string();
     let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
     let paused = Arc::new(AtomicBool::new(false));
@@ -190,6 +192,10 @@ pub fn run(
                             KeyCode::Char('+') | KeyCode::Char('=') => d.tonemap.exposure += 0.5,
                             KeyCode::Char('-') => d.tonemap.exposure -= 0.5,
                             KeyCode::Char('t') => d.next_operator(),
+                            KeyCode::Char('s') => {
+                                run::snapshot_flag().store(true, Ordering::Relaxed);
+                                d.log.push("snapshot after this pass".into());
+                            }
                             KeyCode::Char('?') => d.help = !d.help,
                             _ => {}
                         }

@@ -77,6 +77,8 @@ pub struct Dashboard {
     pub help: bool,
     /// the run ended
     pub finished: bool,
+    /// how the preview is drawn
+    pub preview_mode: preview::PreviewMode,
 }
 
 impl Dashboard {
@@ -118,6 +120,7 @@ impl Dashboard {
             stopping: false,
             help: false,
             finished: false,
+            preview_mode: preview::PreviewMode::Truecolor,
         }
     }
 
@@ -174,6 +177,7 @@ pub fn draw(frame: &mut Frame, d: &Dashboard) {
         preview::HalfBlocks {
             image: &d.preview,
             tonemap: d.tonemap,
+            mode: d.preview_mode,
         },
         inner,
     );
@@ -191,7 +195,7 @@ pub fn draw(frame: &mut Frame, d: &Dashboard) {
             .block(Block::default().borders(Borders::ALL).title(" log ")),
         rows[2],
     );
-    let footer = " q stop & save   p pause   +/- exposure   t tone map   ? help ";
+    let footer = " q stop & save   p pause   s snapshot   +/- exposure   t tone map   ? help ";
     frame.render_widget(
         Paragraph::new(footer).style(Style::default().add_modifier(Modifier::REVERSED)),
         rows[3],
@@ -205,6 +209,7 @@ pub fn draw(frame: &mut Frame, d: &Dashboard) {
                 Line::from("p   pause / resume between passes"),
                 Line::from("+/- preview exposure by 1/2 stop"),
                 Line::from("t   cycle preview operator (linear, reinhard, aces)"),
+                Line::from("s   write every export now, as name-passNNNN"),
                 Line::from("?   this help"),
                 Line::from("Ctrl-C works as q; a second one quits at once."),
             ])
@@ -414,6 +419,29 @@ mod tests {
             }
         }
         assert!(red > 10 && black > 10, "red {red}, black {black}");
+    }
+
+    #[test]
+    fn fallbacks_for_256_colour_and_plain_terminals() {
+        assert_eq!(preview::ansi256(255, 0, 0), 196);
+        assert_eq!(preview::ansi256(0, 0, 0), 16);
+        assert_eq!(preview::ansi256(128, 128, 128), 244);
+        let mut d = dashboard();
+        d.preview_mode = preview::PreviewMode::Ansi256;
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| draw(f, &d)).unwrap();
+        let b = t.backend().buffer();
+        let reds = (0..30u16)
+            .flat_map(|y| (45..100u16).map(move |x| (x, y)))
+            .filter(|&(x, y)| b[(x, y)].fg == Color::Indexed(196))
+            .count();
+        assert!(reds > 10);
+        d.preview_mode = preview::PreviewMode::Ascii;
+        t.draw(|f| draw(f, &d)).unwrap();
+        let s = text(&t);
+        // pure red has luminance 0.21: the ramp's third step
+        assert!(s.contains("::::::"), "{s}");
+        assert!(!s.contains('▀'));
     }
 
     #[test]

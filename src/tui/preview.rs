@@ -1,6 +1,7 @@
 //! The image preview as unicode half-blocks: each cell shows two pixels,
 //! the upper as the foreground of `▀` and the lower as its background, in
-//! 24-bit colour, tone-mapped like the pipeline's PNG.
+//! 24-bit colour (or the nearest of xterm's 256), tone-mapped like the
+//! pipeline's PNG; or, for terminals without colour, a plain-ASCII ramp.
 
 use super::PreviewImage;
 use crate::image::tonemap::{ToneMap, srgb_encode};
@@ -9,17 +10,81 @@ use ratatui::layout::Rect;
 use ratatui::style::Color;
 use ratatui::widgets::Widget;
 
+/// How the preview is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PreviewMode {
+    /// truecolor if `$COLORTERM` says so, else 256 colours if `$TERM` has them, else ASCII
+    Auto,
+    /// half-blocks in 24-bit colour
+    Truecolor,
+    /// half-blocks in xterm's 256 colours
+    #[value(name = "256")]
+    Ansi256,
+    /// a luminance ramp in plain ASCII
+    Ascii,
+    /// no preview
+    None,
+}
+
+impl PreviewMode {
+    /// Resolves `Auto` from the environment.
+    pub fn resolve(self) -> PreviewMode {
+        if self != PreviewMode::Auto {
+            return self;
+        }
+        let colorterm = std::env::var("COLORTERM").unwrap_or_default();
+        let term = std::env::var("TERM").unwrap_or_default();
+        if colorterm == "truecolor" || colorterm == "24bit" {
+            PreviewMode::Truecolor
+        } else if term.contains("256color")
+            || term.starts_with("tmux")
+            || term.starts_with("screen")
+        {
+            PreviewMode::Ansi256
+        } else {
+            PreviewMode::Ascii
+        }
+    }
+}
+
+/// The nearest colour of xterm's 256-colour palette (6×6×6 cube or grey ramp).
+pub fn ansi256(r: u8, g: u8, b: u8) -> u8 {
+    const LEVELS: [i32; 6] = [0, 95, 135, 175, 215, 255];
+    let near = |v: u8| {
+        (0..6)
+            .min_by_key(|&i| (LEVELS[i] - v as i32).abs())
+            .unwrap()
+    };
+    let (ri, gi, bi) = (near(r), near(g), near(b));
+    let cube = (LEVELS[ri], LEVELS[gi], LEVELS[bi]);
+    let dist = |c: (i32, i32, i32)| {
+        (c.0 - r as i32).pow(2) + (c.1 - g as i32).pow(2) + (c.2 - b as i32).pow(2)
+    };
+    let grey_i = ((r as i32 + g as i32 + b as i32) / 3 - 8).clamp(0, 230) / 10;
+    let grey = 8 + 10 * grey_i;
+    if dist((grey, grey, grey)) < dist(cube) {
+        (232 + grey_i) as u8
+    } else {
+        (16 + 36 * ri + 6 * gi + bi) as u8
+    }
+}
+
+/// The ASCII ramp, dark to bright.
+const RAMP: &[u8] = b" .:-=+*#%@";
+
 /// The half-block preview widget.
 pub struct HalfBlocks<'a> {
     /// the image
     pub image: &'a PreviewImage,
     /// display transform
     pub tonemap: ToneMap,
+    /// drawing mode (already resolved)
+    pub mode: PreviewMode,
 }
 
 impl HalfBlocks<'_> {
-    /// Box-filtered, tone-mapped colour of the image region `[x0,x1) × [y0,y1)` (in image pixels).
-    fn colour(&self, x0: f32, x1: f32, y0: f32, y1: f32) -> Color {
+    /// Box-filtered, tone-mapped sRGB colour of the image region `[x0,x1) × [y0,y1)` (in image pixels).
+    fn colour(&self, x0: f32, x1: f32, y0: f32, y1: f32) -> [u8; 3] {
         let img = self.image;
         let span = |a: f32, b: f32, n: u32| {
             let lo = (a as u32).min(n - 1);
@@ -38,15 +103,19 @@ impl HalfBlocks<'_> {
                 n += 1.0;
             }
         }
-        let v = sum.map(|s| (srgb_encode(self.tonemap.apply(s / n.max(1.0))) * 255.0 + 0.5) as u8);
-        Color::Rgb(v[0], v[1], v[2])
+        sum.map(|s| (srgb_encode(self.tonemap.apply(s / n.max(1.0))) * 255.0 + 0.5) as u8)
     }
 }
 
 impl Widget for HalfBlocks<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let img = self.image;
-        if img.width == 0 || img.height == 0 || area.width == 0 || area.height == 0 {
+        if img.width == 0
+            || img.height == 0
+            || area.width == 0
+            || area.height == 0
+            || self.mode == PreviewMode::None
+        {
             return;
         }
         // Fit the image into the area keeping its aspect (a cell is 1 × 2 pixels).
@@ -70,7 +139,27 @@ impl Widget for HalfBlocks<'_> {
                 let top = self.colour(px0, px1, (2 * cy) as f32 * sy, (2 * cy + 1) as f32 * sy);
                 let bottom =
                     self.colour(px0, px1, (2 * cy + 1) as f32 * sy, (2 * cy + 2) as f32 * sy);
-                buf[(x, y)].set_symbol("▀").set_fg(top).set_bg(bottom);
+                let cell = &mut buf[(x, y)];
+                match self.mode {
+                    PreviewMode::Ascii | PreviewMode::None | PreviewMode::Auto => {
+                        let l = |c: [u8; 3]| {
+                            0.2126 * c[0] as f32 + 0.7152 * c[1] as f32 + 0.0722 * c[2] as f32
+                        };
+                        let lum = (l(top) + l(bottom)) / (2.0 * 255.0);
+                        let i = ((lum * RAMP.len() as f32) as usize).min(RAMP.len() - 1);
+                        cell.set_char(RAMP[i] as char);
+                    }
+                    PreviewMode::Truecolor => {
+                        cell.set_symbol("▀")
+                            .set_fg(Color::Rgb(top[0], top[1], top[2]))
+                            .set_bg(Color::Rgb(bottom[0], bottom[1], bottom[2]));
+                    }
+                    PreviewMode::Ansi256 => {
+                        cell.set_symbol("▀")
+                            .set_fg(Color::Indexed(ansi256(top[0], top[1], top[2])))
+                            .set_bg(Color::Indexed(ansi256(bottom[0], bottom[1], bottom[2])));
+                    }
+                }
             }
         }
     }

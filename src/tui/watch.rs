@@ -53,7 +53,7 @@ fn apply(d: &mut Dashboard, s: &Status) {
 }
 
 /// Follows the render in `dir`; returns the exit code.
-pub fn watch(dir: &Path, interactive: bool) -> i32 {
+pub fn watch(dir: &Path, interactive: bool, mode: super::preview::PreviewMode) -> i32 {
     let started = Instant::now();
     // Wait a little for a render that is just starting.
     let first = loop {
@@ -84,7 +84,7 @@ pub fn watch(dir: &Path, interactive: bool) -> i32 {
         }
     }
     let Ok(mut terminal) = ratatui::try_init() else {
-        return watch(dir, false);
+        return watch(dir, false, mode);
     };
     let mut d = Dashboard::new(
         "",
@@ -94,6 +94,7 @@ pub fn watch(dir: &Path, interactive: bool) -> i32 {
         },
         first.passes,
     );
+    d.preview_mode = mode;
     let mut s = first;
     let code = loop {
         if let Ok(new) = status::read(dir) {
