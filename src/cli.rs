@@ -59,6 +59,9 @@ enum Command {
         /// how the dashboard draws the image
         #[arg(long, value_enum, default_value = "auto")]
         preview: crate::tui::preview::PreviewMode,
+        /// also stream the image to the tev HDR viewer at HOST:PORT (tev listens on 14158)
+        #[arg(long, value_name = "HOST:PORT")]
+        display_server: Option<String>,
     },
     /// Check a pipeline, its scene and its plugins without rendering.
     Validate {
@@ -237,6 +240,7 @@ pub fn main() -> i32 {
             allow_plugin_path,
             resume,
             preview,
+            display_server,
         } => {
             let Some(p) = load_pipeline(&pipeline, &sets) else {
                 return 2;
@@ -245,6 +249,7 @@ pub fn main() -> i32 {
                 out,
                 allow_plugin_path,
                 resume,
+                display_server,
             };
             install_stop_handler();
             let interactive = std::io::stdout().is_terminal() && !headless;
@@ -307,6 +312,7 @@ pub fn main() -> i32 {
                 out: None,
                 allow_plugin_path,
                 resume: false,
+                display_server: None,
             };
             let mut obs = LogObserver::new(std::io::stdout().lock());
             match run::prepare(&p, &opts, &mut obs) {

@@ -133,3 +133,91 @@ fn status_files_and_watch_follow_a_headless_render() {
         .unwrap();
     assert_eq!(e.status.code(), Some(2));
 }
+
+/// A stand-in for tev on loopback: the render sends `CreateImage` and then
+/// `UpdateImageV3` packets whose last one is the final image, bit for bit.
+#[test]
+fn streams_the_image_to_a_tev_display_server() {
+    use std::io::Read;
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let server = std::thread::spawn(move || {
+        let (mut s, _) = listener.accept().unwrap();
+        let mut packets = Vec::new();
+        loop {
+            let mut len = [0u8; 4];
+            if s.read_exact(&mut len).is_err() {
+                break;
+            }
+            let mut body = vec![0u8; u32::from_le_bytes(len) as usize - 4];
+            s.read_exact(&mut body).unwrap();
+            packets.push(body);
+        }
+        packets
+    });
+    let dir = tempdir();
+    let out = dir.path().join("out");
+    let o = snell()
+        .args([
+            "run",
+            "pipelines/cornell.toml",
+            "--headless",
+            "--set",
+            "render.passes=3",
+            "--set",
+            "render.width=16",
+        ])
+        .args([
+            "--set",
+            "render.height=12",
+            "--display-server",
+            &addr,
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let packets = server.join().unwrap();
+    assert_eq!(packets[0][0], 4, "first packet must create the image");
+    // type, grab focus, "cornell\0", width, height, 3 channels
+    assert_eq!(&packets[0][2..10], b"cornell\0");
+    assert_eq!(
+        i32::from_le_bytes(packets[0][10..14].try_into().unwrap()),
+        16
+    );
+    let last = packets.last().unwrap();
+    assert_eq!(last[0], 6);
+    let floats: Vec<f32> = last[last.len() - 16 * 12 * 12..]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    let (_, _, px) = snell::image::export::read_exr(&out.join("cornell.exr")).unwrap();
+    let exr: Vec<f32> = px.iter().flatten().copied().collect();
+    assert_eq!(floats, exr);
+    // An unreachable viewer is a warning, not a failure.
+    let o = snell()
+        .args([
+            "run",
+            "pipelines/cornell.toml",
+            "--headless",
+            "--set",
+            "render.passes=1",
+            "--set",
+            "render.width=8",
+        ])
+        .args([
+            "--set",
+            "render.height=6",
+            "--display-server",
+            "127.0.0.1:1",
+            "--out",
+        ])
+        .arg(dir.path().join("b"))
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("display server 127.0.0.1:1"));
+}

@@ -1,4 +1,5 @@
 //! Tone mapping and image export (EXR linear, PNG sRGB), written atomically.
 
 pub mod export;
+pub mod tev;
 pub mod tonemap;

@@ -101,6 +101,9 @@ pub fn snapshot_flag() -> Arc<AtomicBool> {
         .clone()
 }
 
+/// Fastest refresh of a tev display server.
+pub const TEV_EVERY: Duration = Duration::from_millis(250);
+
 /// How often `status.json` and `preview.png` are rewritten.
 pub const STATUS_EVERY: Duration = Duration::from_secs(2);
 
@@ -112,6 +115,8 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.snellck";
 pub struct RunOptions {
     /// continue from the checkpoint in the output directory
     pub resume: bool,
+    /// stream the image to a tev viewer at `host:port`
+    pub display_server: Option<String>,
     /// replaces the pipeline's output directory
     pub out: Option<PathBuf>,
     /// allow plugins given by path outside the search path
@@ -358,6 +363,18 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     };
     let mut last_checkpoint = Instant::now();
     let mut last_status: Option<Instant> = None;
+    // The viewer is a convenience: failing to reach it never stops a render.
+    let mut tev = opts.display_server.as_deref().and_then(|addr| {
+        let name = p
+            .file
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("snell");
+        crate::image::tev::Tev::connect(addr, name, prep.width, prep.height)
+            .map_err(|e| obs.warning(&format!("display server {addr}: {e}; rendering without it")))
+            .ok()
+    });
+    let mut last_tev: Option<Instant> = None;
     let mut status = status::Status::default();
     let name = p.file.display().to_string();
     let mut stopped = false;
@@ -414,6 +431,15 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
                 obs.warning(&e.to_string());
             }
             last_status = Some(Instant::now());
+        }
+        if let Some(t) = tev.as_mut()
+            && (s.pass == s.passes || last_tev.is_none_or(|t| t.elapsed() >= TEV_EVERY))
+        {
+            if let Err(e) = t.update(&f.mean_rgb()) {
+                obs.warning(&format!("display server: {e}; no longer streaming"));
+                tev = None;
+            }
+            last_tev = Some(Instant::now());
         }
         let go_on = obs.pass_done(s, f);
         if stop {
