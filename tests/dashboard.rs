@@ -109,12 +109,7 @@ fn status_files_and_watch_follow_a_headless_render() {
         .unwrap();
     let watch = snell().arg("watch").arg(&out).output().unwrap();
     assert!(render.wait().unwrap().success());
-    let text = String::from_utf8_lossy(&watch.stdout);
-    assert!(
-        watch.status.success(),
-        "{text}{}",
-        String::from_utf8_lossy(&watch.stderr)
-    );
+    let text = ok_stdout(&watch);
     assert!(
         text.lines().last().unwrap_or("").contains("pass 2000/2000") && text.contains("[done]"),
         "{text}"

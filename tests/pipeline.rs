@@ -153,12 +153,7 @@ fn validate_accepts_the_shipped_pipeline() {
         .current_dir(root())
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let stdout = ok_stdout(&o);
     assert!(
         stdout.contains("ok:")
             && stdout.contains("integrator path")

@@ -242,12 +242,7 @@ fn nan_samples_are_dropped_counted_and_reported() {
         .args(["--headless", "--set", "materials.params.poison=true"])
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let stdout = ok_stdout(&o);
     assert!(
         stdout.contains("dropped") && stdout.contains("NaN/Inf"),
         "{stdout}"

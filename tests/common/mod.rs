@@ -77,6 +77,17 @@ pub fn snell() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_snell"))
 }
 
+/// Asserts that a command succeeded and returns its stdout (stderr in the message).
+pub fn ok_stdout(o: &std::process::Output) -> String {
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    stdout
+}
+
 /// The project root (for the shipped pipelines and scenes).
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
