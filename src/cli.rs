@@ -258,7 +258,7 @@ pub fn main() -> i32 {
                 // The dashboard in a terminal; plain lines when piped, with
                 // --headless, or if the terminal cannot be set up.
                 let dashboard = if interactive {
-                    crate::tui::app::run(&p, &opts, &hint, preview.resolve()).ok()
+                    crate::tui::app::run(&p, &opts, &hint, preview).ok()
                 } else {
                     None
                 };
@@ -401,7 +401,7 @@ pub fn main() -> i32 {
             }
         }
         Command::Watch { dir, preview } => {
-            crate::tui::watch::watch(&dir, std::io::stdout().is_terminal(), preview.resolve())
+            crate::tui::watch::watch(&dir, std::io::stdout().is_terminal(), preview)
         }
         Command::Plugins { dirs } => {
             let dirs = plugin::search_dirs(&dirs);

@@ -117,6 +117,9 @@ fn apply(d: &mut Dashboard, e: Event, samples: &mut u64, rays: &mut u64) {
             d.dropped = s.dropped_total;
             if let Some(p) = preview {
                 d.preview = p;
+                if let Some(g) = d.graphics.as_mut() {
+                    g.dirty = true;
+                }
             }
         }
     }
@@ -132,7 +135,8 @@ pub fn run(
 ) -> std::io::Result<Result<RunReport, RunError>> {
     let mut terminal = ratatui::try_init()?;
     let mut d = Dashboard::new(&p.file.display().to_string(), p.tonemap, p.passes);
-    d.preview_mode = mode;
+    d.preview_mode = mode.resolve();
+    d.graphics = super::graphics_for(mode);
     d.plugins = plugins_hint.to_string();
     let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
     let paused = Arc::new(AtomicBool::new(false));
@@ -157,12 +161,12 @@ pub fn run(
             }
             if worker.is_finished() {
                 d.finished = true;
-                let _ = terminal.draw(|f| super::draw(f, &d));
+                let _ = terminal.draw(|f| super::draw(f, &mut d));
                 break;
             }
             if dirty && last_draw.elapsed() >= Duration::from_millis(250) {
                 d.memory = resident_bytes();
-                let _ = terminal.draw(|f| super::draw(f, &d));
+                let _ = terminal.draw(|f| super::draw(f, &mut d));
                 last_draw = Instant::now();
                 dirty = false;
             }
@@ -189,8 +193,8 @@ pub fn run(
                                 d.paused = !d.paused;
                                 paused.store(d.paused, Ordering::Relaxed);
                             }
-                            KeyCode::Char('+') | KeyCode::Char('=') => d.tonemap.exposure += 0.5,
-                            KeyCode::Char('-') => d.tonemap.exposure -= 0.5,
+                            KeyCode::Char('+') | KeyCode::Char('=') => d.adjust_exposure(0.5),
+                            KeyCode::Char('-') => d.adjust_exposure(-0.5),
                             KeyCode::Char('t') => d.next_operator(),
                             KeyCode::Char('s') => {
                                 run::snapshot_flag().store(true, Ordering::Relaxed);

@@ -41,7 +41,7 @@ pub struct PreviewImage {
 }
 
 /// Everything the dashboard shows.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Dashboard {
     /// pipeline file, for the title
     pub title: String,
@@ -79,6 +79,8 @@ pub struct Dashboard {
     pub finished: bool,
     /// how the preview is drawn
     pub preview_mode: preview::PreviewMode,
+    /// sixel/kitty/iTerm2 preview, when the terminal has one
+    pub graphics: Option<preview::Graphics>,
 }
 
 impl Dashboard {
@@ -121,6 +123,7 @@ impl Dashboard {
             help: false,
             finished: false,
             preview_mode: preview::PreviewMode::Truecolor,
+            graphics: None,
         }
     }
 
@@ -139,8 +142,22 @@ impl Dashboard {
         }
     }
 
+    /// Changes the preview's exposure by `stops`.
+    pub fn adjust_exposure(&mut self, stops: f32) {
+        self.tonemap.exposure += stops;
+        self.invalidate_graphics();
+    }
+
+    /// The graphics preview must be re-encoded.
+    fn invalidate_graphics(&mut self) {
+        if let Some(g) = self.graphics.as_mut() {
+            g.dirty = true;
+        }
+    }
+
     /// Cycles the preview's tone-mapping operator.
     pub fn next_operator(&mut self) {
+        self.invalidate_graphics();
         self.tonemap.operator = match self.tonemap.operator {
             Operator::Linear => Operator::Reinhard,
             Operator::Reinhard => Operator::Aces,
@@ -149,8 +166,31 @@ impl Dashboard {
     }
 }
 
+/// The graphics preview for `mode`, if any: forced protocols use the
+/// terminal's font size when it answers the query; `Auto` takes a graphics
+/// protocol only when the terminal reports one. Call after entering the
+/// alternate screen (the query reads the terminal's answer from stdin).
+pub fn graphics_for(mode: preview::PreviewMode) -> Option<preview::Graphics> {
+    use ratatui_image::picker::{Picker, ProtocolType};
+    let forced = mode.graphics();
+    if forced.is_none() && mode != preview::PreviewMode::Auto {
+        return None;
+    }
+    let mut picker = Picker::from_query_stdio().unwrap_or_else(|_| Picker::halfblocks());
+    match forced {
+        Some(p) => picker.set_protocol_type(p),
+        None if picker.protocol_type() == ProtocolType::Halfblocks => return None,
+        None => {}
+    }
+    Some(preview::Graphics {
+        picker,
+        state: None,
+        dirty: true,
+    })
+}
+
 /// Draws the whole dashboard into `frame`.
-pub fn draw(frame: &mut Frame, d: &Dashboard) {
+pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
     let area = frame.area();
     let rows = Layout::default()
         .direction(Direction::Vertical)
@@ -173,14 +213,27 @@ pub fn draw(frame: &mut Frame, d: &Dashboard) {
     ));
     let inner = block.inner(mid[1]);
     frame.render_widget(block, mid[1]);
-    frame.render_widget(
-        preview::HalfBlocks {
-            image: &d.preview,
-            tonemap: d.tonemap,
-            mode: d.preview_mode,
-        },
-        inner,
-    );
+    if let Some(g) = d.graphics.as_mut() {
+        if g.dirty || g.state.is_none() {
+            g.state = Some(
+                g.picker
+                    .new_resize_protocol(preview::to_dynamic(&d.preview, &d.tonemap)),
+            );
+            g.dirty = false;
+        }
+        if let Some(state) = g.state.as_mut() {
+            frame.render_stateful_widget(ratatui_image::StatefulImage::default(), inner, state);
+        }
+    } else {
+        frame.render_widget(
+            preview::HalfBlocks {
+                image: &d.preview,
+                tonemap: d.tonemap,
+                mode: d.preview_mode,
+            },
+            inner,
+        );
+    }
     let log: Vec<Line> = d
         .log
         .iter()
@@ -379,8 +432,8 @@ mod tests {
     #[test]
     fn layout_shows_progress_stats_and_stages() {
         let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
-        let d = dashboard();
-        t.draw(|f| draw(f, &d)).unwrap();
+        let mut d = dashboard();
+        t.draw(|f| draw(f, &mut d)).unwrap();
         let s = text(&t);
         for want in [
             "pass 16/64",
@@ -401,8 +454,8 @@ mod tests {
     #[test]
     fn preview_cells_carry_the_image_colours() {
         let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
-        let d = dashboard();
-        t.draw(|f| draw(f, &d)).unwrap();
+        let mut d = dashboard();
+        t.draw(|f| draw(f, &mut d)).unwrap();
         let b = t.backend().buffer();
         // the preview panel: find a half-block cell with red on both halves and one with black
         let (mut red, mut black) = (0, 0);
@@ -429,7 +482,7 @@ mod tests {
         let mut d = dashboard();
         d.preview_mode = preview::PreviewMode::Ansi256;
         let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
-        t.draw(|f| draw(f, &d)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
         let b = t.backend().buffer();
         let reds = (0..30u16)
             .flat_map(|y| (45..100u16).map(move |x| (x, y)))
@@ -437,11 +490,36 @@ mod tests {
             .count();
         assert!(reds > 10);
         d.preview_mode = preview::PreviewMode::Ascii;
-        t.draw(|f| draw(f, &d)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
         let s = text(&t);
         // pure red has luminance 0.21: the ramp's third step
         assert!(s.contains("::::::"), "{s}");
         assert!(!s.contains('▀'));
+    }
+
+    #[test]
+    fn sixel_preview_is_encoded_into_the_preview_area() {
+        let mut d = dashboard();
+        let mut picker = ratatui_image::picker::Picker::halfblocks();
+        picker.set_protocol_type(ratatui_image::picker::ProtocolType::Sixel);
+        d.graphics = Some(preview::Graphics {
+            picker,
+            state: None,
+            dirty: true,
+        });
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        let b = t.backend().buffer();
+        let sixel = (0..30u16)
+            .flat_map(|y| (0..100u16).map(move |x| (x, y)))
+            .any(|(x, y)| b[(x, y)].symbol().contains("\x1bP"));
+        assert!(sixel, "no sixel sequence in the buffer");
+        assert!(!d.graphics.as_ref().unwrap().dirty);
+        d.adjust_exposure(0.5);
+        assert!(
+            d.graphics.as_ref().unwrap().dirty,
+            "a new exposure must re-encode"
+        );
     }
 
     #[test]
@@ -452,7 +530,7 @@ mod tests {
         d.help = true;
         for (w, h) in [(100, 30), (60, 20), (30, 12)] {
             let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
-            t.draw(|f| draw(f, &d)).unwrap();
+            t.draw(|f| draw(f, &mut d)).unwrap();
         }
     }
 }

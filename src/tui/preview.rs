@@ -22,6 +22,12 @@ pub enum PreviewMode {
     Ansi256,
     /// a luminance ramp in plain ASCII
     Ascii,
+    /// sixel graphics (through ratatui-image)
+    Sixel,
+    /// the kitty graphics protocol
+    Kitty,
+    /// iTerm2 inline images
+    Iterm2,
     /// no preview
     None,
 }
@@ -67,6 +73,44 @@ pub fn ansi256(r: u8, g: u8, b: u8) -> u8 {
     } else {
         (16 + 36 * ri + 6 * gi + bi) as u8
     }
+}
+
+impl PreviewMode {
+    /// The ratatui-image protocol for the graphics modes.
+    pub fn graphics(self) -> Option<ratatui_image::picker::ProtocolType> {
+        use ratatui_image::picker::ProtocolType;
+        match self {
+            PreviewMode::Sixel => Some(ProtocolType::Sixel),
+            PreviewMode::Kitty => Some(ProtocolType::Kitty),
+            PreviewMode::Iterm2 => Some(ProtocolType::Iterm2),
+            _ => None,
+        }
+    }
+}
+
+/// A graphics-protocol preview: the terminal's picker and the encoded image,
+/// re-encoded only when the image or its display transform changed.
+pub struct Graphics {
+    /// protocol and font size, from querying the terminal
+    pub picker: ratatui_image::picker::Picker,
+    /// the encoded image
+    pub state: Option<ratatui_image::protocol::StatefulProtocol>,
+    /// the image changed since it was encoded
+    pub dirty: bool,
+}
+
+impl std::fmt::Debug for Graphics {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "Graphics({:?})", self.picker.protocol_type())
+    }
+}
+
+/// The preview as an 8-bit sRGB image for the graphics protocols.
+pub fn to_dynamic(img: &PreviewImage, tm: &ToneMap) -> image::DynamicImage {
+    let bytes = tm.to_srgb8(&img.rgb);
+    let buf = image::RgbImage::from_raw(img.width.max(1), img.height.max(1), bytes)
+        .unwrap_or_else(|| image::RgbImage::new(1, 1));
+    image::DynamicImage::ImageRgb8(buf)
 }
 
 /// The ASCII ramp, dark to bright.
@@ -141,7 +185,12 @@ impl Widget for HalfBlocks<'_> {
                     self.colour(px0, px1, (2 * cy + 1) as f32 * sy, (2 * cy + 2) as f32 * sy);
                 let cell = &mut buf[(x, y)];
                 match self.mode {
-                    PreviewMode::Ascii | PreviewMode::None | PreviewMode::Auto => {
+                    PreviewMode::Ascii
+                    | PreviewMode::None
+                    | PreviewMode::Auto
+                    | PreviewMode::Sixel
+                    | PreviewMode::Kitty
+                    | PreviewMode::Iterm2 => {
                         let l = |c: [u8; 3]| {
                             0.2126 * c[0] as f32 + 0.7152 * c[1] as f32 + 0.0722 * c[2] as f32
                         };

@@ -94,18 +94,24 @@ pub fn watch(dir: &Path, interactive: bool, mode: super::preview::PreviewMode) -
         },
         first.passes,
     );
-    d.preview_mode = mode;
+    d.preview_mode = mode.resolve();
+    d.graphics = super::graphics_for(mode);
     let mut s = first;
     let code = loop {
         if let Ok(new) = status::read(dir) {
             s = new;
         }
         apply(&mut d, &s);
-        if let Some(p) = load_preview(dir) {
+        if let Some(p) = load_preview(dir)
+            && p != d.preview
+        {
             d.preview = p;
+            if let Some(g) = d.graphics.as_mut() {
+                g.dirty = true;
+            }
         }
         d.finished = s.stage != "render";
-        let _ = terminal.draw(|f| super::draw(f, &d));
+        let _ = terminal.draw(|f| super::draw(f, &mut d));
         if d.finished {
             break 0;
         }
@@ -115,8 +121,8 @@ pub fn watch(dir: &Path, interactive: bool, mode: super::preview::PreviewMode) -
         {
             match k.code {
                 KeyCode::Char('q') | KeyCode::Esc => break 0,
-                KeyCode::Char('+') | KeyCode::Char('=') => d.tonemap.exposure += 0.5,
-                KeyCode::Char('-') => d.tonemap.exposure -= 0.5,
+                KeyCode::Char('+') | KeyCode::Char('=') => d.adjust_exposure(0.5),
+                KeyCode::Char('-') => d.adjust_exposure(-0.5),
                 KeyCode::Char('?') => d.help = !d.help,
                 _ => {}
             }
