@@ -20,8 +20,8 @@ pub enum Event {
     Stage(Stage, Duration, String),
     /// a warning
     Warning(String),
-    /// a pass finished, with a new preview if one was due
-    Pass(PassStats, Option<PreviewImage>),
+    /// a pass finished, with new previews (beauty, standard error) if due
+    Pass(PassStats, Option<(PreviewImage, PreviewImage)>),
 }
 
 /// Largest preview sent to the UI (the terminal shows far fewer pixels).
@@ -31,6 +31,23 @@ const PREVIEW_EVERY: Duration = Duration::from_millis(250);
 
 /// Box-filters the film's mean down to at most `max` pixels a side.
 pub fn downsample(film: &Film, max: u32) -> PreviewImage {
+    downsample_with(film, max, |p| p.mean())
+}
+
+/// The per-pixel standard error of the mean, box-filtered like [`downsample`]:
+/// where the image is still noisy.
+pub fn downsample_std_error(film: &Film, max: u32) -> PreviewImage {
+    downsample_with(film, max, |p| {
+        let n = p.n.max(1) as f64;
+        p.variance().map(|v| (v / n).sqrt())
+    })
+}
+
+fn downsample_with(
+    film: &Film,
+    max: u32,
+    value: impl Fn(&crate::render::film::Pixel) -> [f64; 3],
+) -> PreviewImage {
     let f = film.width.max(film.height).div_ceil(max).max(1);
     let (w, h) = (film.width.div_ceil(f), film.height.div_ceil(f));
     let mut rgb = vec![[0.0f32; 3]; (w * h) as usize];
@@ -38,7 +55,7 @@ pub fn downsample(film: &Film, max: u32) -> PreviewImage {
     for y in 0..film.height {
         for x in 0..film.width {
             let i = ((y / f) * w + x / f) as usize;
-            let m = film.pixels[(y * film.width + x) as usize].mean();
+            let m = value(&film.pixels[(y * film.width + x) as usize]);
             for c in 0..3 {
                 rgb[i][c] += m[c] as f32;
             }
@@ -76,7 +93,10 @@ impl Observer for ChannelObserver {
                 .is_none_or(|t| t.elapsed() >= PREVIEW_EVERY);
         let preview = due.then(|| {
             self.last_preview = Some(Instant::now());
-            downsample(film, PREVIEW_MAX)
+            (
+                downsample(film, PREVIEW_MAX),
+                downsample_std_error(film, PREVIEW_MAX),
+            )
         });
         let _ = self.tx.send(Event::Pass(*stats, preview));
         // Paused: wait here, between passes, until resumed or stopped.
@@ -115,11 +135,8 @@ fn apply(d: &mut Dashboard, e: Event, samples: &mut u64, rays: &mut u64) {
                 ));
             }
             d.dropped = s.dropped_total;
-            if let Some(p) = preview {
-                d.preview = p;
-                if let Some(g) = d.graphics.as_mut() {
-                    g.dirty = true;
-                }
+            if let Some((beauty, error)) = preview {
+                d.set_previews(beauty, Some(error));
             }
         }
     }
@@ -196,6 +213,7 @@ pub fn run(
                             KeyCode::Char('+') | KeyCode::Char('=') => d.adjust_exposure(0.5),
                             KeyCode::Char('-') => d.adjust_exposure(-0.5),
                             KeyCode::Char('t') => d.next_operator(),
+                            KeyCode::Char('v') => d.next_channel(),
                             KeyCode::Char('s') => {
                                 run::snapshot_flag().store(true, Ordering::Relaxed);
                                 d.log.push("snapshot after this pass".into());

@@ -81,6 +81,21 @@ pub struct Dashboard {
     pub preview_mode: preview::PreviewMode,
     /// sixel/kitty/iTerm2 preview, when the terminal has one
     pub graphics: Option<preview::Graphics>,
+    /// the channel the preview shows (`v`)
+    pub channel: Channel,
+    /// the latest beauty image
+    pub beauty: PreviewImage,
+    /// the latest standard-error image, if the source has one
+    pub std_error: Option<PreviewImage>,
+}
+
+/// What the preview shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    /// the image
+    Beauty,
+    /// per-pixel standard error of the mean (where it is still noisy)
+    StdError,
 }
 
 impl Dashboard {
@@ -124,6 +139,9 @@ impl Dashboard {
             finished: false,
             preview_mode: preview::PreviewMode::Truecolor,
             graphics: None,
+            channel: Channel::Beauty,
+            beauty: PreviewImage::default(),
+            std_error: None,
         }
     }
 
@@ -140,6 +158,30 @@ impl Dashboard {
                 next = true;
             }
         }
+    }
+
+    /// New preview images from the render.
+    pub fn set_previews(&mut self, beauty: PreviewImage, std_error: Option<PreviewImage>) {
+        self.beauty = beauty;
+        self.std_error = std_error;
+        self.show_channel();
+    }
+
+    /// Cycles the preview channel: beauty, then standard error where available.
+    pub fn next_channel(&mut self) {
+        self.channel = match self.channel {
+            Channel::Beauty if self.std_error.is_some() => Channel::StdError,
+            _ => Channel::Beauty,
+        };
+        self.show_channel();
+    }
+
+    fn show_channel(&mut self) {
+        self.preview = match (self.channel, &self.std_error) {
+            (Channel::StdError, Some(e)) => e.clone(),
+            _ => self.beauty.clone(),
+        };
+        self.invalidate_graphics();
     }
 
     /// Changes the preview's exposure by `stops`.
@@ -208,8 +250,13 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
         .split(rows[1]);
     draw_progress(frame, mid[0], d);
     let block = Block::default().borders(Borders::ALL).title(format!(
-        " preview ({:?}, {:+.1} stops) ",
-        d.tonemap.operator, d.tonemap.exposure
+        " preview: {} ({:?}, {:+.1} stops) ",
+        match d.channel {
+            Channel::Beauty => "beauty",
+            Channel::StdError => "standard error",
+        },
+        d.tonemap.operator,
+        d.tonemap.exposure
     ));
     let inner = block.inner(mid[1]);
     frame.render_widget(block, mid[1]);
@@ -248,13 +295,14 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
             .block(Block::default().borders(Borders::ALL).title(" log ")),
         rows[2],
     );
-    let footer = " q stop & save   p pause   s snapshot   +/- exposure   t tone map   ? help ";
+    let footer =
+        " q stop & save   p pause   s snapshot   +/- exposure   t tone map   v channel   ? help ";
     frame.render_widget(
         Paragraph::new(footer).style(Style::default().add_modifier(Modifier::REVERSED)),
         rows[3],
     );
     if d.help {
-        let r = centered(area, 50, 10);
+        let r = centered(area, 56, 11);
         frame.render_widget(ratatui::widgets::Clear, r);
         frame.render_widget(
             Paragraph::new(vec![
@@ -263,6 +311,7 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
                 Line::from("+/- preview exposure by 1/2 stop"),
                 Line::from("t   cycle preview operator (linear, reinhard, aces)"),
                 Line::from("s   write every export now, as name-passNNNN"),
+                Line::from("v   preview channel: beauty / standard error"),
                 Line::from("?   this help"),
                 Line::from("Ctrl-C works as q; a second one quits at once."),
             ])
@@ -520,6 +569,29 @@ mod tests {
             d.graphics.as_ref().unwrap().dirty,
             "a new exposure must re-encode"
         );
+    }
+
+    #[test]
+    fn v_switches_to_the_standard_error_channel() {
+        let mut d = dashboard();
+        let beauty = d.preview.clone();
+        let error = PreviewImage {
+            width: 1,
+            height: 1,
+            rgb: vec![[0.5; 3]],
+        };
+        d.set_previews(beauty.clone(), Some(error.clone()));
+        d.next_channel();
+        assert_eq!((d.channel, &d.preview), (Channel::StdError, &error));
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        assert!(text(&t).contains("preview: standard error"));
+        d.next_channel();
+        assert_eq!(d.preview, beauty);
+        // without a standard-error image, `v` stays on beauty
+        d.set_previews(beauty, None);
+        d.next_channel();
+        assert_eq!(d.channel, Channel::Beauty);
     }
 
     #[test]

@@ -103,12 +103,9 @@ pub fn watch(dir: &Path, interactive: bool, mode: super::preview::PreviewMode) -
         }
         apply(&mut d, &s);
         if let Some(p) = load_preview(dir)
-            && p != d.preview
+            && p != d.beauty
         {
-            d.preview = p;
-            if let Some(g) = d.graphics.as_mut() {
-                g.dirty = true;
-            }
+            d.set_previews(p, None);
         }
         d.finished = s.stage != "render";
         let _ = terminal.draw(|f| super::draw(f, &mut d));
