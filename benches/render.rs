@@ -33,6 +33,7 @@ fn cornell(c: &mut Criterion) {
         integrator: &prep.integrator,
         seed: 1,
         passes: 1,
+        shard: snell::render::Shard::WHOLE,
     };
     let mut group = c.benchmark_group("cornell");
     group.throughput(Throughput::Elements((prep.width * prep.height) as u64));

@@ -62,6 +62,27 @@ enum Command {
         /// also stream the image to the tev HDR viewer at HOST:PORT (tev listens on 14158)
         #[arg(long, value_name = "HOST:PORT")]
         display_server: Option<String>,
+        /// render only passes with pass % N == I and write a film file for `snell merge`
+        #[arg(long, value_name = "I/N", conflicts_with = "shard_from_env")]
+        shard: Option<String>,
+        /// take the shard index I from this environment variable (e.g. SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX)
+        #[arg(long, value_name = "VAR", requires = "shards")]
+        shard_from_env: Option<String>,
+        /// the shard count N for --shard-from-env
+        #[arg(long, value_name = "N")]
+        shards: Option<u32>,
+    },
+    /// Sum shard films and tone-map and export the result.
+    Merge {
+        /// film files written by `snell run --shard`
+        #[arg(required = true)]
+        films: Vec<PathBuf>,
+        /// where to write the outputs
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// the pipeline the shards ran: its exports and tone map, and a check that the films belong to it
+        #[arg(long, value_name = "PIPELINE")]
+        pipeline: Option<PathBuf>,
     },
     /// Check a pipeline, its scene and its plugins without rendering.
     Validate {
@@ -241,7 +262,17 @@ pub fn main() -> i32 {
             resume,
             preview,
             display_server,
+            shard,
+            shard_from_env,
+            shards,
         } => {
+            let shard = match parse_shard(shard, shard_from_env, shards) {
+                Ok(s) => s,
+                Err(e) => {
+                    esay!("error: {e}");
+                    return 2;
+                }
+            };
             let Some(p) = load_pipeline(&pipeline, &sets) else {
                 return 2;
             };
@@ -250,6 +281,7 @@ pub fn main() -> i32 {
                 allow_plugin_path,
                 resume,
                 display_server,
+                shard,
             };
             install_stop_handler();
             let interactive = std::io::stdout().is_terminal() && !headless;
@@ -313,6 +345,7 @@ pub fn main() -> i32 {
                 allow_plugin_path,
                 resume: false,
                 display_server: None,
+                shard: crate::render::Shard::WHOLE,
             };
             let mut obs = LogObserver::new(std::io::stdout().lock());
             match run::prepare(&p, &opts, &mut obs) {
@@ -400,6 +433,22 @@ pub fn main() -> i32 {
                 }
             }
         }
+        Command::Merge {
+            films,
+            out,
+            pipeline,
+        } => match crate::pipeline::merge::merge(&films, &out, pipeline.as_deref()) {
+            Ok(files) => {
+                for f in files {
+                    say!("wrote {}", f.display());
+                }
+                0
+            }
+            Err(e) => {
+                esay!("error: {e}");
+                2
+            }
+        },
         Command::Watch { dir, preview } => {
             crate::tui::watch::watch(&dir, std::io::stdout().is_terminal(), preview)
         }
@@ -459,6 +508,24 @@ fn install_stop_handler() {
         SIGHUP,
         std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
     );
+}
+
+/// The shard from `--shard I/N` or `--shard-from-env VAR --shards N`.
+fn parse_shard(
+    shard: Option<String>,
+    from_env: Option<String>,
+    shards: Option<u32>,
+) -> Result<crate::render::Shard, String> {
+    use crate::render::Shard;
+    match (shard, from_env) {
+        (Some(s), _) => Shard::parse(&s),
+        (None, Some(var)) => {
+            let v =
+                std::env::var(&var).map_err(|_| format!("--shard-from-env: ${var} is not set"))?;
+            Shard::parse(&format!("{}/{}", v.trim(), shards.unwrap_or(0)))
+        }
+        (None, None) => Ok(Shard::WHOLE),
+    }
 }
 
 /// Loads a pipeline, printing its error (the caller exits with 2).

@@ -11,7 +11,7 @@ use crate::render::camera::PixelCamera;
 use crate::render::checkpoint;
 use crate::render::film::Film;
 use crate::render::world::{self, World, WorldSummary};
-use crate::render::{self, Control, Job, PassStats};
+use crate::render::{self, Control, Job, PassStats, Shard};
 use crate::scene::{Scene, SceneError};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -107,6 +107,11 @@ pub const TEV_EVERY: Duration = Duration::from_millis(250);
 /// How often `status.json` and `preview.png` are rewritten.
 pub const STATUS_EVERY: Duration = Duration::from_secs(2);
 
+/// File name of a shard's film: `film-shard-2-of-8.snellck`.
+pub fn shard_film_name(s: Shard) -> String {
+    format!("film-shard-{}-of-{}.snellck", s.index, s.count)
+}
+
 /// Name of the checkpoint file in the output directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.snellck";
 
@@ -117,6 +122,8 @@ pub struct RunOptions {
     pub resume: bool,
     /// stream the image to a tev viewer at `host:port`
     pub display_server: Option<String>,
+    /// render only this share of the passes
+    pub shard: Shard,
     /// replaces the pipeline's output directory
     pub out: Option<PathBuf>,
     /// allow plugins given by path outside the search path
@@ -342,10 +349,17 @@ fn write(
 pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<RunReport, RunError> {
     let prep = prepare(p, opts, obs)?;
     let out_dir = opts.out.clone().unwrap_or_else(|| p.output_dir.clone());
-    let ck_path = out_dir.join(CHECKPOINT_FILE);
+    let shard = opts.shard;
+    // A shard's film is its checkpoint; `snell merge` sums the shards' films.
+    let ck_path = if shard == Shard::WHOLE {
+        out_dir.join(CHECKPOINT_FILE)
+    } else {
+        out_dir.join(shard_film_name(shard))
+    };
     let hash = config_hash(&prep.scene, p);
     let (mut film, first_pass) = if opts.resume {
         let (film, meta) = checkpoint::load(&ck_path, prep.width, prep.height, p.seed, hash)
+            .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))
             .map_err(|e| RunError::Input(e.to_string()))?;
         obs.warning(&format!(
             "resuming after pass {} from {}",
@@ -358,6 +372,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     };
     let meta = |passes_done| checkpoint::Meta {
         passes_done,
+        shard,
         seed: p.seed,
         config_hash: hash,
     };
@@ -387,6 +402,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         integrator: &prep.integrator,
         seed: p.seed,
         passes: p.passes,
+        shard,
     };
     let mut dropped = 0;
     let mut files = Vec::new();
@@ -398,7 +414,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         let due: Vec<_> = p
             .exports
             .iter()
-            .filter(|e| asked || e.at_passes.contains(&s.pass))
+            .filter(|e| shard == Shard::WHOLE && (asked || e.at_passes.contains(&s.pass)))
             .collect();
         if !due.is_empty() {
             let rgb = f.mean_rgb();
@@ -496,7 +512,12 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     );
 
     let t = Instant::now();
-    for e in p.exports.iter().filter(|e| e.at_passes.is_empty()) {
+    // A shard's image is only its share of the passes: it writes its film, not exports.
+    for e in p
+        .exports
+        .iter()
+        .filter(|e| e.at_passes.is_empty() && shard == Shard::WHOLE)
+    {
         let path = out_dir.join(&e.path);
         write(e.format, &path, &film, &rgb, p)?;
         files.push(path);

@@ -3,7 +3,8 @@
 //! an uninterrupted one makes.
 //!
 //! Layout (little-endian): magic `SNELLCK1`, format version u32, width u32,
-//! height u32, passes done u32, seed u64, config hash u64, then per pixel
+//! height u32, passes done u32, shard index u32, shard count u32, seed u64,
+//! config hash u64, then per pixel
 //! sum[3] f64, sum_sq[3] f64, n u32, and last an xxh3-64 of all the bytes
 //! before it. Written to a temporary file and renamed, so a reader (or a
 //! `kill -9`) never leaves half a checkpoint; a truncated or altered file
@@ -15,14 +16,16 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SNELLCK1";
 const VERSION: u32 = 1;
-const HEADER: usize = 8 + 4 * 4 + 8 * 2;
+const HEADER: usize = 8 + 6 * 4 + 8 * 2;
 const PIXEL: usize = 6 * 8 + 4;
 
 /// What a checkpoint holds besides the film.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Meta {
-    /// passes accumulated in the film
+    /// passes before this index are done (those of the shard)
     pub passes_done: u32,
+    /// which share of the passes the film holds
+    pub shard: crate::render::Shard,
     /// render seed
     pub seed: u64,
     /// hash of the scene and of every setting that changes the image
@@ -49,7 +52,14 @@ pub enum CheckpointError {
 pub fn encode(film: &Film, meta: &Meta) -> Vec<u8> {
     let mut b = Vec::with_capacity(HEADER + film.pixels.len() * PIXEL + 8);
     b.extend_from_slice(MAGIC);
-    for v in [VERSION, film.width, film.height, meta.passes_done] {
+    for v in [
+        VERSION,
+        film.width,
+        film.height,
+        meta.passes_done,
+        meta.shard.index,
+        meta.shard.count,
+    ] {
         b.extend_from_slice(&v.to_le_bytes());
     }
     b.extend_from_slice(&meta.seed.to_le_bytes());
@@ -83,8 +93,12 @@ pub fn decode(bytes: &[u8], name: &str) -> Result<(Film, Meta), CheckpointError>
     let (width, height) = (u32_at(12), u32_at(16));
     let meta = Meta {
         passes_done: u32_at(20),
-        seed: u64_at(24),
-        config_hash: u64_at(32),
+        shard: crate::render::Shard {
+            index: u32_at(24),
+            count: u32_at(28).max(1),
+        },
+        seed: u64_at(32),
+        config_hash: u64_at(40),
     };
     let n = width as usize * height as usize;
     if body.len() != HEADER + n * PIXEL {
@@ -111,6 +125,69 @@ pub fn decode(bytes: &[u8], name: &str) -> Result<(Film, Meta), CheckpointError>
     ))
 }
 
+/// Reads and checks a checkpoint or film file.
+pub fn read(path: &Path) -> Result<(Film, Meta), CheckpointError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io(name.clone(), e))?;
+    decode(&bytes, &name)
+}
+
+/// Sums shard films of one render; refuses films of another render, a
+/// different image size or shard count, and overlapping (repeated) shards.
+/// Returns the sum and the shard indices it holds.
+pub fn merge(films: Vec<(String, Film, Meta)>) -> Result<(Film, Meta, Vec<u32>), String> {
+    let mut it = films.into_iter();
+    let (first_name, mut film, mut meta) = it.next().ok_or("no films to merge")?;
+    let mut seen = vec![meta.shard.index];
+    for (name, f, m) in it {
+        let why = if m.config_hash != meta.config_hash {
+            Some("a different pipeline or scene")
+        } else if m.seed != meta.seed {
+            Some("a different seed")
+        } else if (f.width, f.height) != (film.width, film.height) {
+            Some("a different image size")
+        } else if m.shard.count != meta.shard.count {
+            Some("a different shard count")
+        } else if seen.contains(&m.shard.index) {
+            Some("the same shard (overlapping passes)")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(format!(
+                "{name}: film is from {why} than {first_name}; refusing to merge"
+            ));
+        }
+        seen.push(m.shard.index);
+        for (a, b) in film.pixels.iter_mut().zip(&f.pixels) {
+            for c in 0..3 {
+                a.sum[c] += b.sum[c];
+                a.sum_sq[c] += b.sum_sq[c];
+            }
+            a.n += b.n;
+        }
+        meta.passes_done = meta.passes_done.max(m.passes_done);
+    }
+    seen.sort_unstable();
+    meta.shard = crate::render::Shard::WHOLE;
+    Ok((film, meta, seen))
+}
+
+/// Refuses a checkpoint made for another share of the passes.
+pub fn check_shard(
+    path: &Path,
+    meta: &Meta,
+    shard: crate::render::Shard,
+) -> Result<(), CheckpointError> {
+    if meta.shard != shard {
+        return Err(CheckpointError::Mismatch(
+            path.display().to_string(),
+            "shard",
+        ));
+    }
+    Ok(())
+}
+
 /// Writes a checkpoint atomically.
 pub fn save(path: &Path, film: &Film, meta: &Meta) -> Result<(), ExportError> {
     let bytes = encode(film, meta);
@@ -127,9 +204,8 @@ pub fn load(
     seed: u64,
     config_hash: u64,
 ) -> Result<(Film, Meta), CheckpointError> {
+    let (film, meta) = read(path)?;
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io(name.clone(), e))?;
-    let (film, meta) = decode(&bytes, &name)?;
     if meta.config_hash != config_hash {
         return Err(CheckpointError::Mismatch(name, "pipeline or scene"));
     }
@@ -152,6 +228,7 @@ mod tests {
         film.pixels[4].add(snell_plugin::Rgb::new(0.1, 2.0, 3.5));
         let meta = Meta {
             passes_done: 7,
+            shard: crate::render::Shard { index: 1, count: 3 },
             seed: 42,
             config_hash: 0xdead_beef,
         };

@@ -92,6 +92,53 @@ pub struct Job<'a> {
     pub seed: u64,
     /// total passes
     pub passes: u32,
+    /// this process renders passes with `pass % count == index`
+    pub shard: Shard,
+}
+
+/// A share of the passes: those with `pass % count == index`. Each pass's
+/// random streams do not depend on the share, so shards sum to the whole.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// 0-based index
+    pub index: u32,
+    /// number of shards
+    pub count: u32,
+}
+
+impl Default for Shard {
+    fn default() -> Self {
+        Shard::WHOLE
+    }
+}
+
+impl Shard {
+    /// The whole render.
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// Parses `I/N` (0-based I < N).
+    pub fn parse(s: &str) -> Result<Shard, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("--shard {s}: expected I/N, e.g. 0/4"))?;
+        let (index, count): (u32, u32) = (
+            i.trim()
+                .parse()
+                .map_err(|_| format!("--shard {s}: `{i}` is not a whole number"))?,
+            n.trim()
+                .parse()
+                .map_err(|_| format!("--shard {s}: `{n}` is not a whole number"))?,
+        );
+        if count == 0 || index >= count {
+            return Err(format!("--shard {s}: need 0 <= I < N"));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// True if this shard renders `pass` (0-based).
+    pub fn owns(&self, pass: u32) -> bool {
+        pass % self.count == self.index
+    }
 }
 
 /// Renders passes `film.passes_done..job.passes` into `film`, calling
@@ -108,7 +155,7 @@ pub fn render(
     let start = Instant::now();
     let mut dropped_total = 0;
     let mut done = first_pass;
-    for pass in first_pass..job.passes {
+    for pass in (first_pass..job.passes).filter(|&p| job.shard.owns(p)) {
         let t0 = Instant::now();
         let result = scratch
             .par_chunks_mut(w * BAND_ROWS)

@@ -66,6 +66,7 @@ pub fn render_film(path: &Path, sets: &[&str]) -> Film {
         integrator: &prep.integrator,
         seed: p.seed,
         passes: p.passes,
+        shard: snell::render::Shard::WHOLE,
     };
     render::render(&job, &mut film, 0, &mut |_, _| Control::Continue)
         .unwrap_or_else(|e| panic!("{e}"));

@@ -1,0 +1,137 @@
+//! Renders that outgrow one machine: shards render disjoint passes with the
+//! same random streams, `snell merge` sums their films to the single-process
+//! film (within 1e-12 relative) and refuses films that do not belong together.
+
+mod common;
+use common::*;
+use std::path::Path;
+
+const SCENE: &str = "screen 24 18\ncamera 0 1 3 0.5\nbrdf 0.7 0.7 0.7 0 0 0 0\nbox -1 0 -1 2 2 2\nlight 5 5 5\nsphere 0 1.7 0 0.15\nbrdf 0.2 0.5 0.8 0 0 0 0\nsphere 0.3 0.3 0 0.3\n";
+
+fn run(p: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    snell()
+        .arg("run")
+        .arg(p)
+        .arg("--headless")
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn shards_merge_to_the_single_render() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", SCENE);
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &pipeline_text("s.scn", 7, 24, 18, "diffuse"),
+    );
+    let single = dir.path().join("single");
+    ok_stdout(&run(&p, &single, &[]));
+    let shards = dir.path().join("shards");
+    ok_stdout(&run(&p, &shards, &["--shard", "0/3"]));
+    ok_stdout(&run(&p, &shards, &["--shard", "1/3"]));
+    // the index can come from a job scheduler's environment
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .args([
+            "--headless",
+            "--shard-from-env",
+            "SNELL_TEST_TASK",
+            "--shards",
+            "3",
+            "--out",
+        ])
+        .arg(&shards)
+        .env("SNELL_TEST_TASK", "2")
+        .output()
+        .unwrap();
+    ok_stdout(&o);
+    assert!(
+        !shards.join("image.exr").exists(),
+        "a shard writes its film, not exports"
+    );
+    let films: Vec<_> = (0..3)
+        .map(|i| shards.join(format!("film-shard-{i}-of-3.snellck")))
+        .collect();
+    let merged = dir.path().join("merged");
+    let o = snell()
+        .arg("merge")
+        .args(&films)
+        .arg("--out")
+        .arg(&merged)
+        .arg("--pipeline")
+        .arg(&p)
+        .output()
+        .unwrap();
+    let out = ok_stdout(&o);
+    assert!(
+        out.contains("image.exr") && out.contains("checkpoint.snellck"),
+        "{out}"
+    );
+    let (a, ma) = snell::render::checkpoint::read(&single.join("checkpoint.snellck")).unwrap();
+    let (b, mb) = snell::render::checkpoint::read(&merged.join("checkpoint.snellck")).unwrap();
+    assert_eq!(
+        (ma.passes_done, ma.config_hash),
+        (mb.passes_done, mb.config_hash)
+    );
+    let mut worst = 0.0f64;
+    for (x, y) in a.pixels.iter().zip(&b.pixels) {
+        assert_eq!(x.n, y.n);
+        for c in 0..3 {
+            worst = worst.max((x.sum[c] - y.sum[c]).abs() / x.sum[c].abs().max(1e-300));
+        }
+    }
+    assert!(worst <= 1e-12, "merged film differs by {worst:e} relative");
+    let (_, _, pa) = snell::image::export::read_exr(&single.join("image.exr")).unwrap();
+    let (_, _, pb) = snell::image::export::read_exr(&merged.join("image.exr")).unwrap();
+    for (x, y) in pa.iter().flatten().zip(pb.iter().flatten()) {
+        assert!((x - y).abs() <= 1e-6 * x.abs().max(1e-30), "{x} vs {y}");
+    }
+}
+
+#[test]
+fn merge_refuses_films_that_do_not_belong_together() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", SCENE);
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &pipeline_text("s.scn", 4, 24, 18, "diffuse"),
+    );
+    let a = dir.path().join("a");
+    ok_stdout(&run(&p, &a, &["--shard", "0/2"]));
+    ok_stdout(&run(&p, &a, &["--shard", "1/2", "--set", "render.seed=9"]));
+    let f0 = a.join("film-shard-0-of-2.snellck");
+    let f1 = a.join("film-shard-1-of-2.snellck");
+    let merge = |films: &[&Path]| {
+        snell()
+            .arg("merge")
+            .args(films)
+            .arg("--out")
+            .arg(dir.path().join("m"))
+            .output()
+            .unwrap()
+    };
+    let o = merge(&[&f0, &f1]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different seed"));
+    let o = merge(&[&f0, &f0]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("overlapping passes"));
+    // merging one of two shards works, with a warning
+    let o = merge(&[&f0]);
+    assert!(
+        o.status.success() && String::from_utf8_lossy(&o.stderr).contains("merged 1 of 2 shards")
+    );
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .args(["--headless", "--shard", "3/2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
