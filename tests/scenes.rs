@@ -325,3 +325,24 @@ fn kd_plus_ks_above_one_is_accepted_with_a_warning() {
         s.warnings
     );
 }
+
+#[test]
+fn absurd_mesh_sizes_fail_early_with_a_clear_error() {
+    // A glTF file that declares three billion indices in a few bytes.
+    let dir = tempdir();
+    let p = write_gltf(dir.path());
+    let json = std::fs::read_to_string(&p).unwrap().replace(
+        "{\"bufferView\": 1, \"componentType\": 5123, \"count\": 3,",
+        "{\"bufferView\": 1, \"componentType\": 5125, \"count\": 3000000000,",
+    );
+    assert!(json.contains("3000000000"));
+    std::fs::write(&p, json).unwrap();
+    let t = std::time::Instant::now();
+    let e = Scene::load(&p).unwrap_err().to_string();
+    assert!(e.contains("t.gltf"), "{e}");
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(2),
+        "took {:?}",
+        t.elapsed()
+    );
+}

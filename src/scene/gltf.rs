@@ -126,6 +126,21 @@ impl Ctx<'_> {
                 self.other_modes += 1;
                 continue;
             }
+            // Refuse absurd sizes from the accessors' declared counts, before reading them.
+            let declared = prim
+                .indices()
+                .map(|a| a.count())
+                .or_else(|| prim.get(&gltf::Semantic::Positions).map(|a| a.count()));
+            if declared.is_some_and(|n| n / 3 + scene.shapes.len() > super::MAX_PRIMITIVES) {
+                return Err(SceneError::file(
+                    self.path,
+                    format!(
+                        "mesh {}: more than {} triangles",
+                        mesh.index(),
+                        super::MAX_PRIMITIVES
+                    ),
+                ));
+            }
             let surface = self.surface_of(&prim.material(), scene);
             let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
             let Some(positions) = reader.read_positions() else {

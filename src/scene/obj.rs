@@ -139,9 +139,11 @@ fn surface_of(m: &tobj::Material) -> Surface {
 }
 
 /// Checks vertex and face lines before `tobj` sees them, because its errors
-/// do not say where: every number finite, every index in range.
+/// do not say where: every number finite, every index in range, and no more
+/// triangles than snell will hold (checked before anything is allocated).
 fn precheck(text: &str, path: &Path) -> Result<(), SceneError> {
     let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
+    let mut triangles = 0usize;
     for (i, line) in text.lines().enumerate() {
         let at = |m: String| SceneError::at(path, i + 1, m);
         let mut w = line.split_whitespace();
@@ -190,6 +192,13 @@ fn precheck(text: &str, path: &Path) -> Result<(), SceneError> {
                 }
                 if corners < 3 {
                     return Err(at(format!("`f` needs at least 3 corners, got {corners}")));
+                }
+                triangles += corners - 2;
+                if triangles > super::MAX_PRIMITIVES {
+                    return Err(at(format!(
+                        "the mesh has more than {} triangles",
+                        super::MAX_PRIMITIVES
+                    )));
                 }
             }
             _ => {}
