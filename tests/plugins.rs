@@ -129,3 +129,27 @@ fn a_panicking_plugin_stops_the_render_cleanly() {
     // the partial (empty) image is still written
     assert!(dir.path().join("out/image.exr").is_file());
 }
+
+#[test]
+fn a_hanging_plugin_is_stopped_by_the_pass_timeout() {
+    let dir = tempdir();
+    let p = scene_and_pipeline(
+        dir.path(),
+        "[materials.params]\nhang = true\n",
+        "test-panicky",
+    );
+    let t = std::time::Instant::now();
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .args(["--headless", "--set", "render.pass_timeout=1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("pass 1 has run for more than 1.0 s") && e.contains("brdf `test-panicky`"),
+        "{e}"
+    );
+    assert!(t.elapsed() < std::time::Duration::from_secs(10));
+}

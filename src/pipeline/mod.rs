@@ -104,6 +104,8 @@ struct RenderSection {
     height: Option<Spanned<u32>>,
     #[serde(default = "default_seed")]
     seed: u64,
+    #[serde(default)]
+    pass_timeout: f64,
     params: Option<Spanned<BTreeMap<String, toml::Value>>>,
 }
 
@@ -215,6 +217,8 @@ pub struct Pipeline {
     pub size: (Option<u32>, Option<u32>),
     /// render seed
     pub seed: u64,
+    /// seconds one pass may take before the render is declared stuck (0: no limit)
+    pub pass_timeout: f64,
     /// display transform
     pub tonemap: ToneMap,
     /// files to write
@@ -405,6 +409,12 @@ impl Pipeline {
                 ));
             }
         }
+        if !(f.render.pass_timeout >= 0.0) || !f.render.pass_timeout.is_finite() {
+            return Err(loc.error(
+                None,
+                "render.pass_timeout must be a finite number of seconds >= 0",
+            ));
+        }
         if !(f.pipeline.checkpoint_seconds >= 0.0) || !f.pipeline.checkpoint_seconds.is_finite() {
             return Err(loc.error(
                 None,
@@ -493,6 +503,7 @@ impl Pipeline {
                 f.render.height.map(|h| *h.get_ref()),
             ),
             seed: f.render.seed,
+            pass_timeout: f.render.pass_timeout,
             tonemap: ToneMap {
                 operator: f.tonemap.operator,
                 exposure: f.tonemap.exposure,

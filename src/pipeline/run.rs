@@ -13,6 +13,7 @@ use crate::render::film::Film;
 use crate::render::world::{self, World, WorldSummary};
 use crate::render::{self, Control, Job, PassStats, Shard};
 use crate::scene::{Scene, SceneError};
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
@@ -332,6 +333,57 @@ pub fn prepare(
     })
 }
 
+/// Watches pass progress: a plugin call cannot be interrupted safely, so a
+/// pass that runs past `render.pass_timeout` (a plugin that hangs) ends the
+/// process with a message naming the plugins; the last checkpoint and
+/// status hold the passes completed before it.
+struct Watchdog {
+    last: Arc<std::sync::Mutex<(Instant, u32)>>,
+    done: Arc<AtomicBool>,
+}
+
+impl Watchdog {
+    fn start(p: &Pipeline, out_dir: &std::path::Path, ck: &std::path::Path) -> Option<Watchdog> {
+        if p.pass_timeout <= 0.0 {
+            return None;
+        }
+        let last = Arc::new(std::sync::Mutex::new((Instant::now(), 0u32)));
+        let done = Arc::new(AtomicBool::new(false));
+        let (l, d) = (last.clone(), done.clone());
+        let limit = Duration::from_secs_f64(p.pass_timeout);
+        let what = format!(
+            "integrator `{}` with brdf `{}`",
+            p.integrator.spec, p.brdf.spec
+        );
+        let (out, ck) = (out_dir.display().to_string(), ck.display().to_string());
+        std::thread::spawn(move || {
+            while !d.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(100));
+                let (since, pass) = *l.lock().unwrap_or_else(|e| e.into_inner());
+                if since.elapsed() > limit && !d.load(Ordering::Relaxed) {
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "error: pass {} has run for more than {:.1} s (render.pass_timeout): {what} seems stuck; \
+                         the {pass} passes before it are in {ck} if a checkpoint was due (outputs in {out})",
+                        pass + 1,
+                        limit.as_secs_f64()
+                    );
+                    std::process::exit(1);
+                }
+            }
+        });
+        Some(Watchdog { last, done })
+    }
+
+    fn progress(&self, pass: u32) {
+        *self.last.lock().unwrap_or_else(|e| e.into_inner()) = (Instant::now(), pass);
+    }
+
+    fn finish(&self) {
+        self.done.store(true, Ordering::Relaxed);
+    }
+}
+
 fn write(
     format: Format,
     path: &std::path::Path,
@@ -390,6 +442,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             .ok()
     });
     let mut last_tev: Option<Instant> = None;
+    let watchdog = Watchdog::start(p, &out_dir, &ck_path);
     let mut status = status::Status::default();
     let name = p.file.display().to_string();
     let mut stopped = false;
@@ -457,7 +510,14 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             }
             last_tev = Some(Instant::now());
         }
+        if let Some(w) = &watchdog {
+            w.progress(s.pass);
+        }
         let go_on = obs.pass_done(s, f);
+        // A pause in the dashboard happens inside `pass_done`: it is not the plugins' time.
+        if let Some(w) = &watchdog {
+            w.progress(s.pass);
+        }
         if stop {
             stopped = true;
             return Control::Stop;
@@ -472,6 +532,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             Err(e) => (e.pass - 1, Some(e)),
         }
     };
+    if let Some(w) = &watchdog {
+        w.finish();
+    }
     if let Some(e) = snapshot_error {
         return Err(e.into());
     }

@@ -114,11 +114,18 @@ pub fn file_name(name: &str) -> String {
     )
 }
 
-/// The directories searched, in order: next to the executable (and its
-/// `plugins/`), each entry of `$SNELL_PLUGIN_PATH`, the pipeline's
-/// `plugin_dirs`, and the plugins built with this snell.
+/// The directories searched, in order: the pipeline's `plugin_dirs`, each
+/// entry of `$SNELL_PLUGIN_PATH`, the plugins built with this snell, then
+/// the executable's `plugins/` and its own directory. What the user names
+/// comes first; the plugins built with this very host come before whatever
+/// else sits next to the executable (a cargo target directory also holds
+/// plugin copies from earlier workspace builds).
 pub fn search_dirs(extra: &[PathBuf]) -> Vec<PathBuf> {
-    let mut dirs = Vec::new();
+    let mut dirs: Vec<PathBuf> = extra.to_vec();
+    if let Some(p) = std::env::var_os("SNELL_PLUGIN_PATH") {
+        dirs.extend(std::env::split_paths(&p).filter(|d| !d.as_os_str().is_empty()));
+    }
+    dirs.push(PathBuf::from(env!("SNELL_BUILTIN_PLUGIN_DIR")));
     if let Some(exe_dir) = std::env::current_exe()
         .ok()
         .and_then(|e| e.parent().map(Path::to_path_buf))
@@ -126,11 +133,6 @@ pub fn search_dirs(extra: &[PathBuf]) -> Vec<PathBuf> {
         dirs.push(exe_dir.join("plugins"));
         dirs.push(exe_dir);
     }
-    if let Some(p) = std::env::var_os("SNELL_PLUGIN_PATH") {
-        dirs.extend(std::env::split_paths(&p).filter(|d| !d.as_os_str().is_empty()));
-    }
-    dirs.extend(extra.iter().cloned());
-    dirs.push(PathBuf::from(env!("SNELL_BUILTIN_PLUGIN_DIR")));
     dirs
 }
 
