@@ -25,8 +25,10 @@ impl Brdf for Panicky {
         Lobes(Lobes::DIFFUSE | Lobes::REFLECTION)
     }
     fn eval(&self, _wo: V3, _wi: V3) -> Rgb {
-        while self.hang {
-            std::thread::sleep(std::time::Duration::from_secs(1));
+        if self.hang {
+            loop {
+                std::thread::sleep(std::time::Duration::from_secs(1));
+            }
         }
         panic!("test-panicky: eval called")
     }
