@@ -429,6 +429,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         config_hash: hash,
     };
     let mut last_checkpoint = Instant::now();
+    let mut writer = None;
     let mut last_status: Option<Instant> = None;
     // The viewer is a convenience: failing to reach it never stops a render.
     let mut tev = opts.display_server.as_deref().and_then(|addr| {
@@ -487,10 +488,20 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         let by_time = p.checkpoint_seconds > 0.0
             && last_checkpoint.elapsed().as_secs_f64() >= p.checkpoint_seconds;
         if (by_passes || by_time || stop) && s.pass < s.passes {
-            if let Err(err) = checkpoint::save(&ck_path, f, &meta(s.pass)) {
+            // Copy the film (a few ms) and encode and write it on a thread of
+            // its own, so the render does not wait for the disk; one write
+            // at a time, in pass order.
+            if let Some(Err(err)) = writer
+                .take()
+                .map(|h: std::thread::JoinHandle<_>| h.join().unwrap_or(Ok(())))
+            {
                 snapshot_error = Some(err);
                 return Control::Stop;
             }
+            let (film, m, path) = (f.clone(), meta(s.pass), ck_path.clone());
+            writer = Some(std::thread::spawn(move || {
+                checkpoint::save(&path, &film, &m)
+            }));
             last_checkpoint = Instant::now();
         }
         status = status::Status::from_pass(&name, s, f);
@@ -534,6 +545,13 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     };
     if let Some(w) = &watchdog {
         w.finish();
+    }
+    // The last background checkpoint must land before the final one replaces it.
+    if let Some(Err(e)) = writer
+        .take()
+        .map(|h: std::thread::JoinHandle<_>| h.join().unwrap_or(Ok(())))
+    {
+        snapshot_error.get_or_insert(e);
     }
     if let Some(e) = snapshot_error {
         return Err(e.into());
