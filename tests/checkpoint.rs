@@ -7,10 +7,12 @@ use common::*;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
-const SCENE: &str = "screen 32 24\ncamera 0 1 3 0.5\nbrdf 0.7 0.7 0.7 0 0 0 0\nbox -1 0 -1 2 2 2\nlight 5 5 5\nsphere 0 1.7 0 0.15\nbrdf 0.2 0.5 0.8 0 0 0 0\nsphere 0.3 0.3 0 0.3\n";
+fn scene() -> String {
+    room_scene(32, 24)
+}
 
 fn setup(dir: &Path) -> std::path::PathBuf {
-    write(dir, "s.scn", SCENE);
+    write(dir, "s.scn", &scene());
     write(
         dir,
         "p.toml",
@@ -19,32 +21,20 @@ fn setup(dir: &Path) -> std::path::PathBuf {
     )
 }
 
-fn run(p: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    snell()
-        .arg("run")
-        .arg(p)
-        .arg("--headless")
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn resumed_render_is_bit_identical() {
     let dir = tempdir();
     let p = setup(dir.path());
     let whole = dir.path().join("whole");
-    assert!(run(&p, &whole, &[]).status.success());
+    assert!(run_headless(&p, &whole, &[]).status.success());
     // Three passes, then three more from the checkpoint.
     let parts = dir.path().join("parts");
     assert!(
-        run(&p, &parts, &["--set", "render.passes=3"])
+        run_headless(&p, &parts, &["--set", "render.passes=3"])
             .status
             .success()
     );
-    let o = run(&p, &parts, &["--resume"]);
+    let o = run_headless(&p, &parts, &["--resume"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("resuming after pass 3"));
     let a = std::fs::read(whole.join("image.exr")).unwrap();
@@ -96,10 +86,14 @@ fn ctrl_c_stops_cleanly_and_resume_finishes() {
     );
     // Finish two more passes from the checkpoint; compare with a fresh render.
     let total = format!("render.passes={}", done + 2);
-    let o = run(&p, &out, &["--resume", "--set", &total]);
+    let o = run_headless(&p, &out, &["--resume", "--set", &total]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let fresh = dir.path().join("fresh");
-    assert!(run(&p, &fresh, &["--set", &total]).status.success());
+    assert!(
+        run_headless(&p, &fresh, &["--set", &total])
+            .status
+            .success()
+    );
     assert!(
         std::fs::read(out.join("image.exr")).unwrap()
             == std::fs::read(fresh.join("image.exr")).unwrap()
@@ -112,14 +106,14 @@ fn foreign_damaged_or_missing_checkpoints_are_refused() {
     let p = setup(dir.path());
     let out = dir.path().join("out");
     assert!(
-        run(&p, &out, &["--set", "render.passes=2"])
+        run_headless(&p, &out, &["--set", "render.passes=2"])
             .status
             .success()
     );
-    let o = run(&p, &out, &["--resume", "--set", "render.seed=7"]);
+    let o = run_headless(&p, &out, &["--resume", "--set", "render.seed=7"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("different seed"));
-    let o = run(
+    let o = run_headless(
         &p,
         &out,
         &["--resume", "--set", "render.params.mis=\"balance\""],
@@ -129,18 +123,18 @@ fn foreign_damaged_or_missing_checkpoints_are_refused() {
     write(
         dir.path(),
         "s.scn",
-        &SCENE.replace("0.2 0.5 0.8", "0.2 0.5 0.9"),
+        &scene().replace("0.2 0.5 0.8", "0.2 0.5 0.9"),
     );
-    let o = run(&p, &out, &["--resume"]);
+    let o = run_headless(&p, &out, &["--resume"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("different pipeline or scene"));
-    write(dir.path(), "s.scn", SCENE);
+    write(dir.path(), "s.scn", &scene());
     let ck = out.join("checkpoint.snellck");
     let bytes = std::fs::read(&ck).unwrap();
     std::fs::write(&ck, &bytes[..bytes.len() / 2]).unwrap();
-    let o = run(&p, &out, &["--resume"]);
+    let o = run_headless(&p, &out, &["--resume"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("corrupt checkpoint"));
-    let o = run(&p, &dir.path().join("empty"), &["--resume"]);
+    let o = run_headless(&p, &dir.path().join("empty"), &["--resume"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read checkpoint"));
 }

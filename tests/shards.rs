@@ -6,34 +6,24 @@ mod common;
 use common::*;
 use std::path::Path;
 
-const SCENE: &str = "screen 24 18\ncamera 0 1 3 0.5\nbrdf 0.7 0.7 0.7 0 0 0 0\nbox -1 0 -1 2 2 2\nlight 5 5 5\nsphere 0 1.7 0 0.15\nbrdf 0.2 0.5 0.8 0 0 0 0\nsphere 0.3 0.3 0 0.3\n";
-
-fn run(p: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    snell()
-        .arg("run")
-        .arg(p)
-        .arg("--headless")
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .output()
-        .unwrap()
+fn scene() -> String {
+    room_scene(24, 18)
 }
 
 #[test]
 fn shards_merge_to_the_single_render() {
     let dir = tempdir();
-    write(dir.path(), "s.scn", SCENE);
+    write(dir.path(), "s.scn", &scene());
     let p = write(
         dir.path(),
         "p.toml",
         &pipeline_text("s.scn", 7, 24, 18, "diffuse"),
     );
     let single = dir.path().join("single");
-    ok_stdout(&run(&p, &single, &[]));
+    ok_stdout(&run_headless(&p, &single, &[]));
     let shards = dir.path().join("shards");
-    ok_stdout(&run(&p, &shards, &["--shard", "0/3"]));
-    ok_stdout(&run(&p, &shards, &["--shard", "1/3"]));
+    ok_stdout(&run_headless(&p, &shards, &["--shard", "0/3"]));
+    ok_stdout(&run_headless(&p, &shards, &["--shard", "1/3"]));
     // the index can come from a job scheduler's environment
     let o = snell()
         .arg("run")
@@ -97,15 +87,19 @@ fn shards_merge_to_the_single_render() {
 #[test]
 fn merge_refuses_films_that_do_not_belong_together() {
     let dir = tempdir();
-    write(dir.path(), "s.scn", SCENE);
+    write(dir.path(), "s.scn", &scene());
     let p = write(
         dir.path(),
         "p.toml",
         &pipeline_text("s.scn", 4, 24, 18, "diffuse"),
     );
     let a = dir.path().join("a");
-    ok_stdout(&run(&p, &a, &["--shard", "0/2"]));
-    ok_stdout(&run(&p, &a, &["--shard", "1/2", "--set", "render.seed=9"]));
+    ok_stdout(&run_headless(&p, &a, &["--shard", "0/2"]));
+    ok_stdout(&run_headless(
+        &p,
+        &a,
+        &["--shard", "1/2", "--set", "render.seed=9"],
+    ));
     let f0 = a.join("film-shard-0-of-2.snellck");
     let f1 = a.join("film-shard-1-of-2.snellck");
     let merge = |films: &[&Path]| {
