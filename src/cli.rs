@@ -162,8 +162,6 @@ enum BrdfAction {
 pub struct LogObserver<W: Write> {
     out: W,
     last_print: Option<std::time::Instant>,
-    /// print every pass, not at most one line a second
-    pub every_pass: bool,
 }
 
 impl<W: Write> LogObserver<W> {
@@ -172,7 +170,6 @@ impl<W: Write> LogObserver<W> {
         LogObserver {
             out,
             last_print: None,
-            every_pass: false,
         }
     }
 }
@@ -214,8 +211,7 @@ impl<W: Write> Observer for LogObserver<W> {
     }
     fn pass_done(&mut self, s: &PassStats, _film: &Film) -> Control {
         let now = std::time::Instant::now();
-        let due = self.every_pass
-            || s.pass == s.passes
+        let due = s.pass == s.passes
             || s.pass == 1
             || self
                 .last_print

@@ -354,7 +354,7 @@ impl Pipeline {
                 message,
                 source_line: None,
             })?;
-        let (_virtual_text, offsets) = overrides::virtual_text(text, &parsed_sets);
+        let offsets = overrides::value_offsets(text, &parsed_sets);
         let docs = overrides::value_docs(&parsed_sets, &offsets);
         let loc = Locator {
             file,

@@ -39,22 +39,17 @@ pub fn parse(arg: &str) -> Result<Override, String> {
     })
 }
 
-/// The file text followed by one line per override; returns it with the
-/// byte offset of each override's value.
-pub fn virtual_text(file_text: &str, sets: &[Override]) -> (String, Vec<usize>) {
-    let mut v = String::with_capacity(file_text.len() + 64);
-    v.push_str(file_text);
-    v.push('\n');
-    let mut offsets = Vec::with_capacity(sets.len());
-    for s in sets {
-        v.push_str("--set ");
-        v.push_str(&s.key);
-        v.push('=');
-        offsets.push(v.len());
-        v.push_str(&s.value);
-        v.push('\n');
-    }
-    (v, offsets)
+/// Byte offset of each override's value in the virtual text: the file,
+/// a newline, then one `--set KEY=VALUE` line per override.
+pub fn value_offsets(file_text: &str, sets: &[Override]) -> Vec<usize> {
+    let mut at = file_text.len() + 1;
+    sets.iter()
+        .map(|s| {
+            let value_at = at + "--set ".len() + s.key.len() + 1;
+            at = value_at + s.value.len() + 1;
+            value_at
+        })
+        .collect()
 }
 
 /// Documents holding just each override's value, padded so its spans are

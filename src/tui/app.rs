@@ -194,13 +194,7 @@ pub fn run(
                             && k.modifiers.contains(KeyModifiers::CONTROL);
                         match k.code {
                             _ if ctrl_c && d.stopping => std::process::exit(130),
-                            KeyCode::Char('q') | KeyCode::Esc => {
-                                stop.store(true, Ordering::Relaxed);
-                                paused.store(false, Ordering::Relaxed);
-                                d.stopping = true;
-                                d.paused = false;
-                            }
-                            _ if ctrl_c => {
+                            _ if ctrl_c || matches!(k.code, KeyCode::Char('q') | KeyCode::Esc) => {
                                 stop.store(true, Ordering::Relaxed);
                                 paused.store(false, Ordering::Relaxed);
                                 d.stopping = true;
