@@ -230,11 +230,7 @@ impl Geometry {
             Geometry::Sphere { center, radius } => (center - radius, center + radius),
             Geometry::Cuboid { min, max } => (min, max),
             Geometry::Cylinder { base, axis, radius } => {
-                // Bounds of the two cap discs: per axis, r * sqrt(1 - a_i^2).
-                let a = axis.normalize();
-                let e = radius * (Vec3::ONE - a * a).max(Vec3::ZERO).sqrt();
-                let top = base + axis;
-                (base.min(top) - e, base.max(top) + e)
+                crate::geometry::Cylinder::new(base, axis, radius).bounds()
             }
             Geometry::Triangle { p, .. } => (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])),
         }
