@@ -15,6 +15,12 @@ use std::process::Command;
 const SHIPPED: &[&str] = &[
     "snell-diffuse",
     "snell-path",
+    "snell-bsdf",
+    "snell-direct",
+    "snell-normals",
+    "snell-albedo",
+    "snell-depth",
+    "snell-heatmap",
     "snell-phong",
     "snell-ggx",
     "snell-beckmann",

@@ -234,12 +234,13 @@ fn write_gltf(dir: &std::path::Path) -> std::path::PathBuf {
   "asset": {"version": "2.0"},
   "extensionsUsed": ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume", "KHR_materials_emissive_strength"],
   "scene": 0,
-  "scenes": [{"nodes": [0, 3]}],
+  "scenes": [{"nodes": [0, 3, 4]}],
   "nodes": [
     {"translation": [0, 0, -5], "children": [1, 2]},
     {"mesh": 0, "scale": [2, 2, 2]},
     {"mesh": 1, "translation": [3, 0, 0]},
-    {"camera": 0, "translation": [0, 1, 4]}
+    {"camera": 0, "translation": [0, 1, 4]},
+    {"mesh": 2, "translation": [0, 9, 0]}
   ],
   "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}}],
   "buffers": [{"uri": "tri.bin", "byteLength": 44}],
@@ -255,11 +256,14 @@ fn write_gltf(dir: &std::path::Path) -> std::path::PathBuf {
     {"pbrMetallicRoughness": {"baseColorFactor": [1, 0.5, 0.25, 1], "metallicFactor": 0, "roughnessFactor": 0.5},
      "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}, "KHR_materials_ior": {"ior": 1.33},
                     "KHR_materials_volume": {"attenuationColor": [0.25, 1, 1], "attenuationDistance": 2.0}}},
-    {"emissiveFactor": [1, 1, 1], "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 5}}}
+    {"emissiveFactor": [1, 1, 1], "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 5}},
+     "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1]}},
+    {"emissiveFactor": [1, 1, 1], "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1]}}
   ],
   "meshes": [
     {"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]},
-    {"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 1}]}
+    {"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 1}]},
+    {"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 2}]}
   ]
 }"#;
     write(dir, "t.gltf", json)
@@ -270,7 +274,7 @@ fn gltf_hierarchy_camera_and_materials() {
     let dir = tempdir();
     let p = write_gltf(dir.path());
     let s = Scene::load(&p).unwrap();
-    assert_eq!(s.shapes.len(), 2);
+    assert_eq!(s.shapes.len(), 3);
     let Geometry::Triangle { p: v, .. } = s.shapes[0].geometry else {
         panic!()
     };
@@ -296,6 +300,13 @@ fn gltf_hierarchy_camera_and_materials() {
         s.surfaces[s.shapes[1].surface as usize],
         Surface::Light(Vec3::splat(5.0))
     );
+    // emissive with a base colour: emits and reflects
+    match s.surfaces[s.shapes[2].surface as usize] {
+        Surface::Emissive { le, material } => {
+            assert_eq!((le, material.kd.g), (Vec3::ONE, 0.5));
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]

@@ -11,6 +11,7 @@
 
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
 use glam::Vec3A;
+use glam::UVec2;
 use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, ray::Ray, ray::RayHit};
 use std::time::{Duration, Instant};
 
@@ -127,6 +128,37 @@ impl Accel {
         // `best` is the last accepted hit, which is the closest one: each
         // accepted hit shortens `tmax`, so later candidates must be nearer.
         found.then_some((hit.primitive_id, best))
+    }
+
+    /// Like [`Accel::closest`], also counting the BVH nodes and primitives
+    /// the query tested (for traversal heat maps and `snell bench`).
+    pub fn closest_counted(&self, pre: &RayPre, tmax: f32) -> (Option<(u32, PrimHit)>, [u32; 2]) {
+        let k = self.scale;
+        let mut ray = Ray::new((pre.o * k).into(), pre.d.into(), 0.0, tmax * k);
+        let mut state = self.bvh.new_traversal(ray.direction);
+        let (mut nodes, mut tested) = (0u32, 0u32);
+        let mut best: Option<(u32, PrimHit)> = None;
+        let mut node;
+        obvhs::traverse!(
+            self.bvh,
+            node,
+            state,
+            {
+                nodes += 1;
+                node.intersect_ray(&ray, state.oct_inv4)
+            },
+            {
+                tested += 1;
+                let id = state.primitive_id;
+                if let Some(h) = self.prims[id as usize].intersect(pre, ray.tmax / k, &self.cylinders)
+                    && h.t * k < ray.tmax
+                {
+                    best = Some((id, h));
+                    ray.tmax = h.t * k;
+                }
+            }
+        );
+        (best, [nodes, tested])
     }
 
     /// True if any primitive lies on `(o, o + d tmax)`.

@@ -57,13 +57,17 @@ pub fn cone_pdf(radius: f32, dist2: f32) -> f32 {
 }
 
 /// A direction uniformly inside the cone around `axis` with `1 − cos θmax` given
-/// by the sphere's geometry, as local (cos θ, φ).
+/// by the sphere's geometry, as local (cos θ, sin θ, φ).
 #[inline]
-pub fn sample_cone(radius: f32, dist2: f32, u1: f32, u2: f32) -> (f32, f32) {
+pub fn sample_cone(radius: f32, dist2: f32, u1: f32, u2: f32) -> (f32, f32, f32) {
     let sin2 = (radius * radius / dist2).min(1.0);
     let one_minus_cos_max = sin2 / (1.0 + (1.0 - sin2).sqrt());
-    let cos_theta = 1.0 - u1 * one_minus_cos_max;
-    (cos_theta, 2.0 * PI * u2)
+    // With h = 1 − cos θ, sin²θ = h (2 − h): for a light at r/D = 1e-4, h
+    // is 5e-9 and cos θ rounds to 1, but sin θ keeps its precision, so the
+    // samples still cover the cone instead of collapsing onto its axis.
+    let h = u1 * one_minus_cos_max;
+    let sin_theta = (h * (2.0 - h)).max(0.0).sqrt();
+    (1.0 - h, sin_theta, 2.0 * PI * u2)
 }
 
 #[cfg(test)]

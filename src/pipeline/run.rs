@@ -199,6 +199,13 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
                 }
             }
             Surface::Light(le) => f(&[5.0, le.x, le.y, le.z]),
+            Surface::Emissive { le, material: m } => {
+                let c = |c: snell_plugin::Rgb| [c.r, c.g, c.b];
+                f(&[6.0, le.x, le.y, le.z, m.alpha, m.ior]);
+                for k in [m.kd, m.ks, m.kt, m.attenuation] {
+                    f(&c(k));
+                }
+            }
         }
     }
     if let Some(c) = scene.camera {

@@ -277,6 +277,14 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
             abi::ABI_MAJOR
         )));
     }
+    // A newer minor version may call host functions this host lacks.
+    if minor > abi::ABI_MINOR {
+        return Err(incompatible(format!(
+            "built for plugin ABI v{major}.{minor}, newer than this snell's v{}.{}; update snell or rebuild the plugin against an older snell-plugin",
+            abi::ABI_MAJOR,
+            abi::ABI_MINOR
+        )));
+    }
     // SAFETY: same major version, so the header layout is the one we know.
     let h: &PluginHeader = unsafe { &*header };
     if (h.header_size as usize) < std::mem::size_of::<PluginHeader>() {

@@ -4,7 +4,7 @@
 use super::world::World;
 use crate::geometry::{RayPre, offset_at};
 use glam::Vec3;
-use snell_plugin::abi::{HitC, HostApi, LightSampleC, U3};
+use snell_plugin::abi::{HitC, HostApi, LightSampleC, TraceCost, U3};
 use snell_plugin::{Ray, Rgb, V3};
 use std::cell::Cell;
 use std::ffi::c_void;
@@ -48,6 +48,21 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
         }
         None => 0,
     }
+}
+
+extern "C" fn trace_cost(ctx: *const c_void, ray: *const Ray, out: *mut TraceCost) -> u32 {
+    let w = world(ctx);
+    // SAFETY: valid for the call (ABI contract).
+    let ray = unsafe { &*ray };
+    RAYS.with(|r| r.set(r.get() + 1));
+    let (o, d) = (vec(ray.o), vec(ray.d));
+    if !(o.is_finite() && d.is_finite()) {
+        return 0;
+    }
+    let (hit, [nodes, prims]) = w.accel.closest_counted(&RayPre::new(o, d), ray.tmax);
+    // SAFETY: `out` is valid for writing (ABI contract).
+    unsafe { *out = TraceCost { nodes, prims } };
+    hit.is_some() as u32
 }
 
 extern "C" fn occluded(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
@@ -153,5 +168,6 @@ pub fn host_api(world: &World) -> HostApi {
         occluded,
         sample_light,
         light_pdf,
+        trace_cost,
     }
 }

@@ -104,8 +104,7 @@ impl Lights {
             if dist2 > radius * radius * 1.0001 {
                 let dc = dist2.sqrt();
                 let w = to_c / dc;
-                let (cos_t, phi) = sphere::sample_cone(radius, dist2, u[0], u[1]);
-                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let (cos_t, sin_t, phi) = sphere::sample_cone(radius, dist2, u[0], u[1]);
                 let (a, b) = w.any_orthonormal_pair();
                 let dir =
                     (a * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + w * cos_t).normalize();

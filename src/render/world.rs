@@ -5,7 +5,7 @@ use super::lights::{Light, Lights};
 use crate::accel::{Accel, Quality};
 use crate::geometry::{Cylinder, Prim, offset_at, triangle};
 use crate::plugin::{BrdfInstance, OwnedParams, Plugin, PluginError};
-use crate::scene::{Geometry, Scene, Surface};
+use crate::scene::{Geometry, Scene};
 use glam::Vec3;
 use snell_plugin::abi::{BsdfRef, HitC};
 use snell_plugin::{Rgb, V3};
@@ -74,7 +74,7 @@ fn v3(v: Vec3) -> V3 {
 
 /// True if any surface of the scene needs a BRDF plugin.
 pub fn needs_brdf(scene: &Scene) -> bool {
-    scene.surfaces.iter().any(|s| matches!(s, Surface::Brdf(_)))
+    scene.surfaces.iter().any(|s| s.material().is_some())
 }
 
 impl World {
@@ -87,8 +87,10 @@ impl World {
         let mut brdfs = Vec::new();
         let mut surfaces = Vec::with_capacity(scene.surfaces.len());
         for s in &scene.surfaces {
-            surfaces.push(match s {
-                Surface::Brdf(m) => {
+            let le = s.emission().unwrap_or(Vec3::ZERO);
+            let le = Rgb::new(le.x, le.y, le.z);
+            surfaces.push(match s.material() {
+                Some(m) => {
                     let (plugin, params) = brdf.expect(
                         "World::build: the scene has materials but no BRDF plugin was given",
                     );
@@ -101,17 +103,17 @@ impl World {
                     brdfs.push(inst);
                     SurfaceRt {
                         bsdf,
-                        le: Rgb::BLACK,
+                        le,
                         attenuation: m.attenuation,
                     }
                 }
-                Surface::Light(le) => SurfaceRt {
+                None => SurfaceRt {
                     bsdf: BsdfRef {
                         table: std::ptr::null(),
                         inst: std::ptr::null(),
                         lobes: 0,
                     },
-                    le: Rgb::new(le.x, le.y, le.z),
+                    le,
                     attenuation: Rgb::WHITE,
                 },
             });
@@ -149,7 +151,7 @@ impl World {
         let mut attrs: Vec<PrimAttr> = accel.order.iter().map(|&i| attrs_in[i as usize]).collect();
         let mut lights = Vec::new();
         for (i, a) in attrs.iter_mut().enumerate() {
-            if let Surface::Light(le) = scene.surfaces[a.surface as usize] {
+            if let Some(le) = scene.surfaces[a.surface as usize].emission() {
                 a.light = lights.len() as u32;
                 lights.push(Light {
                     prim: i as u32,

@@ -10,7 +10,8 @@
 //! `KHR_materials_volume` attenuation gives the Beer's-law transmittance per
 //! unit distance `attenuationColor^(1/attenuationDistance)`; a non-black
 //! `emissiveFactor` (times `KHR_materials_emissive_strength`) makes the
-//! material an area light.
+//! material an area light; it also reflects by its base colour unless that
+//! is black.
 
 use super::{Camera, Placement, Scene, SceneError, Surface};
 use glam::{Mat3, Mat4, Vec3};
@@ -216,10 +217,11 @@ impl Ctx<'_> {
 pub fn material(m: &gltf::Material) -> Surface {
     let strength = m.emissive_strength().unwrap_or(1.0);
     let e = Vec3::from(m.emissive_factor()) * strength;
-    if e.max_element() > 0.0 && e.is_finite() {
+    let emits = e.max_element() > 0.0 && e.is_finite();
+    let pbr = m.pbr_metallic_roughness();
+    if emits && pbr.base_color_factor()[..3].iter().all(|&c| !(c > 0.0)) {
         return Surface::Light(e);
     }
-    let pbr = m.pbr_metallic_roughness();
     let [r, g, b, _] = pbr.base_color_factor();
     let base = Vec3::new(r, g, b).clamp(Vec3::ZERO, Vec3::ONE);
     let metallic = pbr.metallic_factor().clamp(0.0, 1.0);
@@ -242,12 +244,17 @@ pub fn material(m: &gltf::Material) -> Surface {
         _ => Vec3::ONE,
     };
     let c = |v: Vec3| Rgb::new(v.x, v.y, v.z);
-    Surface::Brdf(MaterialParams {
+    let material = MaterialParams {
         kd: c(kd),
         ks: c(ks),
         alpha,
         kt: c(kt),
         ior: m.ior().filter(|n| *n > 0.0 && n.is_finite()).unwrap_or(1.5),
         attenuation: c(attenuation),
-    })
+    };
+    if emits {
+        Surface::Emissive { le: e, material }
+    } else {
+        Surface::Brdf(material)
+    }
 }

@@ -29,6 +29,31 @@ pub enum Surface {
     Brdf(MaterialParams),
     /// Emits this radiance from both sides; does not reflect (as in the seed).
     Light(Vec3),
+    /// Emits `le` from both sides and reflects through the BRDF plugin
+    /// (a glTF material with both an emissive and a base colour).
+    Emissive {
+        /// emitted radiance
+        le: Vec3,
+        /// the reflecting material
+        material: MaterialParams,
+    },
+}
+
+impl Surface {
+    /// Radiance the surface emits, if it is a light.
+    pub fn emission(&self) -> Option<Vec3> {
+        match *self {
+            Surface::Brdf(_) => None,
+            Surface::Light(le) | Surface::Emissive { le, .. } => Some(le),
+        }
+    }
+    /// The material the BRDF plugin is built for, if the surface reflects.
+    pub fn material(&self) -> Option<&MaterialParams> {
+        match self {
+            Surface::Brdf(m) | Surface::Emissive { material: m, .. } => Some(m),
+            Surface::Light(_) => None,
+        }
+    }
 }
 
 /// The shape of a primitive, in world space.

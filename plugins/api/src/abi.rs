@@ -17,8 +17,10 @@ use std::ffi::c_void;
 
 /// Major version: a host refuses a plugin whose major version differs.
 pub const ABI_MAJOR: u32 = 1;
-/// Minor version: additions that keep older plugins working.
-pub const ABI_MINOR: u32 = 0;
+/// Minor version: additions that keep older plugins working. A host
+/// refuses plugins built for a newer minor version (v1.1 added
+/// [`HostApi::trace_cost`]).
+pub const ABI_MINOR: u32 = 1;
 /// First field of every header: "SNELLPLG" in little-endian bytes.
 pub const MAGIC: u64 = u64::from_le_bytes(*b"SNELLPLG");
 /// Name of the exported entry function (NUL-terminated for `dlsym`).
@@ -322,6 +324,18 @@ pub struct HostApi {
     /// solid-angle pdf that `sample_light` from `from` picks the point `on_light`
     pub light_pdf:
         extern "C" fn(ctx: *const c_void, from: *const HitC, on_light: *const HitC, wi: V3) -> f32,
+    /// work of a closest-hit query for `ray` (ABI v1.1): fills `out`, returns 1 on a hit
+    pub trace_cost: extern "C" fn(ctx: *const c_void, ray: *const Ray, out: *mut TraceCost) -> u32,
+}
+
+/// The work one closest-hit query did in the BVH.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraceCost {
+    /// BVH nodes whose children were tested against the ray
+    pub nodes: u32,
+    /// primitives tested against the ray
+    pub prims: u32,
 }
 
 /// The sampler state handed to an integrator (see [`crate::Sampler`]).

@@ -1,6 +1,6 @@
 //! The integrator's view of the host: tracing, lights, and the BRDF at a hit.
 
-use crate::abi::{HitC, HostApi, LightSampleC, U3};
+use crate::abi::{HitC, HostApi, LightSampleC, TraceCost, U3};
 use crate::brdf::{BrdfHandle, BrdfSample, Lobes};
 use crate::math::{Frame, Ray, Rgb, V3};
 
@@ -57,6 +57,15 @@ impl<'a> Host<'a> {
             c,
             frame: Frame::from_normal(c.ns),
         })
+    }
+
+    /// The BVH work of a closest-hit query along `ray`, and whether it hit
+    /// (for traversal heat maps; as costly as [`Host::trace`]).
+    #[inline]
+    pub fn trace_cost(&self, ray: &Ray) -> (TraceCost, bool) {
+        let mut c = TraceCost::default();
+        let hit = (self.api.trace_cost)(self.api.ctx, ray, &mut c) != 0;
+        (c, hit)
     }
 
     /// True if anything blocks the segment from `o` along `d` up to `tmax`.

@@ -1,0 +1,38 @@
+//! Integrator plugin `direct`: direct lighting only — emission seen from the
+//! camera plus one bounce towards the lights, light sampling and BRDF
+//! sampling combined by MIS. Paths are two segments long (`max_depth = 2` of
+//! `path`), with no Russian roulette.
+//!
+//! Options (`[render.params]`): `mis = "power" | "balance" | "half" | "light" | "bsdf"`.
+
+use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
+use snell_transport::{Mis, PathTracer, Strategy};
+
+/// The `direct` integrator.
+pub struct Direct(PathTracer);
+
+/// Options `direct` reads.
+const KEYS: &[&str] = &["mis"];
+
+impl Integrator for Direct {
+    const NAME: &'static str = "direct";
+    const DESCRIPTION: &'static str = "direct lighting: one bounce, light + BRDF sampling with MIS";
+    const OPTIONS: &'static [&'static str] = KEYS;
+
+    fn create(options: &mut Params) -> Result<Self, String> {
+        let defaults = PathTracer {
+            strategy: Strategy::Mis(Mis::Power),
+            rr: 1.0,
+            rr_depth: 0,
+            rr_in_mis: false,
+            max_depth: 2,
+        };
+        Ok(Direct(defaults.read(options, KEYS)?))
+    }
+
+    fn li(&self, host: &Host, ray: Ray, s: &mut Sampler) -> Rgb {
+        self.0.li(host, ray, s)
+    }
+}
+
+export_integrator!(Direct);

@@ -1,0 +1,290 @@
+//! The unidirectional path-tracing estimator behind the `path`, `bsdf` and
+//! `direct` integrator plugins: one loop, three strategy choices, so the
+//! three differ only in which samples they take and how they weight them.
+//!
+//! Each plugin is a `cdylib` exporting one entry symbol; they share this
+//! code as an ordinary library, compiled into each.
+//!
+//! Beer's law: after a BRDF sample transmits into an object, every segment
+//! until the path leaves it is attenuated by `attenuation^t` per channel
+//! (`exp(t ln Kt)` for the seed's materials), computed with `powf`, so a zero
+//! channel gives 0 and `t = 0` gives 1, never NaN. Paths that never transmit
+//! only test an empty `Option` per hit.
+
+// Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use snell_plugin::{Hit, Host, Lobes, Params, Ray, Rgb, Sampler};
+
+/// How the two strategies' contributions are weighted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mis {
+    /// Veach's power heuristic (β = 2)
+    Power,
+    /// Veach's balance heuristic
+    Balance,
+    /// the seed's "no MIS adjust": each strategy weighted 1/2 where both apply
+    Half,
+}
+
+impl Mis {
+    /// Weight of a sample drawn with pdf `p` when the other strategy has pdf `q`.
+    #[inline]
+    pub fn weight(self, p: f32, q: f32) -> f32 {
+        if q <= 0.0 || p.is_infinite() {
+            return 1.0;
+        }
+        match self {
+            Mis::Power => {
+                let (p2, q2) = (p * p, q * q);
+                if p2.is_infinite() || q2.is_infinite() {
+                    // Ratios survive where squares overflow.
+                    let r = q / p;
+                    1.0 / (1.0 + r * r)
+                } else {
+                    p2 / (p2 + q2)
+                }
+            }
+            Mis::Balance => p / (p + q),
+            Mis::Half => 0.5,
+        }
+    }
+}
+
+/// Which samples reach a light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Strategy {
+    /// explicit light connection and BRDF sampling, combined by MIS
+    Mis(Mis),
+    /// explicit light connection only; BRDF-sampled paths count emission
+    /// only where no light sample could compete (camera rays, delta lobes)
+    Light,
+    /// BRDF sampling only: every path counts the emission it hits
+    Bsdf,
+}
+
+impl Strategy {
+    /// Parses the `mis` option: a heuristic, or `"light"`/`"bsdf"` for one strategy alone.
+    pub fn parse(s: &str) -> Result<Strategy, String> {
+        Ok(match s {
+            "power" => Strategy::Mis(Mis::Power),
+            "balance" => Strategy::Mis(Mis::Balance),
+            "half" => Strategy::Mis(Mis::Half),
+            "light" => Strategy::Light,
+            "bsdf" => Strategy::Bsdf,
+            other => {
+                return Err(format!(
+                    "option `mis` must be \"power\", \"balance\", \"half\", \"light\" or \"bsdf\", got \"{other}\""
+                ));
+            }
+        })
+    }
+    /// Weight of a light sample with pdf `p_light` against the BRDF's `p_bsdf`.
+    #[inline]
+    fn light_weight(self, p_light: f32, p_bsdf: f32) -> f32 {
+        match self {
+            Strategy::Mis(m) => m.weight(p_light, p_bsdf),
+            Strategy::Light => 1.0,
+            Strategy::Bsdf => 0.0,
+        }
+    }
+    /// Weight of emission found by a BRDF sample with pdf `p_bsdf` against `p_light`.
+    #[inline]
+    fn bsdf_weight(self, p_bsdf: f32, p_light: f32) -> f32 {
+        match self {
+            Strategy::Mis(m) => m.weight(p_bsdf, p_light),
+            Strategy::Light => 0.0,
+            Strategy::Bsdf => 1.0,
+        }
+    }
+}
+
+/// Transmittance `a^t` per channel over a distance `t` inside a medium.
+#[inline]
+pub fn beer(a: Rgb, t: f32) -> Rgb {
+    Rgb::new(a.r.powf(t), a.g.powf(t), a.b.powf(t))
+}
+
+/// A whole-number option (`None` → `default`).
+pub fn whole(v: Option<f64>, key: &str, default: u32) -> Result<u32, String> {
+    match v {
+        None => Ok(default),
+        Some(x) if x >= 0.0 && x.fract() == 0.0 && x <= u32::MAX as f64 => Ok(x as u32),
+        Some(x) => Err(format!(
+            "option `{key}` must be a whole number >= 0, got {x}"
+        )),
+    }
+}
+
+/// The estimator's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathTracer {
+    /// which samples reach a light, and their weights
+    pub strategy: Strategy,
+    /// continuation probability once Russian roulette is active (1: never stop)
+    pub rr: f32,
+    /// bounces before Russian roulette starts
+    pub rr_depth: u32,
+    /// the seed's variant: the continuation probability enters the MIS pdfs
+    pub rr_in_mis: bool,
+    /// longest path in segments from the camera; 0 is unbounded
+    pub max_depth: u32,
+}
+
+impl PathTracer {
+    /// Reads the options named in `keys` from `options` over `self`'s defaults.
+    pub fn read(mut self, options: &mut Params, keys: &[&str]) -> Result<Self, String> {
+        if keys.contains(&"mis")
+            && let Some(s) = options.string("mis")?
+        {
+            self.strategy = Strategy::parse(s)?;
+        }
+        if keys.contains(&"rr")
+            && let Some(rr) = options.number("rr")?
+        {
+            if !(rr > 0.0 && rr <= 1.0) {
+                return Err(format!("option `rr` must be in (0, 1], got {rr}"));
+            }
+            self.rr = rr as f32;
+        }
+        if keys.contains(&"rr_depth") {
+            self.rr_depth = whole(options.number("rr_depth")?, "rr_depth", self.rr_depth)?;
+        }
+        if keys.contains(&"rr_in_mis") {
+            self.rr_in_mis = options.bool("rr_in_mis")?.unwrap_or(self.rr_in_mis);
+        }
+        if keys.contains(&"max_depth") {
+            self.max_depth = whole(options.number("max_depth")?, "max_depth", self.max_depth)?;
+        }
+        Ok(self)
+    }
+
+    /// Radiance arriving at the camera along `camera_ray`.
+    pub fn li(&self, host: &Host, camera_ray: Ray, s: &mut Sampler) -> Rgb {
+        let mut l = Rgb::BLACK;
+        let mut beta = Rgb::WHITE;
+        let mut ray = camera_ray;
+        // The previous vertex, the pdf its BRDF sampled `ray` with, and
+        // whether that was a delta lobe (no light sampling competes then).
+        let mut prev: Option<(Hit, f32, bool)> = None;
+        let within = |segments: u32| self.max_depth == 0 || segments <= self.max_depth;
+        let mut depth = 1u32; // segments from the camera to the current vertex
+        // Attenuation per unit distance of the object the path is inside.
+        let mut medium: Option<Rgb> = None;
+        let sample_lights = self.strategy != Strategy::Bsdf;
+        while let Some(hit) = host.trace(&ray) {
+            let hit = hit.facing(-ray.d);
+            if let Some(a) = medium {
+                beta *= beer(a, hit.c.t);
+            }
+            if hit.is_light() {
+                let w = match prev {
+                    // Nothing else could have found this light.
+                    None | Some((_, _, true)) => 1.0,
+                    Some((ref from, pdf, false)) => {
+                        let q = if sample_lights {
+                            host.light_pdf(from, &hit, ray.d)
+                        } else {
+                            0.0
+                        };
+                        self.strategy.bsdf_weight(pdf, q)
+                    }
+                };
+                if w > 0.0 {
+                    l += beta * hit.le() * w;
+                }
+            }
+            let Some(bsdf) = hit.bsdf() else { break };
+            let wo = hit.to_local(-ray.d);
+            let rr_active = depth >= self.rr_depth && self.rr < 1.0;
+            let q_rr = if rr_active && self.rr_in_mis {
+                self.rr
+            } else {
+                1.0
+            };
+
+            // Explicit light connection.
+            if sample_lights
+                && bsdf.lobes().has_non_delta()
+                && within(depth + 1)
+                && let Some(ls) = host.sample_light(&hit, s.next_u3())
+            {
+                let wi = hit.to_local(ls.wi);
+                let f = bsdf.eval(wo, wi);
+                if !f.is_black() && !host.occluded(hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
+                    let w = self.strategy.light_weight(ls.pdf, bsdf.pdf(wo, wi) * q_rr);
+                    let tr = medium.map_or(Rgb::WHITE, |a| beer(a, ls.tmax));
+                    l += beta * tr * f * ls.le * (wi.z.abs() * w / ls.pdf);
+                }
+            }
+
+            // Continue the path by sampling the BRDF.
+            if !within(depth + 1) {
+                break;
+            }
+            let Some(bs) = bsdf.sample(wo, s.next_u3()) else {
+                break;
+            };
+            if !(bs.pdf > 0.0) || bs.weight.is_black() {
+                break;
+            }
+            beta *= bs.weight;
+            if rr_active {
+                if s.next_f32() >= self.rr {
+                    break;
+                }
+                beta = beta / self.rr;
+            }
+            let wi = hit.to_world(bs.wi);
+            if bs.lobe.has(Lobes::TRANSMISSION) {
+                medium = (wi.dot(hit.c.ng) < 0.0).then(|| hit.attenuation());
+            }
+            prev = Some((hit, bs.pdf * q_rr, bs.lobe.has(Lobes::SPECULAR)));
+            ray = hit.spawn_ray(wi);
+            depth += 1;
+        }
+        l
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn beer_has_no_nan_at_the_edges() {
+        let a = Rgb::new(0.0, 0.5, 1.0);
+        assert_eq!(beer(a, 0.0), Rgb::WHITE);
+        assert_eq!(beer(a, 2.0), Rgb::new(0.0, 0.25, 1.0));
+        assert!(beer(a, f32::INFINITY).is_finite());
+    }
+
+    #[test]
+    fn mis_weights_sum_to_one_and_survive_extremes() {
+        for mis in [Mis::Power, Mis::Balance, Mis::Half] {
+            for (p, q) in [
+                (1.0, 2.0),
+                (0.3, 0.3),
+                (1e-30, 5.0),
+                (1e30, 1e25),
+                (4.0, 1e-38),
+            ] {
+                let s = mis.weight(p, q) + mis.weight(q, p);
+                assert!((s - 1.0).abs() < 1e-5, "{mis:?} {p} {q} {s}");
+            }
+            assert_eq!(mis.weight(1.0, 0.0), 1.0);
+            assert_eq!(mis.weight(f32::INFINITY, 3.0), 1.0);
+            assert!(mis.weight(2.0, 3.0).is_finite());
+        }
+    }
+
+    #[test]
+    fn single_strategies_weigh_all_or_nothing() {
+        for (p, q) in [(1.0, 2.0), (3.0, 0.0)] {
+            assert_eq!(Strategy::Light.light_weight(p, q), 1.0);
+            assert_eq!(Strategy::Light.bsdf_weight(p, q), 0.0);
+            assert_eq!(Strategy::Bsdf.bsdf_weight(p, q), 1.0);
+        }
+        assert!(Strategy::parse("nope").unwrap_err().contains("\"bsdf\""));
+    }
+}
