@@ -258,7 +258,7 @@ fn write_gltf(dir: &std::path::Path) -> std::path::PathBuf {
                     "KHR_materials_volume": {"attenuationColor": [0.25, 1, 1], "attenuationDistance": 2.0}}},
     {"emissiveFactor": [1, 1, 1], "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 5}},
      "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1]}},
-    {"emissiveFactor": [1, 1, 1], "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1]}}
+    {"emissiveFactor": [1, 1, 1], "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0}}
   ],
   "meshes": [
     {"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]},
