@@ -37,6 +37,7 @@ fn boundary(c: &mut Criterion) {
         fresnel: Fresnel::Schlick,
         sampling: Sampling::Vndf,
         p: [nd / sum, ns / sum, nt / sum],
+        smooth: false,
     };
     let mut rng = Sampler::for_pixel(1, 2, 3);
     let dirs: Vec<(V3, V3, U3)> = (0..1024)

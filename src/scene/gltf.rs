@@ -233,8 +233,14 @@ pub fn material(m: &gltf::Material) -> Surface {
     let kd = base * (1.0 - metallic) * (1.0 - transmission);
     let ks = Vec3::splat(0.04).lerp(base, metallic);
     let kt = base * transmission * (1.0 - metallic);
-    let a = (roughness * roughness).max(1e-3);
-    let alpha = 2.0 / (a * a) - 2.0;
+    // roughness 0 is a perfectly smooth surface: an infinite exponent,
+    // which the micro-facet plugins turn into delta lobes.
+    let a = roughness * roughness;
+    let alpha = if a > 0.0 {
+        2.0 / (a * a) - 2.0
+    } else {
+        f32::INFINITY
+    };
     let attenuation = match m.volume() {
         Some(v) if v.attenuation_distance().is_finite() && v.attenuation_distance() > 0.0 => {
             Vec3::from(v.attenuation_color())

@@ -259,7 +259,15 @@ pub struct Microfacet<D: Distribution> {
     pub sampling: Sampling,
     /// lobe probabilities (diffuse, reflection, transmission)
     pub p: [f32; 3],
+    /// roughness below [`SMOOTH_A`]: the glossy lobes are their delta
+    /// limits (a perfect mirror and smooth refraction), sampled exactly
+    pub smooth: bool,
 }
+
+/// Roughness below which a surface is perfectly smooth. Finite lobes this
+/// narrow are spikes no light sample can find and f32 cannot resolve; their
+/// delta limits give the same images with no noise and no huge values.
+pub const SMOOTH_A: f32 = 1e-4;
 
 /// Options shared by the micro-facet plugins, read from `[materials.params]`.
 pub const OPTIONS: &[&str] = &["fresnel", "roughness", "sampling"];
@@ -291,7 +299,8 @@ impl<D: Distribution> Microfacet<D> {
         // Roughness directly, or the seed's a = sqrt(2 / (alpha + 2)).
         let (a, alpha) = match options.number("roughness")? {
             Some(r) if r > 0.0 && r.is_finite() => (r as f32, 2.0 / (r * r) as f32 - 2.0),
-            Some(r) => return Err(format!("option `roughness` must be > 0, got {r}")),
+            Some(r) if r == 0.0 => (0.0, f32::INFINITY),
+            Some(r) => return Err(format!("option `roughness` must be >= 0, got {r}")),
             None => ((2.0 / (m.alpha + 2.0)).sqrt(), m.alpha),
         };
         if !(m.ior > 0.0) {
@@ -308,10 +317,11 @@ impl<D: Distribution> Microfacet<D> {
             kd: m.kd,
             ks: m.ks,
             ior: m.ior,
-            dist: make(a.max(1e-4), alpha.max(0.0)),
+            dist: make(a.max(SMOOTH_A), alpha.clamp(0.0, 2.0 / (SMOOTH_A * SMOOTH_A))),
             fresnel,
             sampling,
             p,
+            smooth: !(a >= SMOOTH_A),
         })
     }
 
@@ -329,15 +339,20 @@ impl<D: Distribution> Microfacet<D> {
         if self.p[0] > 0.0 {
             l |= Lobes::DIFFUSE | Lobes::REFLECTION;
         }
+        let glossy = if self.smooth {
+            Lobes::SPECULAR
+        } else {
+            Lobes::GLOSSY
+        };
         if self.p[1] > 0.0 || self.p[2] > 0.0 {
-            l |= Lobes::GLOSSY | Lobes::REFLECTION;
+            l |= glossy | Lobes::REFLECTION;
         }
         if self.p[2] > 0.0 {
             l |= Lobes::TRANSMISSION
                 | if self.index_matched() {
                     Lobes::SPECULAR
                 } else {
-                    Lobes::GLOSSY
+                    glossy
                 };
         }
         Lobes(l)
@@ -455,7 +470,7 @@ impl<D: Distribution> Microfacet<D> {
         }
         if co * ci > 0.0 {
             let mut f = self.kd * FRAC_1_PI;
-            if self.has_reflection() {
+            if self.has_reflection() && !self.smooth {
                 let mut m = (wo + wi).normalize();
                 if m.z < 0.0 {
                     m = -m;
@@ -470,7 +485,7 @@ impl<D: Distribution> Microfacet<D> {
             }
             return f;
         }
-        if self.p[2] <= 0.0 || self.index_matched() {
+        if self.p[2] <= 0.0 || self.index_matched() || self.smooth {
             return Rgb::BLACK;
         }
         let Some(m) = self.half_t(wo, wi) else {
@@ -509,7 +524,7 @@ impl<D: Distribution> Microfacet<D> {
             if m.z < 0.0 {
                 m = -m;
             }
-            if m.z > 0.0 && wo.dot(m) * co > 0.0 {
+            if m.z > 0.0 && wo.dot(m) * co > 0.0 && !self.smooth {
                 let q = self.p[1] + self.p[2] * self.q_reflect(wo, m);
                 if q > 0.0 {
                     let pr = self.pdf_m(wo, m) / (4.0 * wi.dot(m).abs());
@@ -520,7 +535,7 @@ impl<D: Distribution> Microfacet<D> {
             }
             return pdf;
         }
-        if self.p[2] <= 0.0 || self.index_matched() {
+        if self.p[2] <= 0.0 || self.index_matched() || self.smooth {
             return 0.0;
         }
         let Some(m) = self.half_t(wo, wi) else {
@@ -549,6 +564,9 @@ impl<D: Distribution> Microfacet<D> {
                 lobe: Lobes(Lobes::SPECULAR | Lobes::TRANSMISSION),
                 eta: 1.0,
             });
+        }
+        if self.smooth && u[2] >= pd {
+            return self.sample_smooth(wo, u[2] - pd);
         }
         let (wi, lobe) = if u[2] < pd {
             let mut wi = crate::sampling::cosine_hemisphere(u[0], u[1]);
@@ -602,6 +620,54 @@ impl<D: Distribution> Microfacet<D> {
             pdf,
             lobe: Lobes(lobe),
             eta: if wo.z * wi.z < 0.0 { ei / eo } else { 1.0 },
+        })
+    }
+}
+
+impl<D: Distribution> Microfacet<D> {
+    /// Samples the delta lobes of a smooth surface; `u` in `[0, p_r + p_t)`
+    /// picks the mirror direction with probability `p_r + p_t F` (the ks
+    /// lobe, and the interface's Fresnel reflection within the
+    /// transmission lobe), else the refracted one. The returned pdf is that
+    /// discrete probability, the weight the delta mass over it: `F / p` for
+    /// the mirror, `(1 − F) (η_o/η_i)² / p` for refraction (radiance form).
+    fn sample_smooth(&self, wo: V3, u: f32) -> Option<BrdfSample> {
+        let [_, pr, pt] = self.p;
+        let q = if pt > 0.0 {
+            self.q_reflect(wo, V3::Z)
+        } else {
+            0.0
+        };
+        let p_reflect = pr + pt * q;
+        if u < p_reflect {
+            let wi = V3::new(-wo.x, -wo.y, wo.z);
+            let f = if self.has_reflection() {
+                self.f_term(wo, wi, V3::Z)
+            } else {
+                Rgb::BLACK
+            };
+            return Some(BrdfSample {
+                wi,
+                weight: f * (1.0 / p_reflect),
+                pdf: p_reflect,
+                lobe: Lobes(Lobes::SPECULAR | Lobes::REFLECTION),
+                eta: 1.0,
+            });
+        }
+        let p_refract = pt * (1.0 - q);
+        if !(p_refract > 0.0) {
+            return None;
+        }
+        let (eo, ei) = self.etas(wo);
+        let wi = refract(wo, V3::Z, eo / ei)?;
+        let f = Rgb::WHITE + self.f_term(wo, wi, V3::Z) * -1.0;
+        let r = eo / ei;
+        Some(BrdfSample {
+            wi,
+            weight: f * (r * r / p_refract),
+            pdf: p_refract,
+            lobe: Lobes(Lobes::SPECULAR | Lobes::TRANSMISSION),
+            eta: ei / eo,
         })
     }
 }
@@ -679,6 +745,7 @@ mod tests {
             fresnel,
             sampling,
             p: [kd / s, ks / s, kt / s],
+            smooth: false,
         }
     }
 
@@ -817,6 +884,60 @@ mod tests {
                 false,
             );
         }
+    }
+
+    /// Roughness 0: a perfect mirror and smooth glass, as delta lobes. Every
+    /// sample lands exactly on the mirror or refraction direction, and the
+    /// expected weight is F + (1 − F)(η_o/η_i)² (radiance form).
+    #[test]
+    fn smooth_surfaces_are_delta_lobes() {
+        let mut m = material(
+            Ggx { a: SMOOTH_A },
+            0.0,
+            0.0,
+            1.0,
+            1.5,
+            Fresnel::Dielectric,
+            Sampling::Vndf,
+        );
+        m.smooth = true;
+        assert!(!m.lobes().has_non_delta());
+        for wo in [V3::new(0.6, 0.0, 0.8), V3::new(0.0, 0.3, -(0.91f32).sqrt())] {
+            let (eo, ei) = m.etas(wo);
+            let f = fresnel_dielectric(wo.z.abs(), ei / eo);
+            let n = 1000;
+            let mut e = 0.0;
+            for k in 0..n {
+                let u = (k as f32 + 0.5) / n as f32;
+                let s = Microfacet::sample(&m, wo, [0.3, 0.7, u]).unwrap();
+                assert!(s.lobe.has(Lobes::SPECULAR));
+                if s.wi.z * wo.z > 0.0 {
+                    assert_eq!(s.wi, V3::new(-wo.x, -wo.y, wo.z));
+                } else {
+                    let t = refract(wo, V3::Z, eo / ei).unwrap();
+                    assert!((s.wi - t).length() < 1e-6);
+                }
+                e += s.weight.g as f64 / n as f64;
+                assert_eq!(Microfacet::eval(&m, wo, s.wi), Rgb::BLACK);
+                assert_eq!(Microfacet::pdf(&m, wo, s.wi), 0.0);
+            }
+            let r = (eo / ei) as f64;
+            let want = f as f64 + (1.0 - f as f64) * r * r;
+            assert!((e - want).abs() < 2e-3, "{e} vs {want}");
+        }
+        // A smooth mirror (Schlick, F0 = 1) returns exactly its radiance.
+        let mut mirror = material(
+            Ggx { a: SMOOTH_A },
+            0.0,
+            1.0,
+            0.0,
+            1.5,
+            Fresnel::Schlick,
+            Sampling::Vndf,
+        );
+        mirror.smooth = true;
+        let s = Microfacet::sample(&mirror, V3::new(0.6, 0.0, 0.8), [0.1, 0.2, 0.5]).unwrap();
+        assert_eq!((s.weight, s.pdf), (Rgb::WHITE, 1.0));
     }
 
     /// Hard case: roughness near zero. Values stay finite and sampling still
