@@ -137,43 +137,50 @@ fn identical_bytes_for_one_and_two_threads() {
     );
 }
 
-/// A small room with every shape kind, scaled by `s` about the origin.
-fn scaled_room(s: f32) -> String {
-    let v = |x: f32| x * s;
+/// A small room with every shape kind, scaled by `s` about the origin,
+/// then moved by `t` along every axis (dimensions are multiples of 1/128,
+/// so the room moved by 1e5 is exactly representable in f32).
+fn scaled_room(s: f32, t: f32) -> String {
+    let v = |x: f32| x * s + t;
+    let d = |x: f32| x * s;
     format!(
         "screen 24 24
-camera 0 {c1} {c3} 0.5
+camera {t} {c1} {c3} 0.5
 brdf 0.7 0.7 0.7 0 0 0 0
 box {m} {z} {m}  {two} {two} {two}
 light 8 8 8
-sphere 0 {l} 0 {lr}
+sphere {t} {l} {t} {lr}
 brdf 0.3 0.6 0.3 0 0 0 0
-cylinder {cx} 0 0  0 {h} 0  {r}
-sphere {sx} {r} 0 {r}
+cylinder {cx} {z} {t}  0 {h} 0  {r}
+sphere {sx} {ry} {t} {r}
 ",
         c1 = v(1.0),
-        c3 = v(0.99),
+        c3 = v(0.9921875),
         m = v(-1.0),
         z = v(0.0),
-        two = v(2.0),
-        l = v(1.7),
-        lr = v(0.15),
-        cx = v(-0.4),
-        h = v(0.8),
-        r = v(0.3),
-        sx = v(0.45),
+        two = d(2.0),
+        l = v(1.703125),
+        lr = d(0.1484375),
+        cx = v(-0.3984375),
+        h = d(0.796875),
+        r = d(0.296875),
+        ry = v(0.296875),
+        sx = v(0.453125),
     )
 }
 
 #[test]
 fn scaled_scenes_render_the_same() {
     let dir = tempdir();
-    let films: Vec<_> = [1.0, 1e-3, 1e4]
+    // Scaled by 1e-4 .. 1e4 (ray offsets must follow; self-hits would show
+    // as lost energy), and moved 1e5 away from the origin, where an f32 ulp
+    // is 8e-3, 0.4% of the room (camera-relative rendering keeps it exact).
+    let films: Vec<_> = [(1.0, 0.0), (1e-4, 0.0), (1e-3, 0.0), (1e4, 0.0), (1.0, 1e5)]
         .iter()
         .enumerate()
-        .map(|(i, s)| {
+        .map(|(i, (s, t))| {
             let name = format!("room{i}.scn");
-            write(dir.path(), &name, &scaled_room(*s));
+            write(dir.path(), &name, &scaled_room(*s, *t));
             let p = write(
                 dir.path(),
                 &format!("p{i}.toml"),
@@ -184,7 +191,7 @@ fn scaled_scenes_render_the_same() {
         .collect();
     // Compare 6 x 6 blocks of the image within 4 combined standard errors.
     let mut worst: f64 = 0.0;
-    for film in &films[1..] {
+    for (k, film) in films.iter().enumerate().skip(1) {
         for by in 0..4 {
             for bx in 0..4 {
                 let (x0, y0) = (bx * 6, by * 6);
@@ -195,7 +202,7 @@ fn scaled_scenes_render_the_same() {
                     worst = worst.max(z);
                     assert!(
                         z < 4.0 || (a - b).abs() < 1e-6,
-                        "block ({bx},{by}) channel {c}: {a} vs {b} (z = {z})"
+                        "variant {k}, block ({bx},{by}) channel {c}: {a} vs {b} (z = {z})"
                     );
                 }
             }

@@ -247,7 +247,7 @@ pub fn prepare(
     obs: &mut dyn Observer,
 ) -> Result<Prepared, RunError> {
     let t = Instant::now();
-    let scene = Scene::load(&p.scene)?;
+    let mut scene = Scene::load(&p.scene)?;
     for w in &scene.warnings {
         obs.warning(w);
     }
@@ -269,6 +269,13 @@ pub fn prepare(
             "image size {width} × {height} is out of range"
         )));
     }
+    // Render in camera-relative coordinates (see `Scene::recenter`).
+    let cam = scene
+        .camera
+        .unwrap_or_else(|| scene.framing_camera(width as f32 / height as f32));
+    scene.camera = Some(cam);
+    scene.recenter(cam.eye);
+    let cam = scene.camera.expect("set above");
     obs.stage_done(
         Stage::Load,
         t.elapsed(),
@@ -325,9 +332,6 @@ pub fn prepare(
             s.time.as_secs_f64() * 1e3
         ),
     );
-    let cam = scene
-        .camera
-        .unwrap_or_else(|| scene.framing_camera(width as f32 / height as f32));
     Ok(Prepared {
         camera: PixelCamera::new(&cam, width, height),
         scene,

@@ -232,6 +232,32 @@ impl Scene {
         (lo, hi)
     }
 
+    /// Moves the whole scene by `-origin`, so `origin` becomes the world's
+    /// origin. Rendering relative to the camera keeps f32 precision where
+    /// the camera looks: a room 1e5 units from the file's origin, where an
+    /// ulp is 8e-3, comes out as the same room near zero (coordinates close
+    /// to `origin` subtract exactly, by Sterbenz's lemma).
+    pub fn recenter(&mut self, origin: Vec3) {
+        for s in &mut self.shapes {
+            match &mut s.geometry {
+                Geometry::Sphere { center, .. } => *center -= origin,
+                Geometry::Cuboid { min, max } => {
+                    *min -= origin;
+                    *max -= origin;
+                }
+                Geometry::Cylinder { base, .. } => *base -= origin,
+                Geometry::Triangle { p, .. } => {
+                    for v in p {
+                        *v -= origin;
+                    }
+                }
+            }
+        }
+        if let Some(c) = &mut self.camera {
+            c.eye -= origin;
+        }
+    }
+
     /// A camera that frames the scene's bounds from +Z (for files without one).
     pub fn framing_camera(&self, aspect: f32) -> Camera {
         let (lo, hi) = self.bounds();
