@@ -10,8 +10,8 @@
 //! in world space.
 
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
-use glam::Vec3A;
 use glam::UVec2;
+use glam::Vec3A;
 use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, ray::Ray, ray::RayHit};
 use std::time::{Duration, Instant};
 
@@ -73,6 +73,17 @@ fn bvh_scale(extent: f32) -> f32 {
     2f32.powi(e)
 }
 
+/// The ray in BVH space. A direction component of −0.0 becomes +0.0: obvhs
+/// picks the traversal octant by `d < 0` (false for −0.0) but inverts it to
+/// −1/ε, so the slab test saw its interval reversed and rays along a
+/// coordinate plane (say, from the centre of a mesh to a vertex at x = 0)
+/// missed every node.
+#[inline]
+fn bvh_ray(pre: &RayPre, k: f32, tmax: f32) -> Ray {
+    let d = Vec3A::from(pre.d) + Vec3A::ZERO;
+    Ray::new((pre.o * k).into(), d, 0.0, tmax * k)
+}
+
 impl Accel {
     /// Builds the BVH; `prims` come back reordered (see [`Accel::order`]).
     pub fn build(prims: Vec<Prim>, cylinders: Vec<Cylinder>, quality: Quality) -> Accel {
@@ -86,9 +97,17 @@ impl Accel {
             |(a, b), (lo, hi)| (a.min(*lo), b.max(*hi)),
         );
         let scale = bvh_scale((hi - lo).max_element());
+        // Boxes grow by a few ulps: a ray through a vertex or along an edge
+        // enters and leaves a box that ends exactly there at the same t, and
+        // rounding in the slab test can then reject the node although the
+        // watertight triangle test would accept the hit.
         let aabbs: Vec<Aabb> = bounds
             .iter()
-            .map(|(lo, hi)| Aabb::new(Vec3A::from(*lo * scale), Vec3A::from(*hi * scale)))
+            .map(|(lo, hi)| {
+                let (lo, hi) = (*lo * scale, *hi * scale);
+                let pad = lo.abs().max(hi.abs()) * 4e-7 + 1e-30;
+                Aabb::new(Vec3A::from(lo - pad), Vec3A::from(hi + pad))
+            })
             .collect();
         let mut core = Duration::ZERO;
         let bvh = obvhs::cwbvh::builder::build_cwbvh(&aabbs, quality.params(), &mut core);
@@ -113,7 +132,7 @@ impl Accel {
     #[inline]
     pub fn closest(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
         let k = self.scale;
-        let ray = Ray::new((pre.o * k).into(), pre.d.into(), 0.0, tmax * k);
+        let ray = bvh_ray(pre, k, tmax);
         let mut hit = RayHit::none();
         let mut best = PrimHit::default();
         let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| {
@@ -134,7 +153,7 @@ impl Accel {
     /// the query tested (for traversal heat maps and `snell bench`).
     pub fn closest_counted(&self, pre: &RayPre, tmax: f32) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         let k = self.scale;
-        let mut ray = Ray::new((pre.o * k).into(), pre.d.into(), 0.0, tmax * k);
+        let mut ray = bvh_ray(pre, k, tmax);
         let mut state = self.bvh.new_traversal(ray.direction);
         let (mut nodes, mut tested) = (0u32, 0u32);
         let mut best: Option<(u32, PrimHit)> = None;
@@ -150,7 +169,8 @@ impl Accel {
             {
                 tested += 1;
                 let id = state.primitive_id;
-                if let Some(h) = self.prims[id as usize].intersect(pre, ray.tmax / k, &self.cylinders)
+                if let Some(h) =
+                    self.prims[id as usize].intersect(pre, ray.tmax / k, &self.cylinders)
                     && h.t * k < ray.tmax
                 {
                     best = Some((id, h));
@@ -165,7 +185,7 @@ impl Accel {
     #[inline]
     pub fn occluded(&self, pre: &RayPre, tmax: f32) -> bool {
         let k = self.scale;
-        let ray = Ray::new((pre.o * k).into(), pre.d.into(), 0.0, tmax * k);
+        let ray = bvh_ray(pre, k, tmax);
         !self.bvh.ray_traverse_miss(ray, |r, id| {
             match self.prims[id].intersect(pre, r.tmax / k, &self.cylinders) {
                 Some(h) => h.t * k,

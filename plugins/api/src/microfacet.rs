@@ -317,7 +317,10 @@ impl<D: Distribution> Microfacet<D> {
             kd: m.kd,
             ks: m.ks,
             ior: m.ior,
-            dist: make(a.max(SMOOTH_A), alpha.clamp(0.0, 2.0 / (SMOOTH_A * SMOOTH_A))),
+            dist: make(
+                a.max(SMOOTH_A),
+                alpha.clamp(0.0, 2.0 / (SMOOTH_A * SMOOTH_A)),
+            ),
             fresnel,
             sampling,
             p,

@@ -45,7 +45,8 @@ fn ramp(x: f32) -> Rgb {
 
 impl Integrator for Heatmap {
     const NAME: &'static str = "heatmap";
-    const DESCRIPTION: &'static str = "AOV: BVH traversal cost per camera ray (false colour or raw)";
+    const DESCRIPTION: &'static str =
+        "AOV: BVH traversal cost per camera ray (false colour or raw)";
     const OPTIONS: &'static [&'static str] = &["count", "max", "raw"];
 
     fn create(options: &mut Params) -> Result<Self, String> {

@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Writes the generated hard-case scene files: the closed furnace (glTF, whose
+materials both emit and reflect), a closed cube mesh and a coarse sphere with
+smooth vertex normals (OBJ). Run from this folder; the outputs are committed."""
+import base64, json, math, struct
+
+def furnace(path, le=1.0, rho=0.5):
+    # A cube [-1, 1]^3 seen from inside: 8 vertices, 12 triangles.
+    v = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    idx = [i for a, b, c, d in quads for i in (a, b, c, a, c, d)]
+    pos = b"".join(struct.pack("<3f", *p) for p in v)
+    ind = b"".join(struct.pack("<H", i) for i in idx)
+    buf = pos + ind
+    doc = {
+        "asset": {"version": "2.0", "generator": "snell scenes/hard/make_hard.py"},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1]}],
+        "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.1, -0.2, 0.3]}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 1.2, "znear": 0.01}}],
+        "materials": [{
+            "emissiveFactor": [le, le, le],
+            "pbrMetallicRoughness": {"baseColorFactor": [rho, rho, rho, 1], "metallicFactor": 0, "roughnessFactor": 1},
+        }],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+        "buffers": [{"byteLength": len(buf), "uri": "data:application/octet-stream;base64," + base64.b64encode(buf).decode()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": len(pos)},
+            {"buffer": 0, "byteOffset": len(pos), "byteLength": len(ind)},
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3", "min": [-1, -1, -1], "max": [1, 1, 1]},
+            {"bufferView": 1, "componentType": 5123, "count": len(idx), "type": "SCALAR"},
+        ],
+    }
+    with open(path, "w") as f:
+        json.dump(doc, f, indent=1)
+        f.write("\n")
+
+def cube_obj(path):
+    v = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    with open(path, "w") as f:
+        f.write("# closed cube [-1, 1]^3, 12 triangles sharing 8 vertices\n")
+        for p in v:
+            f.write("v %d %d %d\n" % p)
+        for a, b, c, d in quads:
+            f.write("f %d %d %d\nf %d %d %d\n" % (a + 1, b + 1, c + 1, a + 1, c + 1, d + 1))
+
+def coarse_sphere(path, rings=6, segments=8):
+    verts, faces = [(0, 1, 0)], []
+    for i in range(1, rings):
+        t = math.pi * i / rings
+        for j in range(segments):
+            p = 2 * math.pi * j / segments
+            verts.append((math.sin(t) * math.cos(p), math.cos(t), math.sin(t) * math.sin(p)))
+    verts.append((0, -1, 0))
+    ring = lambda i, j: 2 + (i - 1) * segments + j % segments
+    for j in range(segments):
+        faces.append((1, ring(1, j + 1), ring(1, j)))
+        faces.append((len(verts), ring(rings - 1, j), ring(rings - 1, j + 1)))
+    for i in range(1, rings - 1):
+        for j in range(segments):
+            a, b, c, d = ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j)
+            faces += [(a, b, c), (a, c, d)]
+    with open(path, "w") as f:
+        f.write("# unit sphere, %d triangles, smooth vertex normals (= positions)\n" % len(faces))
+        for p in verts:
+            f.write("v %.6f %.6f %.6f\n" % p)
+        for p in verts:
+            f.write("vn %.6f %.6f %.6f\n" % p)
+        for a, b, c in faces:
+            f.write("f %d//%d %d//%d %d//%d\n" % (a, a, b, b, c, c))
+
+furnace("furnace.gltf")
+cube_obj("cube.obj")
+coarse_sphere("coarse-sphere.obj")
