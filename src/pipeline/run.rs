@@ -133,8 +133,10 @@ pub struct RunOptions {
 
 /// Everything ready to render.
 pub struct Prepared {
-    /// the scene as loaded
+    /// the scene, moved so the camera is at the origin
     pub scene: Scene,
+    /// [`config_hash`] of the scene as loaded and the pipeline
+    pub config_hash: u64,
     /// the render world
     pub world: World,
     /// the integrator
@@ -248,6 +250,8 @@ pub fn prepare(
 ) -> Result<Prepared, RunError> {
     let t = Instant::now();
     let mut scene = Scene::load(&p.scene)?;
+    // Of the scene as the file has it (before recentering), as `snell merge` sees it.
+    let config_hash = config_hash(&scene, p);
     for w in &scene.warnings {
         obs.warning(w);
     }
@@ -333,6 +337,7 @@ pub fn prepare(
         ),
     );
     Ok(Prepared {
+        config_hash,
         camera: PixelCamera::new(&cam, width, height),
         scene,
         world,
@@ -419,7 +424,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     } else {
         out_dir.join(shard_film_name(shard))
     };
-    let hash = config_hash(&prep.scene, p);
+    let hash = prep.config_hash;
     let (mut film, first_pass) = if opts.resume {
         let (film, meta) = checkpoint::load(&ck_path, prep.width, prep.height, p.seed, hash)
             .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))

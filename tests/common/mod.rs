@@ -89,10 +89,11 @@ pub fn ok_stdout(o: &std::process::Output) -> String {
     stdout
 }
 
-/// A closed diffuse room with a sphere light and a blue sphere, `w × h` pixels.
+/// A closed diffuse room with a sphere light and a blue sphere, seen from
+/// inside, `w × h` pixels.
 pub fn room_scene(w: u32, h: u32) -> String {
     format!(
-        "screen {w} {h}\ncamera 0 1 3 0.5\nbrdf 0.7 0.7 0.7 0 0 0 0\nbox -1 0 -1 2 2 2\nlight 5 5 5\nsphere 0 1.7 0 0.15\nbrdf 0.2 0.5 0.8 0 0 0 0\nsphere 0.3 0.3 0 0.3\n"
+        "screen {w} {h}\ncamera 0 1 0.95 0.6\nbrdf 0.7 0.7 0.7 0 0 0 0\nbox -1 0 -1 2 2 2\nlight 5 5 5\nsphere 0 1.7 0 0.15\nbrdf 0.2 0.5 0.8 0 0 0 0\nsphere 0.3 0.3 0 0.3\n"
     )
 }
 
