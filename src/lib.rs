@@ -14,6 +14,7 @@
 pub mod accel;
 pub mod cli;
 pub mod conformance;
+pub mod converge;
 pub mod geometry;
 pub mod image;
 pub mod pipeline;

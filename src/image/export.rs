@@ -91,11 +91,15 @@ pub fn write_png(
     rgb: &[[f32; 3]],
     tm: &ToneMap,
 ) -> Result<(), ExportError> {
-    let bytes = tm.to_srgb8(rgb);
+    write_rgb8(path, width, height, &tm.to_srgb8(rgb))
+}
+
+/// Writes 8-bit sRGB pixels (RGB triples, row-major) as a PNG.
+pub fn write_rgb8(path: &Path, width: u32, height: u32, bytes: &[u8]) -> Result<(), ExportError> {
     atomic_write(path, |tmp| {
         image::save_buffer_with_format(
             tmp,
-            &bytes,
+            bytes,
             width,
             height,
             image::ColorType::Rgb8,

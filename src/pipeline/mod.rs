@@ -52,6 +52,27 @@ struct File {
     tonemap: TonemapSection,
     #[serde(default)]
     export: Vec<ExportSection>,
+    converge: Option<ConvergeSection>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct ConvergeSection {
+    passes: Option<Spanned<u32>>,
+    time_budget: Option<Spanned<f64>>,
+    reference: Option<Spanned<String>>,
+    reference_passes: Option<Spanned<u32>>,
+    #[serde(default)]
+    variant: Vec<VariantSection>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct VariantSection {
+    name: Spanned<String>,
+    integrator: Option<String>,
+    #[serde(default)]
+    set: Vec<String>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -154,6 +175,32 @@ fn default_seed() -> u64 {
 
 // ---- the validated pipeline ---------------------------------------------
 
+/// The `[converge]` section: what `snell converge` compares by default.
+#[derive(Clone, Debug, Default)]
+pub struct ConvergeSpec {
+    /// passes per variant
+    pub passes: Option<u32>,
+    /// render time per variant, seconds
+    pub time_budget: Option<f64>,
+    /// reference image (EXR)
+    pub reference: Option<PathBuf>,
+    /// passes of the reference rendered when there is none
+    pub reference_passes: Option<u32>,
+    /// the variants
+    pub variants: Vec<VariantSpec>,
+}
+
+/// One variant of a convergence comparison: overrides over the pipeline.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VariantSpec {
+    /// label in tables and plots
+    pub name: String,
+    /// integrator to use instead (its options start empty, then `sets` apply)
+    pub integrator: Option<String>,
+    /// `--set` overrides
+    pub sets: Vec<String>,
+}
+
 /// A plugin chosen by a pipeline, with its options.
 #[derive(Clone, Debug)]
 pub struct PluginChoice {
@@ -223,6 +270,8 @@ pub struct Pipeline {
     pub tonemap: ToneMap,
     /// files to write
     pub exports: Vec<Export>,
+    /// defaults for `snell converge`
+    pub converge: ConvergeSpec,
 }
 
 /// Where a span points: a line of the file or an override.
@@ -487,6 +536,55 @@ impl Pipeline {
                 .unwrap_or_default(),
             params_at: loc.at(params.as_ref().map_or(spec.span(), |p| p.span()), what),
         };
+        let converge = match &f.converge {
+            None => ConvergeSpec::default(),
+            Some(c) => {
+                if let Some(t) = &c.time_budget
+                    && !(*t.get_ref() > 0.0 && t.get_ref().is_finite())
+                {
+                    return Err(err(
+                        t.span(),
+                        "converge.time_budget must be a positive number of seconds".into(),
+                    ));
+                }
+                for n in [&c.passes, &c.reference_passes].into_iter().flatten() {
+                    if *n.get_ref() == 0 || *n.get_ref() > MAX_PASSES {
+                        return Err(err(
+                            n.span(),
+                            format!("converge passes must be 1..={MAX_PASSES}"),
+                        ));
+                    }
+                }
+                let mut names = std::collections::BTreeSet::new();
+                for v in &c.variant {
+                    if v.name.get_ref().trim().is_empty() || !names.insert(v.name.get_ref().clone())
+                    {
+                        return Err(err(
+                            v.name.span(),
+                            format!(
+                                "converge.variant names must be unique and non-empty, got `{}`",
+                                v.name.get_ref()
+                            ),
+                        ));
+                    }
+                }
+                ConvergeSpec {
+                    passes: c.passes.as_ref().map(|p| *p.get_ref()),
+                    time_budget: c.time_budget.as_ref().map(|t| *t.get_ref()),
+                    reference: c.reference.as_ref().map(|r| loc.path(r)),
+                    reference_passes: c.reference_passes.as_ref().map(|p| *p.get_ref()),
+                    variants: c
+                        .variant
+                        .iter()
+                        .map(|v| VariantSpec {
+                            name: v.name.get_ref().clone(),
+                            integrator: v.integrator.clone(),
+                            sets: v.set.clone(),
+                        })
+                        .collect(),
+                }
+            }
+        };
         Ok(Pipeline {
             file: loc.file.to_path_buf(),
             output_dir,
@@ -509,6 +607,7 @@ impl Pipeline {
                 exposure: f.tonemap.exposure,
             },
             exports,
+            converge,
         })
     }
 }

@@ -299,7 +299,7 @@ impl<D: Distribution> Microfacet<D> {
         // Roughness directly, or the seed's a = sqrt(2 / (alpha + 2)).
         let (a, alpha) = match options.number("roughness")? {
             Some(r) if r > 0.0 && r.is_finite() => (r as f32, 2.0 / (r * r) as f32 - 2.0),
-            Some(r) if r == 0.0 => (0.0, f32::INFINITY),
+            Some(0.0) => (0.0, f32::INFINITY),
             Some(r) => return Err(format!("option `roughness` must be >= 0, got {r}")),
             None => ((2.0 / (m.alpha + 2.0)).sqrt(), m.alpha),
         };

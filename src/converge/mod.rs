@@ -1,0 +1,614 @@
+//! `snell converge`: how fast does each variant of a pipeline get how close
+//! to the reference? Renders every variant pass by pass, measures its error
+//! after each pass, and writes a CSV, a log-log plot, error heat maps and a
+//! Markdown report.
+//!
+//! Variants are overrides of one pipeline (another integrator, another BRDF
+//! plugin or option), from `--integrator a,b`, or the pipeline's
+//! `[[converge.variant]]` tables. Render time counts only the passes, not
+//! the measuring between them.
+
+pub mod metrics;
+pub mod plot;
+
+use crate::image::export::{self, ExportError};
+use crate::pipeline::run::{self, Observer, RunOptions, Stage};
+use crate::pipeline::{Pipeline, PipelineError, VariantSpec};
+use crate::render::film::Film;
+use crate::render::{self, Control, Job, PassStats};
+use metrics::Errors;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+/// Error levels measured after one pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// passes done
+    pub spp: u32,
+    /// render time so far, seconds
+    pub seconds: f64,
+    /// errors against the reference
+    pub errors: Errors,
+    /// mean FLIP, measured at powers of two and the last pass
+    pub flip: Option<f64>,
+}
+
+/// What `snell converge` was asked to do.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// the pipeline file
+    pub pipeline: PathBuf,
+    /// overrides for every variant
+    pub sets: Vec<String>,
+    /// variants; empty: the pipeline's `[[converge.variant]]`, or the pipeline as it is
+    pub variants: Vec<VariantSpec>,
+    /// reference EXR; none: render one
+    pub reference: Option<PathBuf>,
+    /// passes of a rendered reference
+    pub reference_passes: Option<u32>,
+    /// passes per variant
+    pub passes: Option<u32>,
+    /// render time per variant, seconds (instead of a pass count)
+    pub time_budget: Option<f64>,
+    /// output directory (default: the pipeline's output_dir/converge)
+    pub out: Option<PathBuf>,
+    /// allow plugins given by a path
+    pub allow_plugin_path: bool,
+}
+
+/// Why a convergence run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ConvergeError {
+    /// a bad pipeline or override
+    #[error("{0}")]
+    Pipeline(#[from] PipelineError),
+    /// a variant failed to load or render
+    #[error("variant `{variant}`: {message}")]
+    Variant {
+        /// its name
+        variant: String,
+        /// what went wrong
+        message: String,
+    },
+    /// the reference image
+    #[error("reference: {0}")]
+    Reference(String),
+    /// writing an output
+    #[error("{0}")]
+    Export(#[from] ExportError),
+    /// stopped by Ctrl-C
+    #[error("stopped")]
+    Stopped,
+}
+
+/// One variant's result.
+#[derive(Clone, Debug)]
+pub struct VariantResult {
+    /// its name
+    pub name: String,
+    /// one sample per pass
+    pub samples: Vec<Sample>,
+    /// per-sample variance of the estimator, averaged over pixels and
+    /// channels (from the film's sums of squares: needs no reference)
+    pub variance: f64,
+}
+
+/// The reference the variants were measured against.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    /// where it came from
+    pub source: String,
+    /// RMSE of its own noise (standard error of its mean), if it was rendered here
+    pub noise_rmse: Option<f64>,
+}
+
+/// A finished comparison.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// the variants, in order
+    pub variants: Vec<VariantResult>,
+    /// the reference
+    pub reference: Reference,
+    /// files written
+    pub files: Vec<PathBuf>,
+}
+
+/// Forwards warnings to the log, drops the rest.
+struct Forward<'a>(&'a mut dyn FnMut(&str));
+
+impl Observer for Forward<'_> {
+    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
+    fn warning(&mut self, w: &str) {
+        (self.0)(&format!("warning: {w}"));
+    }
+    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
+        Control::Continue
+    }
+}
+
+/// A file-name-safe form of a variant name.
+pub fn slug(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    let s = s
+        .split('-')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("-");
+    if s.is_empty() { "variant".into() } else { s }
+}
+
+/// The pipeline of `variant`: the shared overrides, then its own; a new
+/// integrator starts with only the options the variant sets.
+fn variant_pipeline(opts: &Options, v: &VariantSpec) -> Result<Pipeline, ConvergeError> {
+    let sets: Vec<String> = opts.sets.iter().chain(&v.sets).cloned().collect();
+    let mut p = Pipeline::load(&opts.pipeline, &sets).map_err(|e| ConvergeError::Variant {
+        variant: v.name.clone(),
+        message: e.to_string(),
+    })?;
+    if let Some(i) = &v.integrator {
+        p.integrator.spec = i.clone();
+        p.integrator.params.retain(|k, _| {
+            v.sets
+                .iter()
+                .any(|s| s.starts_with(&format!("render.params.{k}=")))
+        });
+    }
+    Ok(p)
+}
+
+/// True where FLIP is measured: powers of two and the last pass.
+fn flip_pass(pass: u32, last: bool) -> bool {
+    last || pass.is_power_of_two()
+}
+
+/// Renders `p` for up to `passes` passes or `budget` seconds, calling
+/// `measure(pass, seconds, film, last)` after each pass.
+fn render_measured(
+    p: &Pipeline,
+    allow_plugin_path: bool,
+    seed: u64,
+    passes: u32,
+    budget: Option<f64>,
+    log: &mut dyn FnMut(&str),
+    measure: &mut dyn FnMut(u32, f64, &Film, bool),
+) -> Result<Film, String> {
+    let ro = RunOptions {
+        allow_plugin_path,
+        ..RunOptions::default()
+    };
+    let prep = run::prepare(p, &ro, &mut Forward(log)).map_err(|e| e.to_string())?;
+    let mut film = Film::new(prep.width, prep.height);
+    let job = Job {
+        world: &prep.world,
+        camera: prep.camera,
+        integrator: &prep.integrator,
+        seed,
+        passes: if budget.is_some() {
+            crate::pipeline::MAX_PASSES
+        } else {
+            passes
+        },
+        shard: render::Shard::WHOLE,
+    };
+    let stop = run::stop_flag();
+    let mut seconds = 0.0;
+    render::render(&job, &mut film, 0, &mut |s, film| {
+        seconds += s.pass_time.as_secs_f64();
+        let out_of_time = budget.is_some_and(|b| seconds >= b);
+        let last = s.pass == job.passes || out_of_time;
+        measure(s.pass, seconds, film, last);
+        if last || stop.load(Ordering::Relaxed) {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    if stop.load(Ordering::Relaxed) {
+        return Err("stopped".into());
+    }
+    Ok(film)
+}
+
+/// Mean over pixels and channels of the per-sample variance.
+fn mean_variance(film: &Film) -> f64 {
+    let s: f64 = film.pixels.iter().flat_map(|p| p.variance()).sum();
+    s / (3 * film.pixels.len().max(1)) as f64
+}
+
+/// RMSE of a film's own noise: the standard error of each pixel's mean.
+fn noise_rmse(film: &Film) -> f64 {
+    let mut s = 0.0;
+    for p in &film.pixels {
+        for v in p.variance() {
+            s += v / p.n.max(1) as f64;
+        }
+    }
+    (s / (3 * film.pixels.len().max(1)) as f64).sqrt()
+}
+
+/// Runs the comparison; progress lines go to `log`.
+pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, ConvergeError> {
+    let base = Pipeline::load(&opts.pipeline, &opts.sets)?;
+    let spec = &base.converge;
+    let variants: Vec<VariantSpec> = if !opts.variants.is_empty() {
+        opts.variants.clone()
+    } else if !spec.variants.is_empty() {
+        spec.variants.clone()
+    } else {
+        vec![VariantSpec {
+            name: base.integrator.spec.clone(),
+            integrator: None,
+            sets: vec![],
+        }]
+    };
+    let budget = opts.time_budget.or(spec.time_budget);
+    let passes = opts.passes.or(spec.passes).unwrap_or(base.passes);
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| base.output_dir.join("converge"));
+    let mut files = Vec::new();
+
+    // The reference: given, or rendered now with its own seed, so its noise
+    // is independent of every variant's.
+    let (ref_rgb, (rw, rh), reference) = match opts.reference.clone().or(spec.reference.clone()) {
+        Some(path) => {
+            let (w, h, rgb) =
+                export::read_exr(&path).map_err(|e| ConvergeError::Reference(e.to_string()))?;
+            let source = path.display().to_string();
+            (
+                rgb,
+                (w, h),
+                Reference {
+                    source,
+                    noise_rmse: None,
+                },
+            )
+        }
+        None => {
+            let n = opts
+                .reference_passes
+                .or(spec.reference_passes)
+                .unwrap_or_else(|| passes.saturating_mul(16).min(4096));
+            let seed = base.seed ^ 0x9e37_79b9_7f4a_7c15;
+            log(&format!(
+                "reference: {} ({}), {n} passes, seed {seed}",
+                base.integrator.spec,
+                base.scene.display()
+            ));
+            let film = render_measured(
+                &base,
+                opts.allow_plugin_path,
+                seed,
+                n,
+                None,
+                log,
+                &mut |_, _, _, _| {},
+            )
+            .map_err(|m| {
+                if m == "stopped" {
+                    ConvergeError::Stopped
+                } else {
+                    ConvergeError::Reference(m)
+                }
+            })?;
+            let rgb = film.mean_rgb();
+            let path = out.join("reference.exr");
+            export::write_exr(&path, film.width, film.height, &rgb)?;
+            files.push(path.clone());
+            let noise = noise_rmse(&film);
+            log(&format!("reference noise: RMSE {noise:.3e}"));
+            (
+                rgb,
+                (film.width, film.height),
+                Reference {
+                    source: format!(
+                        "rendered here: `{}`, {n} passes, seed {seed} ({})",
+                        base.integrator.spec,
+                        path.display()
+                    ),
+                    noise_rmse: Some(noise),
+                },
+            )
+        }
+    };
+
+    let mut results = Vec::new();
+    let mut maps = Vec::new();
+    for v in &variants {
+        let p = variant_pipeline(opts, v)?;
+        log(&format!(
+            "variant `{}`: integrator {} · brdf {} · {}",
+            v.name,
+            p.integrator.spec,
+            p.brdf.spec,
+            match budget {
+                Some(b) => format!("{b} s"),
+                None => format!("{passes} passes"),
+            }
+        ));
+        let mut samples = Vec::new();
+        let mut size_error = None;
+        let film = render_measured(
+            &p,
+            opts.allow_plugin_path,
+            p.seed,
+            passes,
+            budget,
+            log,
+            &mut |pass, seconds, film, last| {
+                if (film.width, film.height) != (rw, rh) {
+                    size_error = Some((film.width, film.height));
+                    return;
+                }
+                let rgb = film.mean_rgb();
+                samples.push(Sample {
+                    spp: pass,
+                    seconds,
+                    errors: Errors::of(&rgb, &ref_rgb),
+                    flip: flip_pass(pass, last)
+                        .then(|| metrics::flip(&rgb, &ref_rgb, rw, rh, &p.tonemap)),
+                });
+            },
+        )
+        .map_err(|message| {
+            if message == "stopped" {
+                ConvergeError::Stopped
+            } else {
+                ConvergeError::Variant {
+                    variant: v.name.clone(),
+                    message,
+                }
+            }
+        })?;
+        if let Some((w, h)) = size_error {
+            return Err(ConvergeError::Reference(format!(
+                "the reference is {rw} × {rh} but variant `{}` renders {w} × {h}",
+                v.name
+            )));
+        }
+        if let Some(last) = samples.last() {
+            log(&format!(
+                "  {} passes in {:.2} s: RMSE {:.4e}, relMSE {:.4e}, FLIP {:.4}",
+                last.spp,
+                last.seconds,
+                last.errors.rmse,
+                last.errors.relmse,
+                last.flip.unwrap_or(f64::NAN)
+            ));
+        }
+        let rgb = film.mean_rgb();
+        let path = out.join(format!("{}.exr", slug(&v.name)));
+        export::write_exr(&path, film.width, film.height, &rgb)?;
+        files.push(path);
+        maps.push(metrics::error_map(&rgb, &ref_rgb));
+        results.push(VariantResult {
+            name: v.name.clone(),
+            samples,
+            variance: mean_variance(&film),
+        });
+    }
+
+    // One colour scale for every heat map: the 99th percentile of all errors.
+    let mut all: Vec<f32> = maps
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|e| e.is_finite())
+        .collect();
+    let scale = if all.is_empty() {
+        1.0
+    } else {
+        let k = (all.len() - 1) * 99 / 100;
+        *all.select_nth_unstable_by(k, |a, b| a.total_cmp(b)).1
+    };
+    for (r, m) in results.iter().zip(&maps) {
+        let path = out.join(format!("error-{}.png", slug(&r.name)));
+        plot::error_map(&path, rw, rh, m, scale)?;
+        files.push(path);
+    }
+
+    let csv = out.join("convergence.csv");
+    export::atomic_write(&csv, |tmp| {
+        std::fs::write(tmp, csv_text(&results)).map_err(|e| e.to_string())
+    })?;
+    files.push(csv);
+    let png = out.join("convergence.png");
+    let title = format!(
+        "{} · {} × {}",
+        opts.pipeline
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("pipeline"),
+        rw,
+        rh
+    );
+    let series: Vec<(String, Vec<Sample>)> = results
+        .iter()
+        .map(|r| (r.name.clone(), r.samples.clone()))
+        .collect();
+    plot::convergence(&png, &title, &series)?;
+    files.push(png);
+    let outcome = Outcome {
+        variants: results,
+        reference,
+        files,
+    };
+    let md = out.join("report.md");
+    let text = report(&opts.pipeline, (rw, rh), scale, &outcome);
+    export::atomic_write(&md, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| e.to_string())
+    })?;
+    let mut outcome = outcome;
+    outcome.files.push(md);
+    Ok(outcome)
+}
+
+/// `convergence.csv`: one row per variant and pass.
+pub fn csv_text(results: &[VariantResult]) -> String {
+    let mut s = String::from("variant,spp,seconds,rmse,relmse,mae,flip\n");
+    for r in results {
+        for x in &r.samples {
+            let _ = writeln!(
+                s,
+                "\"{}\",{},{:.6},{:.6e},{:.6e},{:.6e},{}",
+                r.name.replace('"', "'"),
+                x.spp,
+                x.seconds,
+                x.errors.rmse,
+                x.errors.relmse,
+                x.errors.mae,
+                x.flip.map(|f| format!("{f:.6}")).unwrap_or_default()
+            );
+        }
+    }
+    s
+}
+
+/// Render time at which a variant's RMSE first reached `level`.
+fn time_to(samples: &[Sample], level: f64) -> Option<f64> {
+    samples
+        .iter()
+        .find(|s| s.errors.rmse <= level)
+        .map(|s| s.seconds)
+}
+
+/// `report.md`: the summary table, times to error levels, and the pictures.
+pub fn report(pipeline: &Path, (w, h): (u32, u32), scale: f32, o: &Outcome) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Convergence: `{}`\n", pipeline.display());
+    let _ = writeln!(s, "{w} × {h} pixels. Reference: {}.", o.reference.source);
+    if let Some(n) = o.reference.noise_rmse {
+        let _ = writeln!(
+            s,
+            "The reference's own noise is RMSE {n:.3e}: measured MSE includes its square, \
+             so errors near that level are not resolved."
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nEfficiency is 1 / (MSE × render time) at the last pass (higher is better); \
+         relMSE uses ε = {} in (x − r)² / (r² + ε); FLIP is LDR-FLIP after the pipeline's tone map; \
+         σ² per sample is the estimator's own variance from the film (no reference involved).\n",
+        metrics::REL_EPSILON
+    );
+    let _ = writeln!(
+        s,
+        "| variant | passes | time (s) | samples/s | RMSE | relMSE | MAE | FLIP | σ² per sample | efficiency | relative |"
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let eff = |x: &Sample| 1.0 / (x.errors.rmse * x.errors.rmse * x.seconds).max(1e-300);
+    let best = o
+        .variants
+        .iter()
+        .filter_map(|r| r.samples.last().map(eff))
+        .fold(0.0f64, f64::max);
+    for r in &o.variants {
+        let Some(x) = r.samples.last() else { continue };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2} | {:.3e} | {:.4e} | {:.4e} | {:.4e} | {} | {:.4e} | {:.4e} | {:.2} |",
+            r.name,
+            x.spp,
+            x.seconds,
+            (x.spp as f64 * (w * h) as f64) / x.seconds.max(1e-9),
+            x.errors.rmse,
+            x.errors.relmse,
+            x.errors.mae,
+            x.flip.map(|f| format!("{f:.4}")).unwrap_or("—".into()),
+            r.variance,
+            eff(x),
+            eff(x) / best.max(1e-300)
+        );
+    }
+    // Error levels: twice the worst final RMSE, the worst, and the best.
+    let finals: Vec<f64> = o
+        .variants
+        .iter()
+        .filter_map(|r| r.samples.last().map(|x| x.errors.rmse))
+        .collect();
+    let worst = finals.iter().copied().fold(0.0f64, f64::max);
+    let best_rmse = finals.iter().copied().fold(f64::INFINITY, f64::min);
+    if worst > 0.0 && best_rmse.is_finite() {
+        let levels = [2.0 * worst, worst, best_rmse];
+        let _ = writeln!(s, "\nRender time (s) until RMSE first reaches a level:\n");
+        let _ = writeln!(
+            s,
+            "| variant | ≤ {:.3e} | ≤ {:.3e} | ≤ {:.3e} |",
+            levels[0], levels[1], levels[2]
+        );
+        let _ = writeln!(s, "|---|---:|---:|---:|");
+        for r in &o.variants {
+            let cells: Vec<String> = levels
+                .iter()
+                .map(|&l| time_to(&r.samples, l).map_or("—".into(), |t| format!("{t:.2}")))
+                .collect();
+            let _ = writeln!(s, "| {} | {} |", r.name, cells.join(" | "));
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n![RMSE against time and samples per pixel](convergence.png)\n\nDashed: the ideal slope −1/2 through each variant's first pass.\n"
+    );
+    let _ = writeln!(
+        s,
+        "Absolute error per pixel (mean over channels; full red = {scale:.3e}, the 99th percentile over all variants):\n"
+    );
+    for r in &o.variants {
+        let _ = writeln!(s, "- {}: ![](error-{}.png)", r.name, slug(&r.name));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slugs_are_file_names() {
+        assert_eq!(slug("MIS (power)"), "mis-power");
+        assert_eq!(slug("no MIS adjust / seed"), "no-mis-adjust-seed");
+        assert_eq!(slug("***"), "variant");
+    }
+
+    #[test]
+    fn time_to_level_finds_the_first_crossing() {
+        let s = |spp, seconds, rmse| Sample {
+            spp,
+            seconds,
+            errors: Errors {
+                rmse,
+                relmse: 0.0,
+                mae: 0.0,
+            },
+            flip: None,
+        };
+        let v = [s(1, 0.1, 1.0), s(2, 0.2, 0.5), s(4, 0.4, 0.2)];
+        assert_eq!(time_to(&v, 0.5), Some(0.2));
+        assert_eq!(time_to(&v, 0.1), None);
+        let csv = csv_text(&[VariantResult {
+            name: "a".into(),
+            samples: v.to_vec(),
+            variance: 0.0,
+        }]);
+        assert_eq!(csv.lines().count(), 4);
+        assert!(
+            csv.lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("\"a\",1,0.100000,1.000000e0,")
+        );
+    }
+}
