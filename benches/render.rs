@@ -57,5 +57,39 @@ fn cornell(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, cornell);
+/// Model only what a scene needs: the diffuse room through the full seed
+/// material (`ggx`, whose glossy and transmission lobes the room's Ks = Kt
+/// = 0 switch off) must cost what the plain `diffuse` plugin costs.
+fn diffuse_scene_with_transmission_plugins(c: &mut Criterion) {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/cornell.toml");
+    let mut group = c.benchmark_group("diffuse_room_by_brdf");
+    group.sample_size(20);
+    for brdf in ["diffuse", "ggx"] {
+        let sets = [
+            "render.width=160".to_string(),
+            "render.height=120".to_string(),
+            format!("materials.brdf=\"{brdf}\""),
+        ];
+        let p = Pipeline::load(&file, &sets).expect("pipeline");
+        let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).expect("prepare");
+        let job = Job {
+            world: &prep.world,
+            camera: prep.camera,
+            integrator: &prep.integrator,
+            seed: 1,
+            passes: 1,
+            shard: snell::render::Shard::WHOLE,
+        };
+        group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
+        group.bench_function(brdf, |b| {
+            b.iter(|| {
+                let mut film = Film::new(prep.width, prep.height);
+                render::render(&job, &mut film, 0, &mut |_, _| Control::Continue).expect("render")
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, cornell, diffuse_scene_with_transmission_plugins);
 criterion_main!(benches);

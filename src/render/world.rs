@@ -8,7 +8,7 @@ use crate::plugin::{BrdfInstance, OwnedParams, Plugin, PluginError};
 use crate::scene::{Geometry, Scene};
 use glam::Vec3;
 use snell_plugin::abi::{BsdfRef, HitC};
-use snell_plugin::{Rgb, V3};
+use snell_plugin::{Lobes, Rgb, V3};
 
 /// Per-primitive data, in BVH order.
 #[derive(Clone, Copy, Debug)]
@@ -66,6 +66,48 @@ pub struct WorldSummary {
     pub lights: usize,
     /// reflective materials
     pub materials: usize,
+    /// materials with glossy or specular lobes
+    pub glossy: usize,
+    /// materials that transmit
+    pub transmissive: usize,
+    /// transmissive materials that absorb inside (Beer's law)
+    pub absorbing: usize,
+    /// lights by shape: spheres, boxes, cylinders, triangles
+    pub light_shapes: [usize; 4],
+}
+
+impl WorldSummary {
+    /// What the scene uses, for the log: the features a render pays for.
+    pub fn features(&self) -> String {
+        let mut f = Vec::new();
+        f.push(if self.glossy == 0 {
+            "diffuse only".to_string()
+        } else {
+            format!("{} glossy/specular materials", self.glossy)
+        });
+        f.push(if self.transmissive == 0 {
+            "no transmission".into()
+        } else {
+            format!("{} transmissive", self.transmissive)
+        });
+        f.push(if self.absorbing == 0 {
+            "no media".into()
+        } else {
+            format!("{} absorbing media", self.absorbing)
+        });
+        let kinds: Vec<String> = ["sphere", "box", "cylinder", "triangle"]
+            .iter()
+            .zip(self.light_shapes)
+            .filter(|(_, n)| *n > 0)
+            .map(|(k, n)| format!("{n} {k}"))
+            .collect();
+        f.push(if kinds.is_empty() {
+            "no lights".into()
+        } else {
+            format!("lights: {}", kinds.join(", "))
+        });
+        f.join("; ")
+    }
 }
 
 fn v3(v: Vec3) -> V3 {
@@ -179,15 +221,29 @@ impl World {
             .iter()
             .filter(|p| matches!(p, Prim::Triangle(_)))
             .count();
+        let with_brdf = || self.surfaces.iter().filter(|s| !s.bsdf.table.is_null());
+        let has = |bits: u32| with_brdf().filter(|s| s.bsdf.lobes & bits != 0).count();
+        let mut light_shapes = [0; 4];
+        for l in &self.lights.lights {
+            let k = match self.accel.prims[l.prim as usize] {
+                Prim::Sphere { .. } => 0,
+                Prim::Cuboid { .. } => 1,
+                Prim::Cylinder(_) => 2,
+                Prim::Triangle(_) => 3,
+            };
+            light_shapes[k] += 1;
+        }
         WorldSummary {
             triangles,
             analytic: self.accel.prims.len() - triangles,
             lights: self.lights.lights.len(),
-            materials: self
-                .surfaces
-                .iter()
-                .filter(|s| !s.bsdf.table.is_null())
+            materials: with_brdf().count(),
+            glossy: has(Lobes::GLOSSY | Lobes::SPECULAR),
+            transmissive: has(Lobes::TRANSMISSION),
+            absorbing: with_brdf()
+                .filter(|s| s.bsdf.lobes & Lobes::TRANSMISSION != 0 && s.attenuation != Rgb::WHITE)
                 .count(),
+            light_shapes,
         }
     }
 

@@ -328,6 +328,13 @@ impl<D: Distribution> Microfacet<D> {
         })
     }
 
+    /// Only the Lambert lobe is present (Ks = Kt = 0): the seed's material
+    /// reduces to `diffuse`, and costs what it costs.
+    #[inline]
+    fn lambert_only(&self) -> bool {
+        self.p[1] == 0.0 && self.p[2] == 0.0
+    }
+
     /// Index-matched: refraction leaves every direction unchanged, whatever
     /// the micro-normal, so transmission is the delta lobe wi = −wo (and the
     /// generalised half vector, undefined there, is never formed).
@@ -523,6 +530,9 @@ impl<D: Distribution> Microfacet<D> {
         }
         if co * ci > 0.0 {
             let mut pdf = self.p[0] * ci.abs() * FRAC_1_PI;
+            if self.lambert_only() {
+                return pdf;
+            }
             let mut m = (wo + wi).normalize();
             if m.z < 0.0 {
                 m = -m;
@@ -557,6 +567,23 @@ impl<D: Distribution> Microfacet<D> {
             return None;
         }
         let [pd, pr, pt] = self.p;
+        if self.lambert_only() {
+            // Model only what the material needs: f cos / pdf = Kd exactly.
+            let mut wi = crate::sampling::cosine_hemisphere(u[0], u[1]);
+            if wo.z < 0.0 {
+                wi.z = -wi.z;
+            }
+            if wi.z == 0.0 {
+                return None;
+            }
+            return Some(BrdfSample {
+                wi,
+                weight: self.kd,
+                pdf: wi.z.abs() * FRAC_1_PI,
+                lobe: Lobes(Lobes::DIFFUSE | Lobes::REFLECTION),
+                eta: 1.0,
+            });
+        }
         if self.index_matched() && u[2] >= pd + pr {
             // Straight through; its probability is the lobe's, p_t.
             let f = Rgb::WHITE + self.f_term(wo, -wo, V3::Z) * -1.0;
