@@ -139,6 +139,7 @@ fn closed_furnace_sums_the_neumann_series() {
         ),
         ("path", vec!["render.params.mis=\"half\""], series(1000)),
         ("path", vec![], series(1000)),
+        ("path", vec!["render.params.rr=0.8"], series(1000)),
         ("bsdf", vec![], series(1000)),
         ("direct", vec![], series(1)),
     ] {

@@ -40,6 +40,14 @@ impl<'a> Params<'a> {
         Some(&self.list[i])
     }
 
+    /// True if `key` was given as a string (without reading it).
+    pub fn is_string(&self, key: &str) -> bool {
+        self.list
+            .iter()
+            // SAFETY: keys are valid for 'a (see from_abi).
+            .any(|p| unsafe { p.key.as_str() } == key && p.kind == PARAM_STRING)
+    }
+
     /// A number option, if given.
     pub fn number(&mut self, key: &str) -> Result<Option<f64>, String> {
         match self.find(key) {

@@ -3,11 +3,11 @@
 //! weights or light pdfs to get wrong, so it is the reference the other
 //! integrators are held against.
 //!
-//! Options (`[render.params]`): `rr = 0.8`, `rr_depth = 2`, `max_depth = 0`
+//! Options (`[render.params]`): `rr = "throughput"`, `rr_depth = 2`, `max_depth = 0`
 //! (unbounded), as for `path`.
 
 use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
-use snell_transport::{PathTracer, Strategy};
+use snell_transport::{PathTracer, Roulette, Strategy};
 
 /// The `bsdf` integrator.
 pub struct BsdfOnly(PathTracer);
@@ -23,7 +23,7 @@ impl Integrator for BsdfOnly {
     fn create(options: &mut Params) -> Result<Self, String> {
         let defaults = PathTracer {
             strategy: Strategy::Bsdf,
-            rr: 0.8,
+            rr: Roulette::Throughput,
             rr_depth: 2,
             rr_in_mis: false,
             max_depth: 0,

@@ -6,7 +6,7 @@
 //! Options (`[render.params]`): `mis = "power" | "balance" | "half" | "light" | "bsdf"`.
 
 use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
-use snell_transport::{Mis, PathTracer, Strategy};
+use snell_transport::{Mis, PathTracer, Roulette, Strategy};
 
 /// The `direct` integrator.
 pub struct Direct(PathTracer);
@@ -22,7 +22,7 @@ impl Integrator for Direct {
     fn create(options: &mut Params) -> Result<Self, String> {
         let defaults = PathTracer {
             strategy: Strategy::Mis(Mis::Power),
-            rr: 1.0,
+            rr: Roulette::Fixed(1.0),
             rr_depth: 0,
             rr_in_mis: false,
             max_depth: 2,

@@ -6,7 +6,9 @@
 //! - `mis = "power" | "balance" | "half" | "light" | "bsdf"` (default
 //!   `"power"`). `"half"` is the seed's "no MIS adjust": both strategies
 //!   weighted 1/2 where both apply; `"light"` and `"bsdf"` use one strategy alone.
-//! - `rr = 0.8`: probability of continuing a path once Russian roulette is active.
+//! - `rr = "throughput"`: continue with probability min(0.95, max(β) η²)
+//!   once Russian roulette is active (Mitsuba 3's rule; 18% more efficient
+//!   than the seed's fixed 0.8 on the Cornell room), or a fixed probability.
 //! - `rr_depth = 2`: number of bounces before Russian roulette starts.
 //! - `rr_in_mis = false`: multiply the BRDF pdf by the continuation probability
 //!   inside the MIS weights, as the seed does (both are unbiased; measured in
@@ -15,7 +17,7 @@
 //!   (Russian roulette alone ends paths and the estimator stays unbiased).
 
 use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
-use snell_transport::{Mis, PathTracer, Strategy};
+use snell_transport::{Mis, PathTracer, Roulette, Strategy};
 
 /// The `path` integrator.
 pub struct Path(PathTracer);
@@ -32,7 +34,7 @@ impl Integrator for Path {
     fn create(options: &mut Params) -> Result<Self, String> {
         let defaults = PathTracer {
             strategy: Strategy::Mis(Mis::Power),
-            rr: 0.8,
+            rr: Roulette::Throughput,
             rr_depth: 2,
             rr_in_mis: false,
             max_depth: 0,

@@ -116,13 +116,24 @@ pub fn whole(v: Option<f64>, key: &str, default: u32) -> Result<u32, String> {
     }
 }
 
+/// When a path may stop early (Russian roulette, after `rr_depth` bounces).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Roulette {
+    /// continue with this fixed probability (the seed's 0.8; 1: never stop)
+    Fixed(f32),
+    /// continue with probability min(0.95, max(β) η²): paths that carry
+    /// little are ended, bright ones kept (Mitsuba 3's rule; η² undoes the
+    /// radiance scaling of refraction so glass does not end paths)
+    Throughput,
+}
+
 /// The estimator's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathTracer {
     /// which samples reach a light, and their weights
     pub strategy: Strategy,
-    /// continuation probability once Russian roulette is active (1: never stop)
-    pub rr: f32,
+    /// Russian roulette once `rr_depth` bounces are done
+    pub rr: Roulette,
     /// bounces before Russian roulette starts
     pub rr_depth: u32,
     /// the seed's variant: the continuation probability enters the MIS pdfs
@@ -139,13 +150,22 @@ impl PathTracer {
         {
             self.strategy = Strategy::parse(s)?;
         }
-        if keys.contains(&"rr")
-            && let Some(rr) = options.number("rr")?
-        {
-            if !(rr > 0.0 && rr <= 1.0) {
-                return Err(format!("option `rr` must be in (0, 1], got {rr}"));
+        if keys.contains(&"rr") {
+            if options.is_string("rr") {
+                match options.string("rr")? {
+                    Some("throughput") => self.rr = Roulette::Throughput,
+                    other => {
+                        return Err(format!(
+                            "option `rr` must be a probability in (0, 1] or \"throughput\", got {other:?}"
+                        ));
+                    }
+                }
+            } else if let Some(rr) = options.number("rr")? {
+                if !(rr > 0.0 && rr <= 1.0) {
+                    return Err(format!("option `rr` must be in (0, 1], got {rr}"));
+                }
+                self.rr = Roulette::Fixed(rr as f32);
             }
-            self.rr = rr as f32;
         }
         if keys.contains(&"rr_depth") {
             self.rr_depth = whole(options.number("rr_depth")?, "rr_depth", self.rr_depth)?;
@@ -171,6 +191,8 @@ impl PathTracer {
         let mut depth = 1u32; // segments from the camera to the current vertex
         // Attenuation per unit distance of the object the path is inside.
         let mut medium: Option<Rgb> = None;
+        // Product of η² over the refractions so far (for throughput roulette).
+        let mut eta2 = 1.0f32;
         let sample_lights = self.strategy != Strategy::Bsdf;
         while let Some(hit) = host.trace(&ray) {
             let hit = hit.facing(-ray.d);
@@ -196,9 +218,18 @@ impl PathTracer {
             }
             let Some(bsdf) = hit.bsdf() else { break };
             let wo = hit.to_local(-ray.d);
-            let rr_active = depth >= self.rr_depth && self.rr < 1.0;
+            // Probability of continuing past this vertex.
+            let q_cont = if depth < self.rr_depth {
+                1.0
+            } else {
+                match self.rr {
+                    Roulette::Fixed(q) => q,
+                    Roulette::Throughput => (beta.r.max(beta.g).max(beta.b) * eta2).min(0.95),
+                }
+            };
+            let rr_active = q_cont < 1.0;
             let q_rr = if rr_active && self.rr_in_mis {
-                self.rr
+                q_cont
             } else {
                 1.0
             };
@@ -230,14 +261,15 @@ impl PathTracer {
             }
             beta *= bs.weight;
             if rr_active {
-                if s.next_f32() >= self.rr {
+                if !(s.next_f32() < q_cont) {
                     break;
                 }
-                beta = beta / self.rr;
+                beta = beta / q_cont;
             }
             let wi = hit.to_world(bs.wi);
             if bs.lobe.has(Lobes::TRANSMISSION) {
                 medium = (wi.dot(hit.c.ng) < 0.0).then(|| hit.attenuation());
+                eta2 *= bs.eta * bs.eta;
             }
             prev = Some((hit, bs.pdf * q_rr, bs.lobe.has(Lobes::SPECULAR)));
             ray = hit.spawn_ray(wi);
