@@ -105,6 +105,9 @@ fn assert_agree(what: &str, (a, sa): (f64, f64), (b, sb): (f64, f64)) {
     assert!(z < 4.0, "{what}: {a} ± {sa} vs {b} ± {sb} (z = {z:.2})");
 }
 
+/// The glTF furnace has no image size of its own.
+const SMALL: [&str; 2] = ["render.width=16", "render.height=16"];
+
 #[test]
 fn closed_furnace_sums_the_neumann_series() {
     // Every wall emits Le = 1 and reflects with albedo 0.5. With D bounces
@@ -121,7 +124,7 @@ fn closed_furnace_sums_the_neumann_series() {
             "bsdf",
             "diffuse",
             4,
-            &[&depth, "render.params.rr=1"],
+            &[&depth, "render.params.rr=1", SMALL[0], SMALL[1]],
         );
         let (mean, _) = r.all(1);
         assert!(
@@ -143,6 +146,7 @@ fn closed_furnace_sums_the_neumann_series() {
         ("bsdf", vec![], series(1000)),
         ("direct", vec![], series(1)),
     ] {
+        let sets: Vec<&str> = sets.into_iter().chain(SMALL).collect();
         let r = render_scene(&scene, integrator, "diffuse", 32, &sets);
         assert_near(&format!("{integrator} {sets:?}"), r.all(1), want);
         assert_eq!(r.dropped, 0);
