@@ -161,6 +161,33 @@ enum Command {
         #[arg(long)]
         allow_plugin_path: bool,
     },
+    /// Measure load, BVH build, traversal, end-to-end speed and memory on the bench scenes.
+    Bench {
+        /// room, transmission, mesh (igea 268k if ../shared/assets is present, else generated 200k), gen:N, or a scene file; repeatable
+        #[arg(long = "scene", value_name = "SCENE")]
+        scenes: Vec<String>,
+        /// samples per pixel of the end-to-end render
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        /// image size WxH of the primary rays and the end-to-end render
+        #[arg(long, default_value = "320x240", value_name = "WxH")]
+        size: String,
+        /// incoherent rays per traversal figure
+        #[arg(long, default_value_t = 1 << 21)]
+        rays: usize,
+        /// integrator of the end-to-end render
+        #[arg(long, default_value = "path")]
+        integrator: String,
+        /// BVH build preset
+        #[arg(long, value_enum, default_value = "high")]
+        quality: crate::accel::Quality,
+        /// print JSON instead of a table
+        #[arg(long)]
+        json: bool,
+        /// worker threads (default: all cores)
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
+    },
     /// List the plugins on the search path.
     Plugins {
         /// also search this directory
@@ -560,6 +587,69 @@ pub fn main() -> i32 {
                 }
             }
         }
+        Command::Bench {
+            scenes,
+            spp,
+            size,
+            rays,
+            integrator,
+            quality,
+            json,
+            threads,
+        } => {
+            let size = size
+                .split_once(['x', '×'])
+                .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+                .filter(|&(w, h)| w > 0 && h > 0 && w <= 16384 && h <= 16384);
+            let Some(size) = size else {
+                esay!("error: --size must be WxH, e.g. 320x240");
+                return 2;
+            };
+            if spp == 0 || rays == 0 {
+                esay!("error: --spp and --rays must be at least 1");
+                return 2;
+            }
+            if let Err(e) = set_threads(threads) {
+                esay!("error: {e}");
+                return 2;
+            }
+            let mut opts = crate::bench::Options {
+                spp,
+                size,
+                rays,
+                integrator,
+                quality,
+                ..Default::default()
+            };
+            if !scenes.is_empty() {
+                opts.scenes = scenes;
+            }
+            say!(
+                "snell {} · {} threads · {}",
+                env!("CARGO_PKG_VERSION"),
+                rayon::current_num_threads(),
+                cpu_name()
+            );
+            let mut figs = Vec::new();
+            for s in &opts.scenes {
+                match crate::bench::measure(s, &opts, &mut |l| esay!("{l}")) {
+                    Ok(f) => figs.push(f),
+                    Err(e) => {
+                        esay!("error: {s}: {e}");
+                        return 2;
+                    }
+                }
+            }
+            if json {
+                say!(
+                    "{}",
+                    serde_json::to_string_pretty(&figs).unwrap_or_default()
+                );
+            } else {
+                say!("{}", crate::bench::table(&figs));
+            }
+            0
+        }
         Command::Plugins { dirs } => {
             let dirs = plugin::search_dirs(&dirs);
             let found = plugin::discover(&dirs);
@@ -601,6 +691,19 @@ pub fn main() -> i32 {
 /// then checkpoints and exports); a second one exits at once (the last
 /// checkpoint stays). SIGHUP is ignored: a render whose terminal or SSH
 /// session goes away carries on and finishes.
+/// The CPU's model name, where /proc tells.
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
+}
+
 /// Seconds from `60s`, `2m`, `1h` or a bare number.
 fn parse_seconds(s: &str) -> Result<f64, String> {
     let s = s.trim();

@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod accel;
+pub mod bench;
 pub mod cli;
 pub mod conformance;
 pub mod converge;

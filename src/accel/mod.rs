@@ -12,11 +12,11 @@
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
 use glam::UVec2;
 use glam::Vec3A;
-use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, ray::Ray, ray::RayHit};
+use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, cwbvh::Traversal, ray::Ray};
 use std::time::{Duration, Instant};
 
 /// BVH build presets, from quick previews to final renders.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Quality {
     /// obvhs `fast_build`: quickest build, slower traversal
@@ -47,6 +47,8 @@ pub struct BuildStats {
     pub nodes: usize,
     /// wall time of the build
     pub time: Duration,
+    /// of which obvhs's own build (the rest: bounds, reordering)
+    pub core_time: Duration,
 }
 
 /// The acceleration structure with its primitives in leaf order.
@@ -56,7 +58,8 @@ pub struct Accel {
     pub prims: Vec<Prim>,
     /// cylinder data referenced by `Prim::Cylinder`
     pub cylinders: Vec<Cylinder>,
-    /// `order[i]` is the input index of `prims[i]`
+    /// `order[i]` is the input index of `prims[i]` (taken by whoever maps
+    /// per-primitive data into leaf order, then empty)
     pub order: Vec<u32>,
     /// build statistics
     pub stats: BuildStats,
@@ -111,12 +114,16 @@ impl Accel {
             .collect();
         let mut core = Duration::ZERO;
         let bvh = obvhs::cwbvh::builder::build_cwbvh(&aabbs, quality.params(), &mut core);
-        let order = bvh.primitive_indices.clone();
+        // Primitives move into leaf order, so traversal indexes them
+        // directly and the BVH's own index list is not kept.
+        let mut bvh = bvh;
+        let order = std::mem::take(&mut bvh.primitive_indices);
         let prims: Vec<Prim> = order.iter().map(|&i| prims[i as usize]).collect();
         let stats = BuildStats {
             primitives: prims.len(),
             nodes: bvh.nodes.len(),
             time: start.elapsed(),
+            core_time: core,
         };
         Accel {
             bvh,
@@ -128,71 +135,126 @@ impl Accel {
         }
     }
 
+    /// Bytes held: BVH nodes and indices, primitives, cylinders, the order map.
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        size_of_val(self.bvh.nodes.as_slice())
+            + size_of_val(self.bvh.primitive_indices.as_slice())
+            + size_of_val(self.prims.as_slice())
+            + size_of_val(self.cylinders.as_slice())
+            + size_of_val(self.order.as_slice())
+    }
+
     /// Closest primitive along `(o, d)` closer than `tmax`: its index and hit.
     #[inline]
     pub fn closest(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
-        let k = self.scale;
-        let ray = bvh_ray(pre, k, tmax);
-        let mut hit = RayHit::none();
-        let mut best = PrimHit::default();
-        let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| {
-            match self.prims[id].intersect(pre, r.tmax / k, &self.cylinders) {
-                Some(h) => {
-                    best = h;
-                    h.t * k
+        if self.bvh.nodes.is_empty() {
+            return None;
+        }
+        let (k, inv_k) = (self.scale, 1.0 / self.scale);
+        let mut ray = bvh_ray(pre, k, tmax);
+        TRAVERSAL.with_borrow_mut(|state| {
+            state.reinit(ray.direction);
+            let mut best = None;
+            let mut node;
+            obvhs::traverse!(
+                self.bvh,
+                node,
+                state,
+                node.intersect_ray(&ray, state.oct_inv4),
+                {
+                    let id = state.primitive_id;
+                    // Each accepted hit shortens tmax, so the last is the closest.
+                    if let Some(h) =
+                        self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
+                        && h.t * k < ray.tmax
+                    {
+                        best = Some((id, h));
+                        ray.tmax = h.t * k;
+                    }
                 }
-                None => f32::INFINITY,
-            }
-        });
-        // `best` is the last accepted hit, which is the closest one: each
-        // accepted hit shortens `tmax`, so later candidates must be nearer.
-        found.then_some((hit.primitive_id, best))
+            );
+            best
+        })
     }
 
     /// Like [`Accel::closest`], also counting the BVH nodes and primitives
     /// the query tested (for traversal heat maps and `snell bench`).
     pub fn closest_counted(&self, pre: &RayPre, tmax: f32) -> (Option<(u32, PrimHit)>, [u32; 2]) {
-        let k = self.scale;
+        if self.bvh.nodes.is_empty() {
+            return (None, [0, 0]);
+        }
+        let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
-        let mut state = self.bvh.new_traversal(ray.direction);
-        let (mut nodes, mut tested) = (0u32, 0u32);
-        let mut best: Option<(u32, PrimHit)> = None;
-        let mut node;
-        obvhs::traverse!(
-            self.bvh,
-            node,
-            state,
-            {
-                nodes += 1;
-                node.intersect_ray(&ray, state.oct_inv4)
-            },
-            {
-                tested += 1;
-                let id = state.primitive_id;
-                if let Some(h) =
-                    self.prims[id as usize].intersect(pre, ray.tmax / k, &self.cylinders)
-                    && h.t * k < ray.tmax
+        TRAVERSAL.with_borrow_mut(|state| {
+            state.reinit(ray.direction);
+            let (mut nodes, mut tested) = (0u32, 0u32);
+            let mut best = None;
+            let mut node;
+            obvhs::traverse!(
+                self.bvh,
+                node,
+                state,
                 {
-                    best = Some((id, h));
-                    ray.tmax = h.t * k;
+                    nodes += 1;
+                    node.intersect_ray(&ray, state.oct_inv4)
+                },
+                {
+                    tested += 1;
+                    let id = state.primitive_id;
+                    if let Some(h) =
+                        self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
+                        && h.t * k < ray.tmax
+                    {
+                        best = Some((id, h));
+                        ray.tmax = h.t * k;
+                    }
                 }
-            }
-        );
-        (best, [nodes, tested])
-    }
-
-    /// True if any primitive lies on `(o, o + d tmax)`.
-    #[inline]
-    pub fn occluded(&self, pre: &RayPre, tmax: f32) -> bool {
-        let k = self.scale;
-        let ray = bvh_ray(pre, k, tmax);
-        !self.bvh.ray_traverse_miss(ray, |r, id| {
-            match self.prims[id].intersect(pre, r.tmax / k, &self.cylinders) {
-                Some(h) => h.t * k,
-                None => f32::INFINITY,
-            }
+            );
+            (best, [nodes, tested])
         })
     }
+
+    /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
+    /// the first hit found (any-hit).
+    #[inline]
+    pub fn occluded(&self, pre: &RayPre, tmax: f32) -> bool {
+        if self.bvh.nodes.is_empty() {
+            return false;
+        }
+        let (k, inv_k) = (self.scale, 1.0 / self.scale);
+        let ray = bvh_ray(pre, k, tmax);
+        let t = ray.tmax * inv_k;
+        TRAVERSAL.with_borrow_mut(|state| {
+            state.reinit(ray.direction);
+            let mut hit = false;
+            let mut node;
+            'any: {
+                obvhs::traverse!(
+                    self.bvh,
+                    node,
+                    state,
+                    node.intersect_ray(&ray, state.oct_inv4),
+                    {
+                        if self.prims[state.primitive_id as usize]
+                            .intersect(pre, t, &self.cylinders)
+                            .is_some()
+                        {
+                            hit = true;
+                            break 'any;
+                        }
+                    }
+                );
+            }
+            hit
+        })
+    }
+}
+
+thread_local! {
+    /// Traversal state reused by every query on this thread: obvhs's
+    /// `new_traversal` zeroes a 32-entry stack per ray (3% of render time).
+    static TRAVERSAL: std::cell::RefCell<Traversal> = std::cell::RefCell::new(Traversal::default());
 }
 
 #[cfg(test)]

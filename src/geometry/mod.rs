@@ -63,7 +63,7 @@ pub fn offset_at(p: Vec3, scene_extent: f32) -> f32 {
 
 impl Prim {
     /// Closest intersection with `t` in `(0, tmax)`, or `None`.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, pre: &RayPre, tmax: f32, cylinders: &[Cylinder]) -> Option<PrimHit> {
         match self {
             Prim::Triangle(v) => triangle::intersect(v, pre, tmax),

@@ -189,8 +189,9 @@ impl World {
         }
         let (lo, hi) = scene.bounds();
         let extent = (hi - lo).length();
-        let accel = Accel::build(prims, cylinders, quality);
-        let mut attrs: Vec<PrimAttr> = accel.order.iter().map(|&i| attrs_in[i as usize]).collect();
+        let mut accel = Accel::build(prims, cylinders, quality);
+        let order = std::mem::take(&mut accel.order);
+        let mut attrs: Vec<PrimAttr> = order.iter().map(|&i| attrs_in[i as usize]).collect();
         let mut lights = Vec::new();
         for (i, a) in attrs.iter_mut().enumerate() {
             if let Some(le) = scene.surfaces[a.surface as usize].emission() {
@@ -211,6 +212,16 @@ impl World {
             extent,
             _brdfs: brdfs,
         })
+    }
+
+    /// Bytes held by geometry, BVH and shading data (not the BRDF instances).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        self.accel.bytes()
+            + size_of_val(self.attrs.as_slice())
+            + size_of_val(self.vertex_normals.as_slice())
+            + size_of_val(self.surfaces.as_slice())
+            + size_of_val(self.lights.lights.as_slice()) * 2
     }
 
     /// What the world holds.

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# snell and Mitsuba 3 side by side on the diffuse bench scenes: the same
+# .scn scene, size and spp, RUNS interleaved runs each, against one
+# high-spp Mitsuba reference. Prints samples/s, RMSE, the speed ratio, and
+# snell's RMSE at Mitsuba's wall time (equal-time error).
+#
+# Optional, not part of the tests. Needs the Mitsuba anchor virtualenv:
+#   bash ../shared/anchors/mitsuba/setup.sh
+# Usage: bench/vs-mitsuba.sh [SCENE.scn ...]
+# Env:   SPP (256), RES (320x240), RUNS (3), REF_SPP (2048), VARIANT (llvm_ad_rgb),
+#        OUT (output/vs-mitsuba), MITSUBA_ANCHOR (../shared/anchors/mitsuba)
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+ANCHOR="${MITSUBA_ANCHOR:-$ROOT/../shared/anchors/mitsuba}"
+[ -f "$ANCHOR/env.sh" ] || { echo "no Mitsuba anchor at $ANCHOR" >&2; exit 1; }
+# shellcheck disable=SC1091
+source "$ANCHOR/env.sh"
+PY="$MITSUBA_VENV/bin/python"
+[ -x "$PY" ] || { echo "no Mitsuba virtualenv at $MITSUBA_VENV: run bash $ANCHOR/setup.sh" >&2; exit 1; }
+SPP="${SPP:-256}"; RES="${RES:-320x240}"; RUNS="${RUNS:-3}"; REF_SPP="${REF_SPP:-2048}"
+VARIANT="${VARIANT:-llvm_ad_rgb}"; OUT="${OUT:-$ROOT/output/vs-mitsuba}"
+W="${RES%x*}"; H="${RES#*x}"
+mkdir -p "$OUT"
+(cd "$ROOT" && cargo build --release -q)
+SNELL="$ROOT/target/release/snell"
+
+SCENES=("$@")
+if [ ${#SCENES[@]} -eq 0 ]; then
+  SCENES=("$ROOT/scenes/cornell.scn")
+  IGEA="$ROOT/../shared/assets/obj/igea/igea_268k.obj"
+  if [ -f "$IGEA" ]; then
+    # The 268k-triangle statue, centred and scaled to 1.6 units as `snell
+    # bench` places it, on a floor under a sphere light (diffuse only).
+    read -r TX TY TZ S FLOOR < <(awk '$1 == "v" {
+        for (i = 2; i <= 4; i++) { if (!n || $i < lo[i]) lo[i] = $i; if (!n || $i > hi[i]) hi[i] = $i } n = 1 }
+      END { e = 0; for (i = 2; i <= 4; i++) if (hi[i] - lo[i] > e) e = hi[i] - lo[i]; s = 1.6 / e
+        printf "%g %g %g %g %g\n", -(lo[2] + hi[2]) / 2 * s, -(lo[3] + hi[3]) / 2 * s, -(lo[4] + hi[4]) / 2 * s, s, -(hi[3] - lo[3]) / 2 * s - 0.1 }' "$IGEA")
+    cat > "$OUT/igea-room.scn" <<SCN
+screen $W $H
+camera 0 0.1 2.6 0.45
+brdf 0.7 0.7 0.7 0 0 0 0
+mesh $(realpath "$IGEA") $TX $TY $TZ $S
+box -4 $FLOOR -4 8 0.1 8
+light 30 30 30
+sphere 1 2 1.5 0.25
+SCN
+    SCENES+=("$OUT/igea-room.scn")
+  fi
+fi
+
+echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'), $(nproc) cores; $(date -u +%F)"
+echo "snell $("$SNELL" --version | cut -d' ' -f2); $("$PY" -c 'import mitsuba, drjit; print("mitsuba", mitsuba.__version__, "drjit", drjit.__version__)') ($VARIANT)"
+echo "size $RES, $SPP spp, $RUNS interleaved runs, reference: Mitsuba $REF_SPP spp"
+printf '%-22s %-8s %12s %10s %12s\n' scene renderer samples/s seconds rmse
+for scene in "${SCENES[@]}"; do
+  name="$(basename "$scene" .scn)"; d="$OUT/$name"; mkdir -p "$d"
+  "$PY" "$ANCHOR/scn2mi.py" "$scene" "$REF_SPP" "$VARIANT" "$d/ref.exr" --res "$RES" --seed 9999 >/dev/null
+  cat > "$d/snell.toml" <<TOML
+[load]
+scene = "$(realpath "$scene")"
+[render]
+passes = $SPP
+width = $W
+height = $H
+[materials]
+brdf = "diffuse"
+[[export]]
+path = "snell.exr"
+TOML
+  for run in $(seq 1 "$RUNS"); do
+    "$SNELL" converge "$d/snell.toml" --reference "$d/ref.exr" --passes "$SPP" \
+      --set "render.seed=$run" --out "$d/snell-$run" >/dev/null
+    last="$(tail -n 1 "$d/snell-$run/convergence.csv")"
+    s_sec="$(echo "$last" | cut -d, -f3)"; s_rmse="$(echo "$last" | cut -d, -f4)"
+    m="$("$PY" "$ANCHOR/scn2mi.py" "$scene" "$SPP" "$VARIANT" "$d/mi-$run.exr" --res "$RES" --seed "$run" --ref "$d/ref.exr" | tail -n 1)"
+    m_sec="$(echo "$m" | sed -n 's/.*seconds=\([^ ]*\).*/\1/p')"
+    m_rmse="$(echo "$m" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p')"
+    # snell's error at Mitsuba's wall time: the last pass finished by then.
+    s_eq="$(awk -F, -v t="$m_sec" 'NR > 1 && $3 <= t { r = $4 } END { print r }' "$d/snell-$run/convergence.csv")"
+    echo "$name $run $s_sec $s_rmse $m_sec $m_rmse $s_eq" >> "$d/runs.txt"
+    awk -v n="$name" -v s="$s_sec" -v r="$s_rmse" -v px=$((W * H * SPP)) \
+      'BEGIN { printf "%-22s %-8s %12.4g %10.3f %12.4g\n", n, "snell", px / s, s, r }'
+    awk -v n="$name" -v s="$m_sec" -v r="$m_rmse" -v px=$((W * H * SPP)) \
+      'BEGIN { printf "%-22s %-8s %12.4g %10.3f %12.4g\n", n, "mitsuba", px / s, s, r }'
+  done
+  # Medians over the runs: speed ratio, RMSE ratio, equal-time RMSE.
+  tail -n "$RUNS" "$d/runs.txt" | awk -v n="$name" '
+    { ss[NR] = $3; sr[NR] = $4; ms[NR] = $5; mr[NR] = $6; se[NR] = $7 }
+    function med(a, k,   i, j, t, b) { for (i = 1; i <= k; i++) b[i] = a[i]
+      for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { t = b[i]; b[i] = b[j]; b[j] = t }
+      return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
+    END { k = NR
+      printf "%s: median speed ratio snell/mitsuba = %.2f; RMSE snell %.4g vs mitsuba %.4g (ratio %.2f); at mitsuba'"'"'s time snell RMSE %.4g\n",
+        n, med(ms, k) / med(ss, k), med(sr, k), med(mr, k), med(sr, k) / med(mr, k), med(se, k) }'
+done

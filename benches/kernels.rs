@@ -1,0 +1,146 @@
+//! Kernel benchmarks: ray–primitive intersection, BVH build and traversal
+//! (closest and shadow, incoherent rays), and film accumulation.
+//! Run with `cargo bench --bench kernels`; BRDF calls through the dylib
+//! boundary are in `--bench plugin_boundary`.
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use glam::Vec3;
+use snell::accel::{Accel, Quality};
+use snell::geometry::{Cylinder, Prim, RayPre, sphere};
+use snell::render::film::Film;
+use snell::scene::{Geometry, Scene};
+use snell_plugin::{Rgb, Sampler};
+use std::hint::black_box;
+
+const N: usize = 4096;
+
+/// Rays from points in the unit cube towards random directions.
+fn rays(seed: u64, spread: f32) -> Vec<RayPre> {
+    let mut s = Sampler::for_pixel(seed, 0, 0);
+    (0..N)
+        .map(|_| {
+            let o = (Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) - 0.5) * spread;
+            let d = sphere::uniform_direction(s.next_f32(), s.next_f32());
+            RayPre::new(o, d)
+        })
+        .collect()
+}
+
+fn primitives(c: &mut Criterion) {
+    let cyl = vec![Cylinder::new(
+        Vec3::new(0.0, -0.5, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+        0.4,
+    )];
+    let shapes = [
+        (
+            "triangle",
+            Prim::Triangle([
+                Vec3::new(-0.5, -0.5, 0.0),
+                Vec3::new(0.5, -0.5, 0.0),
+                Vec3::new(0.0, 0.5, 0.0),
+            ]),
+        ),
+        (
+            "sphere",
+            Prim::Sphere {
+                center: Vec3::ZERO,
+                radius: 0.4,
+            },
+        ),
+        (
+            "box",
+            Prim::Cuboid {
+                min: Vec3::splat(-0.3),
+                max: Vec3::splat(0.3),
+            },
+        ),
+        ("cylinder", Prim::Cylinder(0)),
+    ];
+    let rays = rays(1, 3.0);
+    let mut g = c.benchmark_group("intersect");
+    g.throughput(Throughput::Elements(N as u64));
+    for (name, prim) in shapes {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter(|r| black_box(prim).intersect(r, f32::INFINITY, &cyl).is_some())
+                    .count()
+            })
+        });
+    }
+    g.finish();
+}
+
+/// The bench's generated mesh (about `n` triangles) as primitives.
+fn mesh(n: usize) -> Vec<Prim> {
+    let dir = std::env::temp_dir().join(format!("snell-kernels-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("mesh.obj");
+    std::fs::write(&path, snell::bench::bumpy_sphere_obj(n)).unwrap();
+    let scene = Scene::load(&path).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    scene
+        .shapes
+        .iter()
+        .filter_map(|s| match s.geometry {
+            Geometry::Triangle { p, .. } => Some(Prim::Triangle(p)),
+            _ => None,
+        })
+        .collect()
+}
+
+fn bvh(c: &mut Criterion) {
+    let prims = mesh(100_000);
+    let mut g = c.benchmark_group("bvh_100k");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(prims.len() as u64));
+    for q in [Quality::Fast, Quality::Medium, Quality::High] {
+        g.bench_function(format!("build_{q:?}").to_lowercase(), |b| {
+            b.iter_batched(
+                || prims.clone(),
+                |p| Accel::build(p, vec![], q),
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    let accel = Accel::build(prims, vec![], Quality::High);
+    // From inside the bumpy sphere every ray hits: incoherent closest hits.
+    let rays = rays(2, 1.0);
+    g.throughput(Throughput::Elements(N as u64));
+    g.sample_size(30);
+    g.bench_function("closest_incoherent", |b| {
+        b.iter(|| {
+            rays.iter()
+                .filter(|r| accel.closest(r, f32::INFINITY).is_some())
+                .count()
+        })
+    });
+    g.bench_function("shadow_incoherent", |b| {
+        b.iter(|| {
+            rays.iter()
+                .filter(|r| accel.occluded(r, f32::INFINITY))
+                .count()
+        })
+    });
+    g.finish();
+}
+
+fn film(c: &mut Criterion) {
+    let (w, h) = (320u32, 240u32);
+    let samples: Vec<Rgb> = (0..w * h).map(|i| Rgb::splat(i as f32 * 1e-5)).collect();
+    let mut film = Film::new(w, h);
+    let mut g = c.benchmark_group("film");
+    g.throughput(Throughput::Elements((w * h) as u64));
+    g.bench_function("accumulate_320x240", |b| {
+        b.iter(|| {
+            for (p, l) in film.pixels.iter_mut().zip(&samples) {
+                p.add(*l);
+            }
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, primitives, bvh, film);
+criterion_main!(benches);

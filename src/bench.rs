@@ -1,0 +1,442 @@
+//! `snell bench`: what each stage costs on the bench scenes — load, BVH
+//! build, traversal (coherent primary rays and incoherent random rays, the
+//! way Embree's anchor measures them), end-to-end samples/s, memory.
+//!
+//! Scenes: `room` (the diffuse Cornell room of the seed's shapes and a torus
+//! mesh), `transmission` (the seed-style glass scene), `mesh` (a 100k–300k
+//! triangle mesh: `../shared/assets/obj/igea/igea_268k.obj` when present,
+//! else a generated 200k-triangle bumpy sphere), `gen:N` (a generated mesh
+//! of about N triangles, for scaling tables), or any scene file.
+
+use crate::geometry::{RayPre, offset_at, sphere};
+use crate::pipeline::Pipeline;
+use crate::pipeline::run::{self, Observer, RunOptions, Stage};
+use crate::render::film::Film;
+use crate::render::{self, Control, Job, PassStats};
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// scene names or files
+    pub scenes: Vec<String>,
+    /// camera samples per pixel for the end-to-end figure
+    pub spp: u32,
+    /// image size for primary rays and the end-to-end render
+    pub size: (u32, u32),
+    /// incoherent rays per measurement
+    pub rays: usize,
+    /// integrator for the end-to-end render
+    pub integrator: String,
+    /// BVH build preset
+    pub quality: crate::accel::Quality,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            scenes: vec!["room".into(), "transmission".into(), "mesh".into()],
+            spp: 16,
+            size: (320, 240),
+            rays: 1 << 21,
+            integrator: "path".into(),
+            quality: crate::accel::Quality::default(),
+        }
+    }
+}
+
+/// Figures for one scene.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Figures {
+    /// scene name
+    pub scene: String,
+    /// the file rendered
+    pub file: String,
+    /// triangles
+    pub triangles: usize,
+    /// analytic shapes
+    pub analytic: usize,
+    /// scene load, seconds
+    pub load_s: f64,
+    /// BVH build, seconds
+    pub build_s: f64,
+    /// primitives per second built, millions
+    pub build_mprims_s: f64,
+    /// BVH nodes
+    pub nodes: usize,
+    /// geometry + BVH + shading bytes per primitive
+    pub bytes_per_prim: f64,
+    /// primary (camera) rays, closest hit, millions per second
+    pub primary_mrays_s: f64,
+    /// incoherent rays, closest hit, millions per second
+    pub incoherent_mrays_s: f64,
+    /// the same rays as shadow (any-hit) rays, millions per second
+    pub shadow_mrays_s: f64,
+    /// end-to-end camera samples per second, millions
+    pub msamples_s: f64,
+    /// end-to-end rays per second (camera, bounce, shadow), millions
+    pub render_mrays_s: f64,
+    /// rays per camera sample
+    pub rays_per_sample: f64,
+    /// the end-to-end render: width, height, spp
+    pub render: (u32, u32, u32),
+    /// peak resident memory of the process so far, MiB
+    pub peak_mib: f64,
+}
+
+/// Swallows progress.
+struct Quiet;
+
+impl Observer for Quiet {
+    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
+    fn warning(&mut self, _: &str) {}
+    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
+        Control::Continue
+    }
+}
+
+/// Peak resident set size (VmHWM) in MiB, where /proc tells.
+pub fn peak_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+/// A bumpy sphere of about `n` triangles as OBJ text: a UV sphere with a
+/// smooth radial ripple, so the BVH sees real depth variation.
+pub fn bumpy_sphere_obj(n: usize) -> String {
+    let rings = ((n as f64 / 4.0).sqrt().round() as usize).max(3);
+    let segs = 2 * rings;
+    let mut s = String::with_capacity(n * 40);
+    let _ = writeln!(
+        s,
+        "# generated: bumpy sphere, {rings} rings × {segs} segments"
+    );
+    for i in 0..=rings {
+        let t = std::f64::consts::PI * i as f64 / rings as f64;
+        for j in 0..segs {
+            let p = std::f64::consts::TAU * j as f64 / segs as f64;
+            let r = 1.0 + 0.05 * (7.0 * t).sin() * (9.0 * p).cos();
+            let _ = writeln!(
+                s,
+                "v {:.6} {:.6} {:.6}",
+                r * t.sin() * p.cos(),
+                r * t.cos(),
+                r * t.sin() * p.sin()
+            );
+        }
+    }
+    let v = |i: usize, j: usize| i * segs + j % segs + 1;
+    for i in 0..rings {
+        for j in 0..segs {
+            let (a, b, c, d) = (v(i, j), v(i, j + 1), v(i + 1, j + 1), v(i + 1, j));
+            if i > 0 {
+                let _ = writeln!(s, "f {a} {c} {b}");
+            }
+            if i + 1 < rings {
+                let _ = writeln!(s, "f {a} {d} {c}");
+            }
+        }
+    }
+    s
+}
+
+/// The shared assets folder beside the checkout, if present.
+fn shared_mesh() -> Option<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let p = root.join("../shared/assets/obj/igea/igea_268k.obj");
+    p.is_file().then_some(p)
+}
+
+/// A scene file around a mesh: the mesh scaled to unit size on a floor
+/// under a sphere light, framed by the camera.
+fn mesh_scene(dir: &Path, mesh: &Path, size: (u32, u32)) -> Result<PathBuf, String> {
+    let scene = Scene::load(mesh).map_err(|e| e.to_string())?;
+    let (lo, hi) = scene.bounds();
+    let ext = (hi - lo).max_element().max(1e-12);
+    let s = 1.6 / ext;
+    let c = (lo + hi) * 0.5;
+    let t = -c * s;
+    let floor = (lo.y - c.y) * s;
+    let text = format!(
+        "screen {} {}\ncamera 0 0.1 2.6 0.45\nbrdf 0.7 0.7 0.7 0 0 0 0\nmesh {} {} {} {} {}\nbox -4 {} -4 8 0.1 8\nlight 30 30 30\nsphere 1 2 1.5 0.25\n",
+        size.0,
+        size.1,
+        mesh.display(),
+        t.x,
+        t.y,
+        t.z,
+        s,
+        floor - 0.1
+    );
+    let p = dir.join("mesh-bench.scn");
+    std::fs::write(&p, text).map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
+/// The scene file for a bench scene name (writing generated files into `dir`).
+fn scene_file(name: &str, dir: &Path, size: (u32, u32)) -> Result<(String, PathBuf), String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let generated = |n: usize| -> Result<PathBuf, String> {
+        let obj = dir.join(format!("bumpy-{n}.obj"));
+        std::fs::write(&obj, bumpy_sphere_obj(n)).map_err(|e| e.to_string())?;
+        mesh_scene(dir, &obj, size)
+    };
+    Ok(match name {
+        "room" => (name.into(), root.join("scenes/cornell.scn")),
+        "transmission" => (name.into(), root.join("scenes/transmission.scn")),
+        "mesh" => match shared_mesh() {
+            Some(m) => ("mesh (igea 268k)".into(), mesh_scene(dir, &m, size)?),
+            None => ("mesh (generated 200k)".into(), generated(200_000)?),
+        },
+        g if g.starts_with("gen:") => {
+            let n: usize = g[4..]
+                .parse()
+                .map_err(|_| format!("`{g}`: expected gen:TRIANGLES, e.g. gen:100000"))?;
+            (g.into(), generated(n.max(8))?)
+        }
+        file => {
+            let p = PathBuf::from(file);
+            if !p.is_file() {
+                return Err(format!(
+                    "unknown bench scene `{file}` (room, transmission, mesh, gen:N or a scene file)"
+                ));
+            }
+            (file.into(), p)
+        }
+    })
+}
+
+/// Rays per second (millions) of `f` over `rays`, in parallel.
+fn rate(rays: &[(Vec3, Vec3)], f: impl Fn(&RayPre) -> bool + Sync) -> (f64, usize) {
+    let t = Instant::now();
+    let hits: usize = rays
+        .par_chunks(4096)
+        .map(|c| c.iter().filter(|(o, d)| f(&RayPre::new(*o, *d))).count())
+        .sum();
+    (rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6, hits)
+}
+
+/// Measures one scene.
+pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Figures, String> {
+    let tmp = tempdir()?;
+    let (label, file) = scene_file(name, &tmp, opts.size)?;
+    let t = Instant::now();
+    Scene::load(&file).map_err(|e| e.to_string())?;
+    let load_s = t.elapsed().as_secs_f64();
+    let brdf = if label == "transmission" {
+        "ggx"
+    } else {
+        "diffuse"
+    };
+    let pipeline = format!(
+        "[load]\nscene = {:?}\n[bvh]\nquality = \"{}\"\n[render]\nintegrator = \"{}\"\npasses = {}\nwidth = {}\nheight = {}\n[materials]\nbrdf = \"{brdf}\"\n[[export]]\npath = \"x.exr\"\n",
+        file.to_str().ok_or("scene path is not UTF-8")?,
+        format!("{:?}", opts.quality).to_lowercase(),
+        opts.integrator,
+        opts.spp,
+        opts.size.0,
+        opts.size.1
+    );
+    let pfile = tmp.join("bench.toml");
+    std::fs::write(&pfile, pipeline).map_err(|e| e.to_string())?;
+    let p = Pipeline::load(&pfile, &[]).map_err(|e| e.to_string())?;
+    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).map_err(|e| e.to_string())?;
+    let w = &prep.world;
+    let stats = w.accel.stats;
+    log(&format!(
+        "{label}: {} primitives, BVH {:.1} ms (obvhs {:.1} ms)",
+        stats.primitives,
+        stats.time.as_secs_f64() * 1e3,
+        stats.core_time.as_secs_f64() * 1e3
+    ));
+
+    // Coherent camera rays, one per pixel centre.
+    let (width, height) = (prep.width, prep.height);
+    let primary: Vec<(Vec3, Vec3)> = (0..height)
+        .flat_map(|y| (0..width).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let r = prep.camera.ray(x as f32 + 0.5, y as f32 + 0.5);
+            (
+                Vec3::new(r.o.x, r.o.y, r.o.z),
+                Vec3::new(r.d.x, r.d.y, r.d.z),
+            )
+        })
+        .collect();
+    // Repeat the image until the count is comparable to the incoherent set.
+    let reps = (opts.rays / primary.len().max(1)).max(1);
+    let primary: Vec<_> = std::iter::repeat_n(primary, reps).flatten().collect();
+    let closest = |r: &RayPre| w.accel.closest(r, f32::INFINITY).is_some();
+    let (primary_mrays_s, _) = rate(&primary, closest);
+
+    // Incoherent rays: from random surface points in uniform directions.
+    let mut rng = snell_plugin::Sampler::for_pixel(1234, 0, 0);
+    let prims = &w.accel.prims;
+    let incoherent: Vec<(Vec3, Vec3)> = (0..opts.rays)
+        .map(|_| {
+            let i = (rng.next_u32() as usize) % prims.len().max(1);
+            let sp = prims[i].sample_area(
+                [rng.next_f32(), rng.next_f32(), rng.next_f32()],
+                &w.accel.cylinders,
+            );
+            let d = sphere::uniform_direction(rng.next_f32(), rng.next_f32());
+            let side = if d.dot(sp.n) >= 0.0 { 1.0 } else { -1.0 };
+            (sp.p + sp.n * (side * offset_at(sp.p, w.extent)), d)
+        })
+        .collect();
+    let (incoherent_mrays_s, _) = rate(&incoherent, closest);
+    let (shadow_mrays_s, _) = rate(&incoherent, |r| w.accel.occluded(r, f32::INFINITY));
+
+    // End to end: the integrator through the plugin ABI.
+    let mut film = Film::new(width, height);
+    let job = Job {
+        world: w,
+        camera: prep.camera,
+        integrator: &prep.integrator,
+        seed: 1,
+        passes: opts.spp,
+        shard: render::Shard::WHOLE,
+    };
+    let (mut secs, mut rays, mut samples) = (0.0, 0u64, 0u64);
+    render::render(&job, &mut film, 0, &mut |s, _| {
+        secs += s.pass_time.as_secs_f64();
+        rays += s.rays;
+        samples += s.samples;
+        Control::Continue
+    })
+    .map_err(|e| e.to_string())?;
+    let summary = w.summary();
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(Figures {
+        scene: label,
+        file: file.display().to_string(),
+        triangles: summary.triangles,
+        analytic: summary.analytic,
+        load_s,
+        build_s: stats.time.as_secs_f64(),
+        build_mprims_s: stats.primitives as f64 / stats.time.as_secs_f64().max(1e-9) / 1e6,
+        nodes: stats.nodes,
+        bytes_per_prim: w.bytes() as f64 / stats.primitives.max(1) as f64,
+        primary_mrays_s,
+        incoherent_mrays_s,
+        shadow_mrays_s,
+        msamples_s: samples as f64 / secs.max(1e-9) / 1e6,
+        render_mrays_s: rays as f64 / secs.max(1e-9) / 1e6,
+        rays_per_sample: rays as f64 / samples.max(1) as f64,
+        render: (width, height, opts.spp),
+        peak_mib: peak_mib(),
+    })
+}
+
+/// A temporary directory for generated scenes (removed after each scene).
+fn tempdir() -> Result<PathBuf, String> {
+    let d = std::env::temp_dir().join(format!("snell-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+    Ok(d)
+}
+
+/// One table row: its label and how to print it for a scene.
+type Row = (&'static str, Box<dyn Fn(&Figures) -> String>);
+
+/// The figures as an aligned text table.
+pub fn table(figs: &[Figures]) -> String {
+    let mut s = String::new();
+    let rows: [Row; 14] = [
+        (
+            "primitives (tri + analytic)",
+            Box::new(|f| format!("{} + {}", f.triangles, f.analytic)),
+        ),
+        ("load (ms)", Box::new(|f| format!("{:.1}", f.load_s * 1e3))),
+        (
+            "BVH build (ms)",
+            Box::new(|f| format!("{:.1}", f.build_s * 1e3)),
+        ),
+        (
+            "BVH build (Mprims/s)",
+            Box::new(|f| format!("{:.2}", f.build_mprims_s)),
+        ),
+        ("BVH nodes", Box::new(|f| f.nodes.to_string())),
+        (
+            "bytes / primitive",
+            Box::new(|f| format!("{:.1}", f.bytes_per_prim)),
+        ),
+        (
+            "primary rays (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.primary_mrays_s)),
+        ),
+        (
+            "incoherent closest (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.incoherent_mrays_s)),
+        ),
+        (
+            "incoherent shadow (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.shadow_mrays_s)),
+        ),
+        (
+            "render (Msamples/s)",
+            Box::new(|f| format!("{:.3}", f.msamples_s)),
+        ),
+        (
+            "render (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.render_mrays_s)),
+        ),
+        (
+            "rays / sample",
+            Box::new(|f| format!("{:.2}", f.rays_per_sample)),
+        ),
+        (
+            "render size",
+            Box::new(|f| format!("{}×{}×{}spp", f.render.0, f.render.1, f.render.2)),
+        ),
+        (
+            "peak memory (MiB)",
+            Box::new(|f| format!("{:.0}", f.peak_mib)),
+        ),
+    ];
+    let w0 = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    let cols: Vec<Vec<String>> = figs
+        .iter()
+        .map(|f| {
+            std::iter::once(f.scene.clone())
+                .chain(rows.iter().map(|r| (r.1)(f)))
+                .collect()
+        })
+        .collect();
+    let widths: Vec<usize> = cols
+        .iter()
+        .map(|c| c.iter().map(|x| x.chars().count()).max().unwrap_or(0))
+        .collect();
+    for i in 0..=rows.len() {
+        let head = if i == 0 { "" } else { rows[i - 1].0 };
+        let _ = write!(s, "{head:<w0$}");
+        for (c, w) in cols.iter().zip(&widths) {
+            let _ = write!(s, "  {:>w$}", c[i]);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generated_meshes_have_the_asked_size() {
+        for n in [1000, 20_000] {
+            let obj = bumpy_sphere_obj(n);
+            let faces = obj.lines().filter(|l| l.starts_with("f ")).count();
+            assert!((faces as f64 / n as f64 - 1.0).abs() < 0.1, "{n}: {faces}");
+        }
+    }
+}
