@@ -77,6 +77,8 @@ pub struct Figures {
     pub incoherent_mrays_s: f64,
     /// the same rays as shadow (any-hit) rays, millions per second
     pub shadow_mrays_s: f64,
+    /// end-to-end render time, seconds
+    pub render_s: f64,
     /// end-to-end camera samples per second, millions
     pub msamples_s: f64,
     /// end-to-end rays per second (camera, bounce, shadow), millions
@@ -212,6 +214,8 @@ fn scene_file(name: &str, dir: &Path, size: (u32, u32)) -> Result<(String, PathB
                     "unknown bench scene `{file}` (room, transmission, mesh, gen:N or a scene file)"
                 ));
             }
+            // The bench pipeline lives in a temporary directory.
+            let p = std::fs::canonicalize(&p).map_err(|e| format!("{file}: {e}"))?;
             (file.into(), p)
         }
     })
@@ -330,6 +334,7 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         primary_mrays_s,
         incoherent_mrays_s,
         shadow_mrays_s,
+        render_s: secs,
         msamples_s: samples as f64 / secs.max(1e-9) / 1e6,
         render_mrays_s: rays as f64 / secs.max(1e-9) / 1e6,
         rays_per_sample: rays as f64 / samples.max(1) as f64,
@@ -425,6 +430,57 @@ pub fn table(figs: &[Figures]) -> String {
         s.push('\n');
     }
     s
+}
+
+/// How cost grows: render time against pixels, spp and triangles, and
+/// BVH build time against triangles. Writes `scaling.csv` and
+/// `scaling.png` into `dir` and returns the CSV text.
+pub fn scaling(dir: &Path, base: &Options, log: &mut dyn FnMut(&str)) -> Result<String, String> {
+    let mut csv = String::from("sweep,x,render_s,build_s,incoherent_mrays_s\n");
+    let mut panels: Vec<(String, String, Vec<(String, Vec<(f64, f64)>)>)> = Vec::new();
+    let mut run = |scene: &str, size: (u32, u32), spp: u32| -> Result<Figures, String> {
+        let opts = Options {
+            scenes: vec![scene.into()],
+            size,
+            spp,
+            rays: base.rays.min(1 << 19),
+            ..base.clone()
+        };
+        measure(scene, &opts, log)
+    };
+    let mut pixels = Vec::new();
+    for (w, h) in [(80, 60), (160, 120), (320, 240), (640, 480)] {
+        let f = run("room", (w, h), 8)?;
+        let _ = writeln!(csv, "pixels,{},{:.6},{:.6},{:.4}", w * h, f.render_s, f.build_s, f.incoherent_mrays_s);
+        pixels.push(((w * h) as f64, f.render_s));
+    }
+    panels.push(("pixels (room, 8 spp)".into(), "render time (s)".into(), vec![("render".into(), pixels)]));
+    let mut spps = Vec::new();
+    for spp in [4, 16, 64] {
+        let f = run("room", (160, 120), spp)?;
+        let _ = writeln!(csv, "spp,{spp},{:.6},{:.6},{:.4}", f.render_s, f.build_s, f.incoherent_mrays_s);
+        spps.push((spp as f64, f.render_s));
+    }
+    panels.push(("samples per pixel (room, 160×120)".into(), "render time (s)".into(), vec![("render".into(), spps)]));
+    let (mut render, mut build) = (Vec::new(), Vec::new());
+    for n in [1_000, 10_000, 100_000, 1_000_000] {
+        let f = run(&format!("gen:{n}"), (160, 120), 8)?;
+        let _ = writeln!(csv, "triangles,{},{:.6},{:.6},{:.4}", f.triangles, f.render_s, f.build_s, f.incoherent_mrays_s);
+        render.push((f.triangles as f64, f.render_s));
+        build.push((f.triangles as f64, f.build_s));
+    }
+    panels.push((
+        "triangles (generated mesh, 160×120, 8 spp)".into(),
+        "time (s)".into(),
+        vec![("render".into(), render), ("BVH build".into(), build)],
+    ));
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    let csv_path = dir.join("scaling.csv");
+    crate::image::export::atomic_write(&csv_path, |tmp| std::fs::write(tmp, &csv).map_err(|e| e.to_string()))
+        .map_err(|e| e.to_string())?;
+    crate::converge::plot::panels(&dir.join("scaling.png"), "snell bench --scaling", &panels)
+        .map_err(|e| e.to_string())?;
+    Ok(csv)
 }
 
 #[cfg(test)]

@@ -184,6 +184,9 @@ enum Command {
         /// print JSON instead of a table
         #[arg(long)]
         json: bool,
+        /// instead: sweep resolution, spp and triangle count (1k–1M), write scaling.csv and scaling.png here
+        #[arg(long, value_name = "DIR")]
+        scaling: Option<PathBuf>,
         /// worker threads (default: all cores)
         #[arg(long, value_name = "N")]
         threads: Option<usize>,
@@ -595,6 +598,7 @@ pub fn main() -> i32 {
             integrator,
             quality,
             json,
+            scaling,
             threads,
         } => {
             let size = size
@@ -630,6 +634,18 @@ pub fn main() -> i32 {
                 rayon::current_num_threads(),
                 cpu_name()
             );
+            if let Some(dir) = scaling {
+                return match crate::bench::scaling(&dir, &opts, &mut |l| esay!("{l}")) {
+                    Ok(csv) => {
+                        say!("{csv}wrote {}", dir.join("scaling.png").display());
+                        0
+                    }
+                    Err(e) => {
+                        esay!("error: {e}");
+                        2
+                    }
+                };
+            }
             let mut figs = Vec::new();
             for s in &opts.scenes {
                 match crate::bench::measure(s, &opts, &mut |l| esay!("{l}")) {

@@ -136,6 +136,68 @@ fn draw_convergence(
     Ok(())
 }
 
+/// Log-log panels side by side, each `(x label, y label, named series)`.
+pub fn panels(
+    path: &Path,
+    title: &str,
+    panels: &[(String, String, Vec<(String, Vec<(f64, f64)>)>)],
+) -> Result<(), ExportError> {
+    register_font();
+    let (w, h) = (420 * panels.len().max(1) as u32, 400u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let err = |e: Box<dyn std::error::Error>| ExportError {
+        path: path.to_path_buf(),
+        message: format!("cannot draw the plot: {e}"),
+    };
+    draw_panels(&mut buf, (w, h), title, panels).map_err(err)?;
+    write_rgb8(path, w, h, &buf)
+}
+
+fn draw_panels(
+    buf: &mut [u8],
+    size: (u32, u32),
+    title: &str,
+    panels: &[(String, String, Vec<(String, Vec<(f64, f64)>)>)],
+) -> DrawResult {
+    let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 20))?;
+    let areas = root.split_evenly((1, panels.len().max(1)));
+    for (area, (xl, yl, series)) in areas.iter().zip(panels) {
+        let pts = || series.iter().flat_map(|(_, p)| p.iter());
+        let xr = log_range(pts().map(|p| p.0));
+        let yr = log_range(pts().map(|p| p.1));
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xr.log_scale(), yr.log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc(xl.as_str())
+            .y_desc(yl.as_str())
+            .label_style(("sans-serif", 13))
+            .draw()?;
+        for (i, (name, p)) in series.iter().enumerate() {
+            let colour = PALETTE[i % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(p.iter().copied(), colour.stroke_width(2)))?
+                .label(name.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+            chart.draw_series(p.iter().map(|&q| Circle::new(q, 3, colour.filled())))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
 /// The false-colour ramp (black, blue, green, yellow, red) at `x` in [0, 1].
 fn ramp(x: f32) -> [u8; 3] {
     const STOPS: [[f32; 3]; 5] = [
