@@ -451,21 +451,44 @@ pub fn scaling(dir: &Path, base: &Options, log: &mut dyn FnMut(&str)) -> Result<
     let mut pixels = Vec::new();
     for (w, h) in [(80, 60), (160, 120), (320, 240), (640, 480)] {
         let f = run("room", (w, h), 8)?;
-        let _ = writeln!(csv, "pixels,{},{:.6},{:.6},{:.4}", w * h, f.render_s, f.build_s, f.incoherent_mrays_s);
+        let _ = writeln!(
+            csv,
+            "pixels,{},{:.6},{:.6},{:.4}",
+            w * h,
+            f.render_s,
+            f.build_s,
+            f.incoherent_mrays_s
+        );
         pixels.push(((w * h) as f64, f.render_s));
     }
-    panels.push(("pixels (room, 8 spp)".into(), "render time (s)".into(), vec![("render".into(), pixels)]));
+    panels.push((
+        "pixels (room, 8 spp)".into(),
+        "render time (s)".into(),
+        vec![("render".into(), pixels)],
+    ));
     let mut spps = Vec::new();
     for spp in [4, 16, 64] {
         let f = run("room", (160, 120), spp)?;
-        let _ = writeln!(csv, "spp,{spp},{:.6},{:.6},{:.4}", f.render_s, f.build_s, f.incoherent_mrays_s);
+        let _ = writeln!(
+            csv,
+            "spp,{spp},{:.6},{:.6},{:.4}",
+            f.render_s, f.build_s, f.incoherent_mrays_s
+        );
         spps.push((spp as f64, f.render_s));
     }
-    panels.push(("samples per pixel (room, 160×120)".into(), "render time (s)".into(), vec![("render".into(), spps)]));
+    panels.push((
+        "samples per pixel (room, 160×120)".into(),
+        "render time (s)".into(),
+        vec![("render".into(), spps)],
+    ));
     let (mut render, mut build) = (Vec::new(), Vec::new());
     for n in [1_000, 10_000, 100_000, 1_000_000] {
         let f = run(&format!("gen:{n}"), (160, 120), 8)?;
-        let _ = writeln!(csv, "triangles,{},{:.6},{:.6},{:.4}", f.triangles, f.render_s, f.build_s, f.incoherent_mrays_s);
+        let _ = writeln!(
+            csv,
+            "triangles,{},{:.6},{:.6},{:.4}",
+            f.triangles, f.render_s, f.build_s, f.incoherent_mrays_s
+        );
         render.push((f.triangles as f64, f.render_s));
         build.push((f.triangles as f64, f.build_s));
     }
@@ -476,8 +499,10 @@ pub fn scaling(dir: &Path, base: &Options, log: &mut dyn FnMut(&str)) -> Result<
     ));
     std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
     let csv_path = dir.join("scaling.csv");
-    crate::image::export::atomic_write(&csv_path, |tmp| std::fs::write(tmp, &csv).map_err(|e| e.to_string()))
-        .map_err(|e| e.to_string())?;
+    crate::image::export::atomic_write(&csv_path, |tmp| {
+        std::fs::write(tmp, &csv).map_err(|e| e.to_string())
+    })
+    .map_err(|e| e.to_string())?;
     crate::converge::plot::panels(&dir.join("scaling.png"), "snell bench --scaling", &panels)
         .map_err(|e| e.to_string())?;
     Ok(csv)

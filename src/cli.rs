@@ -347,6 +347,7 @@ pub fn main() -> i32 {
                 resume,
                 display_server,
                 shard,
+                aov_previews: false,
             };
             install_stop_handler();
             let interactive = std::io::stdout().is_terminal() && !headless;
@@ -411,6 +412,7 @@ pub fn main() -> i32 {
                 resume: false,
                 display_server: None,
                 shard: crate::render::Shard::WHOLE,
+                aov_previews: false,
             };
             let mut obs = LogObserver::new(std::io::stdout().lock());
             match run::prepare(&p, &opts, &mut obs) {

@@ -266,3 +266,70 @@ fn nan_samples_are_dropped_counted_and_reported() {
         .collect();
     assert!(leftovers.is_empty());
 }
+
+/// Records the AOV films the runner renders for the dashboard.
+struct AovRecorder(Vec<(String, snell::render::film::Film)>, u32);
+
+impl snell::pipeline::run::Observer for AovRecorder {
+    fn stage_done(&mut self, _: snell::pipeline::run::Stage, _: std::time::Duration, _: &str) {}
+    fn warning(&mut self, w: &str) {
+        panic!("unexpected warning: {w}");
+    }
+    fn pass_done(
+        &mut self,
+        _: &snell::render::PassStats,
+        _: &snell::render::film::Film,
+    ) -> snell::render::Control {
+        assert_eq!(self.0.len(), 2, "AOVs arrive before the first pass");
+        self.1 += 1;
+        snell::render::Control::Continue
+    }
+    fn aovs(&mut self, films: &[(&str, snell::render::film::Film)]) {
+        self.0 = films
+            .iter()
+            .map(|(n, f)| (n.to_string(), f.clone()))
+            .collect();
+    }
+}
+
+#[test]
+fn dashboard_aov_previews_show_albedo_and_normals() {
+    // A diffuse wall (Kd 0.25, 0.5, 0.75) filling the view, facing the camera.
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "s.scn",
+        "screen 8 8\ncamera 0 0 2 0.2\nbrdf 0.25 0.5 0.75 0 0 0 0\nbox -5 -5 -1 10 10 0.5\nlight 1 1 1\nsphere 0 0 5 0.5\n",
+    );
+    let p = write(
+        dir.path(),
+        "p.toml",
+        &pipeline_text("s.scn", 2, 8, 8, "diffuse"),
+    );
+    let pipeline = snell::pipeline::Pipeline::load(&p, &[]).unwrap();
+    let opts = snell::pipeline::run::RunOptions {
+        aov_previews: true,
+        out: Some(dir.path().join("out")),
+        ..Default::default()
+    };
+    let mut rec = AovRecorder(Vec::new(), 0);
+    snell::pipeline::run::run(&pipeline, &opts, &mut rec).unwrap();
+    assert_eq!(rec.1, 2);
+    let names: Vec<&str> = rec.0.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["albedo", "normals"]);
+    // Lambert albedo is exact per sample; the remapped normal of +Z is (0.5, 0.5, 1).
+    for px in &rec.0[0].1.pixels {
+        let m = px.mean();
+        assert!(
+            (m[0] - 0.25).abs() < 1e-6 && (m[2] - 0.75).abs() < 1e-6,
+            "{m:?}"
+        );
+    }
+    for px in &rec.0[1].1.pixels {
+        let m = px.mean();
+        assert!(
+            (m[0] - 0.5).abs() < 1e-5 && (m[2] - 1.0).abs() < 1e-5,
+            "{m:?}"
+        );
+    }
+}

@@ -183,7 +183,9 @@ fn draw_panels(
             chart
                 .draw_series(LineSeries::new(p.iter().copied(), colour.stroke_width(2)))?
                 .label(name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
             chart.draw_series(p.iter().map(|&q| Circle::new(q, 3, colour.filled())))?;
         }
         chart

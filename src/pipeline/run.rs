@@ -54,6 +54,8 @@ pub trait Observer {
     fn warning(&mut self, message: &str);
     /// a pass finished; return `Stop` to end the render early
     fn pass_done(&mut self, stats: &PassStats, film: &Film) -> Control;
+    /// AOV images rendered before the beauty passes (`RunOptions::aov_previews`)
+    fn aovs(&mut self, _films: &[(&str, Film)]) {}
 }
 
 /// Why a pipeline failed.
@@ -129,6 +131,60 @@ pub struct RunOptions {
     pub out: Option<PathBuf>,
     /// allow plugins given by path outside the search path
     pub allow_plugin_path: bool,
+    /// render albedo and normals previews first (the dashboard's `v` channels)
+    pub aov_previews: bool,
+}
+
+/// AOV passes per preview channel: enough to average the pixel jitter.
+const AOV_PASSES: u32 = 4;
+
+/// Albedo and normals images of the prepared scene, a few passes each, with
+/// the AOV integrator plugins (skipped with a warning if one is missing).
+fn aov_previews(
+    p: &Pipeline,
+    prep: &Prepared,
+    obs: &mut dyn Observer,
+) -> Vec<(&'static str, Film)> {
+    let dirs = plugin::search_dirs(&p.plugin_dirs);
+    let mut out = Vec::new();
+    for (name, remap) in [("albedo", false), ("normals", true)] {
+        let mut params = std::collections::BTreeMap::new();
+        if remap {
+            params.insert("remap".to_string(), toml::Value::Boolean(true));
+        }
+        let choice = PluginChoice {
+            spec: name.into(),
+            params,
+            params_at: "dashboard".into(),
+        };
+        let inst = plugin::find(name, Kind::Integrator, &dirs, false)
+            .map_err(|e| e.to_string())
+            .and_then(|pl| {
+                let params = plugin_params(&choice).map_err(|e| e.to_string())?;
+                pl.create_integrator(&params).map_err(|e| e.to_string())
+            });
+        let inst = match inst {
+            Ok(i) => i,
+            Err(e) => {
+                obs.warning(&format!("no {name} preview: {e}"));
+                continue;
+            }
+        };
+        let job = Job {
+            world: &prep.world,
+            camera: prep.camera,
+            integrator: &inst,
+            seed: p.seed,
+            passes: AOV_PASSES,
+            shard: Shard::WHOLE,
+        };
+        let mut film = Film::new(prep.width, prep.height);
+        match render::render(&job, &mut film, 0, &mut |_, _| Control::Continue) {
+            Ok(_) => out.push((name, film)),
+            Err(e) => obs.warning(&format!("no {name} preview: {e}")),
+        }
+    }
+    out
 }
 
 /// Everything ready to render.
@@ -417,6 +473,10 @@ fn write(
 /// Runs the whole pipeline.
 pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<RunReport, RunError> {
     let prep = prepare(p, opts, obs)?;
+    if opts.aov_previews {
+        let films = aov_previews(p, &prep, obs);
+        obs.aovs(&films);
+    }
     let out_dir = opts.out.clone().unwrap_or_else(|| p.output_dir.clone());
     let shard = opts.shard;
     // A shard's film is its checkpoint; `snell merge` sums the shards' films.

@@ -22,6 +22,8 @@ pub enum Event {
     Warning(String),
     /// a pass finished, with new previews (beauty, standard error) if due
     Pass(PassStats, Option<(PreviewImage, PreviewImage)>),
+    /// AOV previews (albedo, normals)
+    Aovs(Vec<(String, PreviewImage)>),
 }
 
 /// Largest preview sent to the UI (the terminal shows far fewer pixels).
@@ -86,6 +88,13 @@ impl Observer for ChannelObserver {
     fn warning(&mut self, message: &str) {
         let _ = self.tx.send(Event::Warning(message.to_string()));
     }
+    fn aovs(&mut self, films: &[(&str, Film)]) {
+        let images = films
+            .iter()
+            .map(|(name, f)| (name.to_string(), downsample(f, PREVIEW_MAX)))
+            .collect();
+        let _ = self.tx.send(Event::Aovs(images));
+    }
     fn pass_done(&mut self, stats: &PassStats, film: &Film) -> Control {
         let due = stats.pass == stats.passes
             || self
@@ -139,6 +148,7 @@ fn apply(d: &mut Dashboard, e: Event, samples: &mut u64, rays: &mut u64) {
                 d.set_previews(beauty, Some(error));
             }
         }
+        Event::Aovs(images) => d.set_aovs(images),
     }
 }
 
@@ -166,7 +176,12 @@ pub fn run(
                 paused: paused_r,
                 last_preview: None,
             };
-            run::run(p, opts, &mut obs)
+            // The dashboard also offers albedo and normals as channels.
+            let opts = RunOptions {
+                aov_previews: true,
+                ..opts.clone()
+            };
+            run::run(p, &opts, &mut obs)
         });
         let (mut samples, mut rays) = (0u64, 0u64);
         let mut last_draw = Instant::now() - Duration::from_secs(1);

@@ -87,6 +87,8 @@ pub struct Dashboard {
     pub beauty: PreviewImage,
     /// the latest standard-error image, if the source has one
     pub std_error: Option<PreviewImage>,
+    /// AOV images (albedo, normals), rendered before the beauty passes
+    pub aovs: Vec<(String, PreviewImage)>,
 }
 
 /// What the preview shows.
@@ -96,6 +98,8 @@ pub enum Channel {
     Beauty,
     /// per-pixel standard error of the mean (where it is still noisy)
     StdError,
+    /// the AOV image with this index in [`Dashboard::aovs`]
+    Aov(usize),
 }
 
 impl Dashboard {
@@ -142,6 +146,7 @@ impl Dashboard {
             channel: Channel::Beauty,
             beauty: PreviewImage::default(),
             std_error: None,
+            aovs: Vec::new(),
         }
     }
 
@@ -167,11 +172,26 @@ impl Dashboard {
         self.show_channel();
     }
 
-    /// Cycles the preview channel: beauty, then standard error where available.
+    /// AOV images to offer as channels.
+    pub fn set_aovs(&mut self, aovs: Vec<(String, PreviewImage)>) {
+        self.aovs = aovs;
+    }
+
+    /// Cycles the preview channel: beauty, standard error, then the AOVs,
+    /// skipping what the source does not have.
     pub fn next_channel(&mut self) {
+        let first_aov = || {
+            if self.aovs.is_empty() {
+                Channel::Beauty
+            } else {
+                Channel::Aov(0)
+            }
+        };
         self.channel = match self.channel {
             Channel::Beauty if self.std_error.is_some() => Channel::StdError,
-            _ => Channel::Beauty,
+            Channel::Beauty | Channel::StdError => first_aov(),
+            Channel::Aov(i) if i + 1 < self.aovs.len() => Channel::Aov(i + 1),
+            Channel::Aov(_) => Channel::Beauty,
         };
         self.show_channel();
     }
@@ -179,9 +199,19 @@ impl Dashboard {
     fn show_channel(&mut self) {
         self.preview = match (self.channel, &self.std_error) {
             (Channel::StdError, Some(e)) => e.clone(),
+            (Channel::Aov(i), _) if i < self.aovs.len() => self.aovs[i].1.clone(),
             _ => self.beauty.clone(),
         };
         self.invalidate_graphics();
+    }
+
+    /// The name of the channel on screen.
+    pub fn channel_name(&self) -> &str {
+        match self.channel {
+            Channel::Beauty => "beauty",
+            Channel::StdError => "standard error",
+            Channel::Aov(i) => self.aovs.get(i).map_or("beauty", |a| a.0.as_str()),
+        }
     }
 
     /// Changes the preview's exposure by `stops`.
@@ -251,10 +281,7 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
     draw_progress(frame, mid[0], d);
     let block = Block::default().borders(Borders::ALL).title(format!(
         " preview: {} ({:?}, {:+.1} stops) ",
-        match d.channel {
-            Channel::Beauty => "beauty",
-            Channel::StdError => "standard error",
-        },
+        d.channel_name(),
         d.tonemap.operator,
         d.tonemap.exposure
     ));
@@ -311,7 +338,7 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
                 Line::from("+/- preview exposure by 1/2 stop"),
                 Line::from("t   cycle preview operator (linear, reinhard, aces)"),
                 Line::from("s   write every export now, as name-passNNNN"),
-                Line::from("v   preview channel: beauty / standard error"),
+                Line::from("v   preview channel: beauty / standard error / albedo / normals"),
                 Line::from("?   this help"),
                 Line::from("Ctrl-C works as q; a second one quits at once."),
             ])
@@ -592,6 +619,40 @@ mod tests {
         d.set_previews(beauty, None);
         d.next_channel();
         assert_eq!(d.channel, Channel::Beauty);
+    }
+
+    #[test]
+    fn v_cycles_through_the_aov_channels() {
+        let mut d = dashboard();
+        let img = |v: f32| PreviewImage {
+            width: 1,
+            height: 1,
+            rgb: vec![[v; 3]],
+        };
+        d.set_previews(img(0.1), Some(img(0.2)));
+        d.set_aovs(vec![
+            ("albedo".into(), img(0.3)),
+            ("normals".into(), img(0.4)),
+        ]);
+        let mut seen = Vec::new();
+        for _ in 0..4 {
+            d.next_channel();
+            seen.push((d.channel_name().to_string(), d.preview.rgb[0][0]));
+        }
+        assert_eq!(
+            seen,
+            [
+                ("standard error".to_string(), 0.2),
+                ("albedo".to_string(), 0.3),
+                ("normals".to_string(), 0.4),
+                ("beauty".to_string(), 0.1)
+            ]
+        );
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        d.next_channel();
+        d.next_channel();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        assert!(text(&t).contains("preview: albedo"));
     }
 
     #[test]
