@@ -4,37 +4,38 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use snell::pipeline::Pipeline;
-use snell::pipeline::run::{self, Observer, RunOptions, Stage};
+use snell::pipeline::run::{self, Prepared, Quiet, RunOptions};
 use snell::render::film::Film;
-use snell::render::{self, Control, Job, PassStats};
+use snell::render::{self, Control, Job};
 use std::path::Path;
-use std::time::Duration;
 
-struct Quiet;
-impl Observer for Quiet {
-    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
-    fn warning(&mut self, _: &str) {}
-    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
-        Control::Continue
-    }
-}
-
-fn cornell(c: &mut Criterion) {
+/// The default pipeline at 160 × 120 with `extra` overrides, prepared.
+fn prepared(extra: &[String]) -> Prepared {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/cornell.toml");
-    let sets = [
+    let mut sets = vec![
         "render.width=160".to_string(),
         "render.height=120".to_string(),
     ];
+    sets.extend_from_slice(extra);
     let p = Pipeline::load(&file, &sets).expect("pipeline");
-    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).expect("prepare");
-    let job = Job {
+    run::prepare(&p, &RunOptions::default(), &mut Quiet).expect("prepare")
+}
+
+/// One pass of `prep`.
+fn job(prep: &Prepared) -> Job<'_> {
+    Job {
         world: &prep.world,
         camera: prep.camera,
         integrator: &prep.integrator,
         seed: 1,
         passes: 1,
         shard: snell::render::Shard::WHOLE,
-    };
+    }
+}
+
+fn cornell(c: &mut Criterion) {
+    let prep = prepared(&[]);
+    let job = job(&prep);
     let mut group = c.benchmark_group("cornell");
     group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
     group.sample_size(20);
@@ -61,25 +62,11 @@ fn cornell(c: &mut Criterion) {
 /// material (`ggx`, whose glossy and transmission lobes the room's Ks = Kt
 /// = 0 switch off) must cost what the plain `diffuse` plugin costs.
 fn diffuse_scene_with_transmission_plugins(c: &mut Criterion) {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/cornell.toml");
     let mut group = c.benchmark_group("diffuse_room_by_brdf");
     group.sample_size(20);
     for brdf in ["diffuse", "ggx"] {
-        let sets = [
-            "render.width=160".to_string(),
-            "render.height=120".to_string(),
-            format!("materials.brdf=\"{brdf}\""),
-        ];
-        let p = Pipeline::load(&file, &sets).expect("pipeline");
-        let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).expect("prepare");
-        let job = Job {
-            world: &prep.world,
-            camera: prep.camera,
-            integrator: &prep.integrator,
-            seed: 1,
-            passes: 1,
-            shard: snell::render::Shard::WHOLE,
-        };
+        let prep = prepared(&[format!("materials.brdf=\"{brdf}\"")]);
+        let job = job(&prep);
         group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
         group.bench_function(brdf, |b| {
             b.iter(|| {

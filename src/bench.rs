@@ -10,15 +10,15 @@
 
 use crate::geometry::{RayPre, offset_at, sphere};
 use crate::pipeline::Pipeline;
-use crate::pipeline::run::{self, Observer, RunOptions, Stage};
+use crate::pipeline::run::{self, Quiet, RunOptions};
 use crate::render::film::Film;
-use crate::render::{self, Control, Job, PassStats};
+use crate::render::{self, Control, Job};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// What to measure.
 #[derive(Clone, Debug)]
@@ -89,17 +89,6 @@ pub struct Figures {
     pub render: (u32, u32, u32),
     /// peak resident memory of the process so far, MiB
     pub peak_mib: f64,
-}
-
-/// Swallows progress.
-struct Quiet;
-
-impl Observer for Quiet {
-    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
-    fn warning(&mut self, _: &str) {}
-    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
-        Control::Continue
-    }
 }
 
 /// Peak resident set size (VmHWM) in MiB, where /proc tells.
@@ -437,7 +426,7 @@ pub fn table(figs: &[Figures]) -> String {
 /// `scaling.png` into `dir` and returns the CSV text.
 pub fn scaling(dir: &Path, base: &Options, log: &mut dyn FnMut(&str)) -> Result<String, String> {
     let mut csv = String::from("sweep,x,render_s,build_s,incoherent_mrays_s\n");
-    let mut panels: Vec<(String, String, Vec<(String, Vec<(f64, f64)>)>)> = Vec::new();
+    let mut panels: Vec<crate::converge::plot::Panel> = Vec::new();
     let mut run = |scene: &str, size: (u32, u32), spp: u32| -> Result<Figures, String> {
         let opts = Options {
             scenes: vec![scene.into()],

@@ -5,10 +5,7 @@
 
 mod common;
 use common::*;
-use snell::pipeline::Pipeline;
-use snell::pipeline::run::{self, RunOptions};
 use snell::render::film::Film;
-use snell::render::{self, Control, Job};
 use std::path::{Path, PathBuf};
 
 /// A finished render: the film and the samples dropped as NaN/Inf.
@@ -66,25 +63,7 @@ fn render_scene(
         scene.to_str().unwrap()
     );
     let p = write(dir.path(), "p.toml", &text);
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let pipeline = Pipeline::load(&p, &sets).unwrap_or_else(|e| panic!("{e}"));
-    let prep = run::prepare(&pipeline, &RunOptions::default(), &mut Quiet)
-        .unwrap_or_else(|e| panic!("{e}"));
-    let mut film = Film::new(prep.width, prep.height);
-    let job = Job {
-        world: &prep.world,
-        camera: prep.camera,
-        integrator: &prep.integrator,
-        seed: pipeline.seed,
-        passes: pipeline.passes,
-        shard: snell::render::Shard::WHOLE,
-    };
-    let mut dropped = 0;
-    render::render(&job, &mut film, 0, &mut |s, _| {
-        dropped = s.dropped_total;
-        Control::Continue
-    })
-    .unwrap_or_else(|e| panic!("{e}"));
+    let (film, dropped) = render_counted(&p, sets);
     Rendered { film, dropped }
 }
 
@@ -368,6 +347,7 @@ fn a_light_inside_a_closed_mesh_leaks_nothing() {
         .filter(|p| p.mean().iter().any(|&v| v != 0.0))
         .count();
     assert_eq!(lit, 0, "{lit} pixels received leaked light");
+    assert_eq!(r.dropped, 0);
 }
 
 #[test]

@@ -148,39 +148,23 @@ impl Accel {
     /// Closest primitive along `(o, d)` closer than `tmax`: its index and hit.
     #[inline]
     pub fn closest(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
-        if self.bvh.nodes.is_empty() {
-            return None;
-        }
-        let (k, inv_k) = (self.scale, 1.0 / self.scale);
-        let mut ray = bvh_ray(pre, k, tmax);
-        TRAVERSAL.with_borrow_mut(|state| {
-            state.reinit(ray.direction);
-            let mut best = None;
-            let mut node;
-            obvhs::traverse!(
-                self.bvh,
-                node,
-                state,
-                node.intersect_ray(&ray, state.oct_inv4),
-                {
-                    let id = state.primitive_id;
-                    // Each accepted hit shortens tmax, so the last is the closest.
-                    if let Some(h) =
-                        self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
-                        && h.t * k < ray.tmax
-                    {
-                        best = Some((id, h));
-                        ray.tmax = h.t * k;
-                    }
-                }
-            );
-            best
-        })
+        self.closest_impl::<false>(pre, tmax).0
     }
 
     /// Like [`Accel::closest`], also counting the BVH nodes and primitives
     /// the query tested (for traversal heat maps and `snell bench`).
     pub fn closest_counted(&self, pre: &RayPre, tmax: f32) -> (Option<(u32, PrimHit)>, [u32; 2]) {
+        self.closest_impl::<true>(pre, tmax)
+    }
+
+    /// Closest-hit traversal; counts the work only when `COUNT` (compiled
+    /// out of the render's queries).
+    #[inline(always)]
+    fn closest_impl<const COUNT: bool>(
+        &self,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         if self.bvh.nodes.is_empty() {
             return (None, [0, 0]);
         }
@@ -196,12 +180,17 @@ impl Accel {
                 node,
                 state,
                 {
-                    nodes += 1;
+                    if COUNT {
+                        nodes += 1;
+                    }
                     node.intersect_ray(&ray, state.oct_inv4)
                 },
                 {
-                    tested += 1;
+                    if COUNT {
+                        tested += 1;
+                    }
                     let id = state.primitive_id;
+                    // Each accepted hit shortens tmax, so the last is the closest.
                     if let Some(h) =
                         self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
                         && h.t * k < ray.tmax

@@ -136,12 +136,11 @@ fn draw_convergence(
     Ok(())
 }
 
-/// Log-log panels side by side, each `(x label, y label, named series)`.
-pub fn panels(
-    path: &Path,
-    title: &str,
-    panels: &[(String, String, Vec<(String, Vec<(f64, f64)>)>)],
-) -> Result<(), ExportError> {
+/// One log-log panel: x label, y label, and named series of (x, y) points.
+pub type Panel = (String, String, Vec<(String, Vec<(f64, f64)>)>);
+
+/// Log-log panels side by side.
+pub fn panels(path: &Path, title: &str, panels: &[Panel]) -> Result<(), ExportError> {
     register_font();
     let (w, h) = (420 * panels.len().max(1) as u32, 400u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -153,12 +152,7 @@ pub fn panels(
     write_rgb8(path, w, h, &buf)
 }
 
-fn draw_panels(
-    buf: &mut [u8],
-    size: (u32, u32),
-    title: &str,
-    panels: &[(String, String, Vec<(String, Vec<(f64, f64)>)>)],
-) -> DrawResult {
+fn draw_panels(buf: &mut [u8], size: (u32, u32), title: &str, panels: &[Panel]) -> DrawResult {
     let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 20))?;

@@ -58,6 +58,17 @@ pub trait Observer {
     fn aovs(&mut self, _films: &[(&str, Film)]) {}
 }
 
+/// An observer that ignores everything (benchmarks, tests, reference renders).
+pub struct Quiet;
+
+impl Observer for Quiet {
+    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
+    fn warning(&mut self, _: &str) {}
+    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
+        Control::Continue
+    }
+}
+
 /// Why a pipeline failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {

@@ -30,17 +30,23 @@ fn world<'a>(ctx: *const c_void) -> &'a World {
     unsafe { &*(ctx as *const World) }
 }
 
-extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 {
+/// The world and the ray of a callback, counted; `None` for a non-finite ray.
+#[inline]
+fn intake<'a>(ctx: *const c_void, ray: *const Ray) -> Option<(&'a World, RayPre, f32)> {
     let w = world(ctx);
     // SAFETY: valid for the call (ABI contract).
     let ray = unsafe { &*ray };
     RAYS.with(|r| r.set(r.get() + 1));
     let (o, d) = (vec(ray.o), vec(ray.d));
-    if !(o.is_finite() && d.is_finite()) {
+    (o.is_finite() && d.is_finite()).then(|| (w, RayPre::new(o, d), ray.tmax))
+}
+
+extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 {
+    let Some((w, pre, tmax)) = intake(ctx, ray) else {
         return 0;
-    }
-    let pre = RayPre::new(o, d);
-    match w.accel.closest(&pre, ray.tmax) {
+    };
+    let (o, d) = (pre.o, pre.d);
+    match w.accel.closest(&pre, tmax) {
         Some((prim, h)) => {
             // SAFETY: `out` is valid for writing (ABI contract).
             unsafe { *out = w.hit_record(prim, h, o, d) };
@@ -51,15 +57,10 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
 }
 
 extern "C" fn trace_cost(ctx: *const c_void, ray: *const Ray, out: *mut TraceCost) -> u32 {
-    let w = world(ctx);
-    // SAFETY: valid for the call (ABI contract).
-    let ray = unsafe { &*ray };
-    RAYS.with(|r| r.set(r.get() + 1));
-    let (o, d) = (vec(ray.o), vec(ray.d));
-    if !(o.is_finite() && d.is_finite()) {
+    let Some((w, pre, tmax)) = intake(ctx, ray) else {
         return 0;
-    }
-    let (hit, [nodes, prims]) = w.accel.closest_counted(&RayPre::new(o, d), ray.tmax);
+    };
+    let (hit, [nodes, prims]) = w.accel.closest_counted(&pre, tmax);
     // SAFETY: `out` is valid for writing (ABI contract).
     unsafe { *out = TraceCost { nodes, prims } };
     hit.is_some() as u32

@@ -3,22 +3,12 @@
 #![allow(dead_code)]
 
 use snell::pipeline::Pipeline;
-use snell::pipeline::run::{self, Observer, RunOptions, Stage};
+use snell::pipeline::run::{self, RunOptions};
 use snell::render::film::Film;
-use snell::render::{self, Control, Job, PassStats};
+use snell::render::{self, Control, Job};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
-/// Swallows progress.
-pub struct Quiet;
-
-impl Observer for Quiet {
-    fn stage_done(&mut self, _: Stage, _: Duration, _: &str) {}
-    fn warning(&mut self, _: &str) {}
-    fn pass_done(&mut self, _: &PassStats, _: &Film) -> Control {
-        Control::Continue
-    }
-}
+pub use snell::pipeline::run::Quiet;
 
 /// A temporary directory holding files written by a test.
 pub fn tempdir() -> tempfile::TempDir {
@@ -55,6 +45,11 @@ path = "image.exr"
 
 /// Loads the pipeline at `path` and renders it to a film in this process.
 pub fn render_film(path: &Path, sets: &[&str]) -> Film {
+    render_counted(path, sets).0
+}
+
+/// [`render_film`], also returning the samples dropped as NaN/Inf.
+pub fn render_counted(path: &Path, sets: &[&str]) -> (Film, u64) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let p = Pipeline::load(path, &sets).unwrap_or_else(|e| panic!("{e}"));
     let prep =
@@ -68,9 +63,13 @@ pub fn render_film(path: &Path, sets: &[&str]) -> Film {
         passes: p.passes,
         shard: snell::render::Shard::WHOLE,
     };
-    render::render(&job, &mut film, 0, &mut |_, _| Control::Continue)
-        .unwrap_or_else(|e| panic!("{e}"));
-    film
+    let mut dropped = 0;
+    render::render(&job, &mut film, 0, &mut |s, _| {
+        dropped = s.dropped_total;
+        Control::Continue
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    (film, dropped)
 }
 
 /// The `snell` binary built for these tests.
