@@ -1,0 +1,46 @@
+//! `snell bench`: the figures come out, in JSON too, and bad scenes are errors.
+
+mod common;
+use common::*;
+
+#[test]
+fn bench_reports_every_stage_for_a_generated_mesh() {
+    let o = snell()
+        .args(["bench", "--scene", "gen:2000", "--scene", "room", "--spp", "2"])
+        .args(["--size", "32x24", "--rays", "4096", "--json", "--threads", "2"])
+        .output()
+        .unwrap();
+    let out = ok_stdout(&o);
+    let json = &out[out.find('[').expect("a JSON array")..];
+    let figs: serde_json::Value = serde_json::from_str(json).unwrap();
+    let figs = figs.as_array().unwrap();
+    assert_eq!(figs.len(), 2);
+    let mesh = &figs[0];
+    let tris = mesh["triangles"].as_u64().unwrap();
+    assert!((1800..=2200).contains(&tris), "{mesh}");
+    for key in [
+        "build_mprims_s",
+        "primary_mrays_s",
+        "incoherent_mrays_s",
+        "shadow_mrays_s",
+        "msamples_s",
+        "bytes_per_prim",
+    ] {
+        let v = mesh[key].as_f64().unwrap();
+        assert!(v > 0.0 && v.is_finite(), "{key} = {v}");
+    }
+    // The room: triangles with shading normals and analytic shapes, within
+    // the 100-bytes-per-primitive budget.
+    assert!(figs[1]["analytic"].as_u64().unwrap() > 0);
+    assert!(figs[1]["bytes_per_prim"].as_f64().unwrap() <= 100.0, "{}", figs[1]);
+}
+
+#[test]
+fn bench_rejects_unknown_scenes_and_sizes() {
+    let o = snell().args(["bench", "--scene", "nowhere"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown bench scene `nowhere`"));
+    let o = snell().args(["bench", "--size", "big"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--size must be WxH"));
+}
