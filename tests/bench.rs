@@ -6,8 +6,18 @@ use common::*;
 #[test]
 fn bench_reports_every_stage_for_a_generated_mesh() {
     let o = snell()
-        .args(["bench", "--scene", "gen:2000", "--scene", "room", "--spp", "2"])
-        .args(["--size", "32x24", "--rays", "4096", "--json", "--threads", "2"])
+        .args([
+            "bench", "--scene", "gen:2000", "--scene", "room", "--spp", "2",
+        ])
+        .args([
+            "--size",
+            "32x24",
+            "--rays",
+            "4096",
+            "--json",
+            "--threads",
+            "2",
+        ])
         .output()
         .unwrap();
     let out = ok_stdout(&o);
@@ -32,12 +42,19 @@ fn bench_reports_every_stage_for_a_generated_mesh() {
     // The room: triangles with shading normals and analytic shapes, within
     // the 100-bytes-per-primitive budget.
     assert!(figs[1]["analytic"].as_u64().unwrap() > 0);
-    assert!(figs[1]["bytes_per_prim"].as_f64().unwrap() <= 100.0, "{}", figs[1]);
+    assert!(
+        figs[1]["bytes_per_prim"].as_f64().unwrap() <= 100.0,
+        "{}",
+        figs[1]
+    );
 }
 
 #[test]
 fn bench_rejects_unknown_scenes_and_sizes() {
-    let o = snell().args(["bench", "--scene", "nowhere"]).output().unwrap();
+    let o = snell()
+        .args(["bench", "--scene", "nowhere"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown bench scene `nowhere`"));
     let o = snell().args(["bench", "--size", "big"]).output().unwrap();

@@ -12,7 +12,7 @@
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
 use glam::UVec2;
 use glam::Vec3A;
-use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, cwbvh::Traversal, ray::Ray};
+use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, ray::Ray};
 use std::time::{Duration, Instant};
 
 /// BVH build presets, from quick previews to final renders.
@@ -170,8 +170,8 @@ impl Accel {
         }
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
-        TRAVERSAL.with_borrow_mut(|state| {
-            state.reinit(ray.direction);
+        {
+            let state = &mut self.bvh.new_traversal(ray.direction);
             let (mut nodes, mut tested) = (0u32, 0u32);
             let mut best = None;
             let mut node;
@@ -201,7 +201,7 @@ impl Accel {
                 }
             );
             (best, [nodes, tested])
-        })
+        }
     }
 
     /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
@@ -214,8 +214,8 @@ impl Accel {
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let ray = bvh_ray(pre, k, tmax);
         let t = ray.tmax * inv_k;
-        TRAVERSAL.with_borrow_mut(|state| {
-            state.reinit(ray.direction);
+        {
+            let state = &mut self.bvh.new_traversal(ray.direction);
             let mut hit = false;
             let mut node;
             'any: {
@@ -236,14 +236,8 @@ impl Accel {
                 );
             }
             hit
-        })
+        }
     }
-}
-
-thread_local! {
-    /// Traversal state reused by every query on this thread: obvhs's
-    /// `new_traversal` zeroes a 32-entry stack per ray (3% of render time).
-    static TRAVERSAL: std::cell::RefCell<Traversal> = std::cell::RefCell::new(Traversal::default());
 }
 
 #[cfg(test)]
