@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Quality {
-    /// obvhs `fast_build`: quickest build, slower traversal
+    /// obvhs `very_fast_build`: quickest build (1.6–1.9 Mprims/s on igea, 2 cores), slower traversal
     Fast,
     /// obvhs `medium_build`: about Embree's build time
     Medium,
@@ -31,7 +31,7 @@ pub enum Quality {
 impl Quality {
     fn params(self) -> BvhBuildParams {
         match self {
-            Quality::Fast => BvhBuildParams::fast_build(),
+            Quality::Fast => BvhBuildParams::very_fast_build(),
             Quality::Medium => BvhBuildParams::medium_build(),
             Quality::High => BvhBuildParams::slow_build(),
         }
@@ -269,21 +269,27 @@ mod tests {
                     radius: 0.1 * s,
                 },
             ];
-            let accel = Accel::build(prims, vec![], Quality::High);
-            let mut rng = snell_plugin::Sampler::for_pixel(7, 0, 0);
-            let mut misses = 0;
-            for _ in 0..20_000 {
-                let o = Vec3::new(
-                    rng.next_f32() - 0.5,
-                    rng.next_f32() - 0.5,
-                    rng.next_f32() - 0.5,
-                ) * (1.2 * s);
-                let d = crate::geometry::sphere::uniform_direction(rng.next_f32(), rng.next_f32());
-                if accel.closest(&RayPre::new(o, d), f32::INFINITY).is_none() {
-                    misses += 1;
+            for q in [Quality::Fast, Quality::Medium, Quality::High] {
+                let accel = Accel::build(prims.clone(), vec![], q);
+                let mut rng = snell_plugin::Sampler::for_pixel(7, 0, 0);
+                let mut misses = 0;
+                for _ in 0..20_000 {
+                    let o = Vec3::new(
+                        rng.next_f32() - 0.5,
+                        rng.next_f32() - 0.5,
+                        rng.next_f32() - 0.5,
+                    ) * (1.2 * s);
+                    let d =
+                        crate::geometry::sphere::uniform_direction(rng.next_f32(), rng.next_f32());
+                    if accel.closest(&RayPre::new(o, d), f32::INFINITY).is_none() {
+                        misses += 1;
+                    }
                 }
+                assert_eq!(
+                    misses, 0,
+                    "scale {s}, {q:?}: {misses} rays escaped a closed box"
+                );
             }
-            assert_eq!(misses, 0, "scale {s}: {misses} rays escaped a closed box");
         }
     }
 }
