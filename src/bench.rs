@@ -10,7 +10,7 @@
 
 use crate::geometry::{RayPre, offset_at, sphere};
 use crate::pipeline::Pipeline;
-use crate::pipeline::run::{self, Quiet, RunOptions};
+use crate::pipeline::run::{self, Observer, RunOptions, Stage};
 use crate::render::film::Film;
 use crate::render::{self, Control, Job};
 use crate::scene::Scene;
@@ -89,6 +89,21 @@ pub struct Figures {
     pub render: (u32, u32, u32),
     /// peak resident memory of the process so far, MiB
     pub peak_mib: f64,
+}
+
+/// Keeps the load stage's time from the runner's own report (no second load).
+struct LoadTime(f64);
+
+impl Observer for LoadTime {
+    fn stage_done(&mut self, stage: Stage, time: std::time::Duration, _: &str) {
+        if stage == Stage::Load {
+            self.0 = time.as_secs_f64();
+        }
+    }
+    fn warning(&mut self, _: &str) {}
+    fn pass_done(&mut self, _: &crate::render::PassStats, _: &Film) -> Control {
+        Control::Continue
+    }
 }
 
 /// Peak resident set size (VmHWM) in MiB, where /proc tells.
@@ -224,9 +239,6 @@ fn rate(rays: &[(Vec3, Vec3)], f: impl Fn(&RayPre) -> bool + Sync) -> (f64, usiz
 pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Figures, String> {
     let tmp = tempdir()?;
     let (label, file) = scene_file(name, &tmp, opts.size)?;
-    let t = Instant::now();
-    Scene::load(&file).map_err(|e| e.to_string())?;
-    let load_s = t.elapsed().as_secs_f64();
     let brdf = if label == "transmission" {
         "ggx"
     } else {
@@ -244,7 +256,9 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
     let pfile = tmp.join("bench.toml");
     std::fs::write(&pfile, pipeline).map_err(|e| e.to_string())?;
     let p = Pipeline::load(&pfile, &[]).map_err(|e| e.to_string())?;
-    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).map_err(|e| e.to_string())?;
+    let mut stages = LoadTime(0.0);
+    let prep = run::prepare(&p, &RunOptions::default(), &mut stages).map_err(|e| e.to_string())?;
+    let load_s = stages.0;
     let w = &prep.world;
     let stats = w.accel.stats;
     log(&format!(

@@ -10,6 +10,7 @@
 //! in world space.
 
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
+// `obvhs::traverse!` names `UVec2` unqualified.
 use glam::UVec2;
 use glam::Vec3A;
 use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, ray::Ray};
@@ -135,11 +136,10 @@ impl Accel {
         }
     }
 
-    /// Bytes held: BVH nodes and indices, primitives, cylinders, the order map.
+    /// Bytes held: BVH nodes, primitives, cylinders, the order map (if not yet taken).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
         size_of_val(self.bvh.nodes.as_slice())
-            + size_of_val(self.bvh.primitive_indices.as_slice())
             + size_of_val(self.prims.as_slice())
             + size_of_val(self.cylinders.as_slice())
             + size_of_val(self.order.as_slice())
@@ -170,38 +170,36 @@ impl Accel {
         }
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
-        {
-            let state = &mut self.bvh.new_traversal(ray.direction);
-            let (mut nodes, mut tested) = (0u32, 0u32);
-            let mut best = None;
-            let mut node;
-            obvhs::traverse!(
-                self.bvh,
-                node,
-                state,
-                {
-                    if COUNT {
-                        nodes += 1;
-                    }
-                    node.intersect_ray(&ray, state.oct_inv4)
-                },
-                {
-                    if COUNT {
-                        tested += 1;
-                    }
-                    let id = state.primitive_id;
-                    // Each accepted hit shortens tmax, so the last is the closest.
-                    if let Some(h) =
-                        self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
-                        && h.t * k < ray.tmax
-                    {
-                        best = Some((id, h));
-                        ray.tmax = h.t * k;
-                    }
+        let state = &mut self.bvh.new_traversal(ray.direction);
+        let (mut nodes, mut tested) = (0u32, 0u32);
+        let mut best = None;
+        let mut node;
+        obvhs::traverse!(
+            self.bvh,
+            node,
+            state,
+            {
+                if COUNT {
+                    nodes += 1;
                 }
-            );
-            (best, [nodes, tested])
-        }
+                node.intersect_ray(&ray, state.oct_inv4)
+            },
+            {
+                if COUNT {
+                    tested += 1;
+                }
+                let id = state.primitive_id;
+                // Each accepted hit shortens tmax, so the last is the closest.
+                if let Some(h) =
+                    self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
+                    && h.t * k < ray.tmax
+                {
+                    best = Some((id, h));
+                    ray.tmax = h.t * k;
+                }
+            }
+        );
+        (best, [nodes, tested])
     }
 
     /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
@@ -214,9 +212,9 @@ impl Accel {
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let ray = bvh_ray(pre, k, tmax);
         let t = ray.tmax * inv_k;
+        let state = &mut self.bvh.new_traversal(ray.direction);
+        let mut hit = false;
         {
-            let state = &mut self.bvh.new_traversal(ray.direction);
-            let mut hit = false;
             let mut node;
             'any: {
                 obvhs::traverse!(
@@ -235,8 +233,8 @@ impl Accel {
                     }
                 );
             }
-            hit
         }
+        hit
     }
 }
 

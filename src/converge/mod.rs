@@ -172,22 +172,46 @@ fn flip_pass(pass: u32, last: bool) -> bool {
     last || pass.is_power_of_two()
 }
 
-/// Renders `p` for up to `passes` passes or `budget` seconds, calling
-/// `measure(pass, seconds, film, last)` after each pass.
-fn render_measured(
-    p: &Pipeline,
-    allow_plugin_path: bool,
+/// How long a measured render runs, and what failures are called.
+struct Run<'a> {
     seed: u64,
     passes: u32,
     budget: Option<f64>,
+    /// the reference's size, checked before rendering, and what renders
+    size: Option<((u32, u32), String)>,
+    /// names a failure of this render
+    fail: &'a dyn Fn(String) -> ConvergeError,
+}
+
+/// Renders `p` for up to `run.passes` passes or `run.budget` seconds,
+/// calling `measure(pass, seconds, film, last)` after each pass.
+fn render_measured(
+    p: &Pipeline,
+    allow_plugin_path: bool,
+    run: Run,
     log: &mut dyn FnMut(&str),
     measure: &mut dyn FnMut(u32, f64, &Film, bool),
-) -> Result<Film, String> {
+) -> Result<Film, ConvergeError> {
+    let Run {
+        seed,
+        passes,
+        budget,
+        size,
+        fail,
+    } = run;
     let ro = RunOptions {
         allow_plugin_path,
         ..RunOptions::default()
     };
-    let prep = run::prepare(p, &ro, &mut Forward(log)).map_err(|e| e.to_string())?;
+    let prep = run::prepare(p, &ro, &mut Forward(log)).map_err(|e| fail(e.to_string()))?;
+    if let Some(((rw, rh), what)) = size
+        && (prep.width, prep.height) != (rw, rh)
+    {
+        return Err(ConvergeError::Reference(format!(
+            "the reference is {rw} × {rh} but {what} renders {} × {}",
+            prep.width, prep.height
+        )));
+    }
     let mut film = Film::new(prep.width, prep.height);
     let job = Job {
         world: &prep.world,
@@ -214,9 +238,9 @@ fn render_measured(
             Control::Continue
         }
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| fail(e.to_string()))?;
     if stop.load(Ordering::Relaxed) {
-        return Err("stopped".into());
+        return Err(ConvergeError::Stopped);
     }
     Ok(film)
 }
@@ -288,22 +312,20 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
                 base.integrator.spec,
                 base.scene.display()
             ));
+            let run = Run {
+                seed,
+                passes: n,
+                budget: None,
+                size: None,
+                fail: &ConvergeError::Reference,
+            };
             let film = render_measured(
                 &base,
                 opts.allow_plugin_path,
-                seed,
-                n,
-                None,
+                run,
                 log,
                 &mut |_, _, _, _| {},
-            )
-            .map_err(|m| {
-                if m == "stopped" {
-                    ConvergeError::Stopped
-                } else {
-                    ConvergeError::Reference(m)
-                }
-            })?;
+            )?;
             let rgb = film.mean_rgb();
             let path = out.join("reference.exr");
             export::write_exr(&path, film.width, film.height, &rgb)?;
@@ -340,19 +362,23 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
             }
         ));
         let mut samples = Vec::new();
-        let mut size_error = None;
+        let fail = |message| ConvergeError::Variant {
+            variant: v.name.clone(),
+            message,
+        };
+        let run = Run {
+            seed: p.seed,
+            passes,
+            budget,
+            size: Some(((rw, rh), format!("variant `{}`", v.name))),
+            fail: &fail,
+        };
         let film = render_measured(
             &p,
             opts.allow_plugin_path,
-            p.seed,
-            passes,
-            budget,
+            run,
             log,
             &mut |pass, seconds, film, last| {
-                if (film.width, film.height) != (rw, rh) {
-                    size_error = Some((film.width, film.height));
-                    return;
-                }
                 let rgb = film.mean_rgb();
                 samples.push(Sample {
                     spp: pass,
@@ -362,23 +388,7 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
                         .then(|| metrics::flip(&rgb, &ref_rgb, rw, rh, &p.tonemap)),
                 });
             },
-        )
-        .map_err(|message| {
-            if message == "stopped" {
-                ConvergeError::Stopped
-            } else {
-                ConvergeError::Variant {
-                    variant: v.name.clone(),
-                    message,
-                }
-            }
-        })?;
-        if let Some((w, h)) = size_error {
-            return Err(ConvergeError::Reference(format!(
-                "the reference is {rw} × {rh} but variant `{}` renders {w} × {h}",
-                v.name
-            )));
-        }
+        )?;
         if let Some(last) = samples.last() {
             log(&format!(
                 "  {} passes in {:.2} s: RMSE {:.4e}, relMSE {:.4e}, FLIP {:.4}",

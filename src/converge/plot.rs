@@ -194,23 +194,6 @@ fn draw_panels(buf: &mut [u8], size: (u32, u32), title: &str, panels: &[Panel]) 
     Ok(())
 }
 
-/// The false-colour ramp (black, blue, green, yellow, red) at `x` in [0, 1].
-fn ramp(x: f32) -> [u8; 3] {
-    const STOPS: [[f32; 3]; 5] = [
-        [0.0, 0.0, 0.0],
-        [0.0, 0.1, 0.9],
-        [0.0, 0.8, 0.2],
-        [0.95, 0.9, 0.0],
-        [1.0, 0.0, 0.0],
-    ];
-    let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) } * 4.0;
-    let i = (x as usize).min(3);
-    let f = x - i as f32;
-    std::array::from_fn(|c| {
-        ((STOPS[i][c] + (STOPS[i + 1][c] - STOPS[i][c]) * f) * 255.0 + 0.5) as u8
-    })
-}
-
 /// An absolute-error map as a false-colour PNG; `scale` maps to full red.
 pub fn error_map(
     path: &Path,
@@ -221,7 +204,10 @@ pub fn error_map(
 ) -> Result<(), ExportError> {
     let bytes: Vec<u8> = err
         .iter()
-        .flat_map(|&e| ramp(e / scale.max(f32::MIN_POSITIVE)))
+        .flat_map(|&e| {
+            let c = snell_plugin::colormap::heat(e / scale.max(f32::MIN_POSITIVE));
+            [c.r, c.g, c.b].map(|v| (v * 255.0 + 0.5) as u8)
+        })
         .collect();
     write_rgb8(path, width, height, &bytes)
 }

@@ -260,20 +260,13 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     }
     for s in &scene.surfaces {
         match s {
-            Surface::Brdf(m) => {
-                let c = |c: snell_plugin::Rgb| [c.r, c.g, c.b];
-                f(&[4.0, m.alpha, m.ior]);
-                for k in [m.kd, m.ks, m.kt, m.attenuation] {
-                    f(&c(k));
-                }
-            }
+            Surface::Brdf(m) => f(&[4.0, m.alpha, m.ior]),
             Surface::Light(le) => f(&[5.0, le.x, le.y, le.z]),
-            Surface::Emissive { le, material: m } => {
-                let c = |c: snell_plugin::Rgb| [c.r, c.g, c.b];
-                f(&[6.0, le.x, le.y, le.z, m.alpha, m.ior]);
-                for k in [m.kd, m.ks, m.kt, m.attenuation] {
-                    f(&c(k));
-                }
+            Surface::Emissive { le, material: m } => f(&[6.0, le.x, le.y, le.z, m.alpha, m.ior]),
+        }
+        if let Some(m) = s.material() {
+            for k in [m.kd, m.ks, m.kt, m.attenuation] {
+                f(&[k.r, k.g, k.b]);
             }
         }
     }
@@ -344,9 +337,12 @@ pub fn prepare(
     let cam = scene
         .camera
         .unwrap_or_else(|| scene.framing_camera(width as f32 / height as f32));
-    scene.camera = Some(cam);
     scene.recenter(cam.eye);
-    let cam = scene.camera.expect("set above");
+    let cam = crate::scene::Camera {
+        eye: glam::Vec3::ZERO,
+        ..cam
+    };
+    scene.camera = Some(cam);
     obs.stage_done(
         Stage::Load,
         t.elapsed(),

@@ -68,6 +68,14 @@ impl Lights {
         Lights { lights, pmf, cdf }
     }
 
+    /// Bytes held: the lights and their selection tables.
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of_val;
+        size_of_val(self.lights.as_slice())
+            + size_of_val(self.pmf.as_slice())
+            + size_of_val(self.cdf.as_slice())
+    }
+
     /// True if the scene has no lights.
     pub fn is_empty(&self) -> bool {
         self.lights.is_empty()

@@ -221,7 +221,7 @@ impl World {
             + size_of_val(self.attrs.as_slice())
             + size_of_val(self.vertex_normals.as_slice())
             + size_of_val(self.surfaces.as_slice())
-            + size_of_val(self.lights.lights.as_slice()) * 2
+            + self.lights.bytes()
     }
 
     /// What the world holds.

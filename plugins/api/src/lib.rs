@@ -25,6 +25,7 @@
 
 pub mod abi;
 pub mod brdf;
+pub mod colormap;
 pub mod conformance;
 pub mod host;
 pub mod integrator;

@@ -23,26 +23,6 @@ pub struct Heatmap {
     raw: bool,
 }
 
-/// The false-colour ramp at `x` in [0, 1]: black, blue, green, yellow, red.
-fn ramp(x: f32) -> Rgb {
-    const STOPS: [(f32, f32, f32); 5] = [
-        (0.0, 0.0, 0.0),
-        (0.0, 0.1, 0.9),
-        (0.0, 0.8, 0.2),
-        (0.95, 0.9, 0.0),
-        (1.0, 0.0, 0.0),
-    ];
-    let x = x.clamp(0.0, 1.0) * (STOPS.len() - 1) as f32;
-    let i = (x as usize).min(STOPS.len() - 2);
-    let f = x - i as f32;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    Rgb::new(
-        a.0 + (b.0 - a.0) * f,
-        a.1 + (b.1 - a.1) * f,
-        a.2 + (b.2 - a.2) * f,
-    )
-}
-
 impl Integrator for Heatmap {
     const NAME: &'static str = "heatmap";
     const DESCRIPTION: &'static str =
@@ -81,22 +61,9 @@ impl Integrator for Heatmap {
         if self.raw {
             Rgb::new(n, n, n)
         } else {
-            ramp(n / self.max)
+            snell_plugin::colormap::heat(n / self.max)
         }
     }
 }
 
 export_integrator!(Heatmap);
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ramp_runs_black_to_red() {
-        assert_eq!(ramp(0.0), Rgb::BLACK);
-        assert_eq!(ramp(1.0), Rgb::new(1.0, 0.0, 0.0));
-        assert_eq!(ramp(7.0), ramp(1.0));
-        assert!(ramp(0.5).g > 0.5);
-    }
-}
