@@ -222,6 +222,16 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
     0.5 * (r_par * r_par + r_perp * r_perp)
 }
 
+/// A cosine-distributed direction on `wo`'s side of the surface.
+#[inline]
+fn lambert_direction(wo: V3, u: [f32; 3]) -> V3 {
+    let mut wi = crate::sampling::cosine_hemisphere(u[0], u[1]);
+    if wo.z < 0.0 {
+        wi.z = -wi.z;
+    }
+    wi
+}
+
 /// Refracts `wo` through the micro-normal `m` (Snell's law); `eta` = η_o/η_i.
 /// `None` under total internal reflection.
 #[inline]
@@ -569,10 +579,7 @@ impl<D: Distribution> Microfacet<D> {
         let [pd, pr, pt] = self.p;
         if self.lambert_only() {
             // Model only what the material needs: f cos / pdf = Kd exactly.
-            let mut wi = crate::sampling::cosine_hemisphere(u[0], u[1]);
-            if wo.z < 0.0 {
-                wi.z = -wi.z;
-            }
+            let wi = lambert_direction(wo, u);
             if wi.z == 0.0 {
                 return None;
             }
@@ -599,11 +606,7 @@ impl<D: Distribution> Microfacet<D> {
             return self.sample_smooth(wo, u[2] - pd);
         }
         let (wi, lobe) = if u[2] < pd {
-            let mut wi = crate::sampling::cosine_hemisphere(u[0], u[1]);
-            if wo.z < 0.0 {
-                wi.z = -wi.z;
-            }
-            (wi, Lobes::DIFFUSE | Lobes::REFLECTION)
+            (lambert_direction(wo, u), Lobes::DIFFUSE | Lobes::REFLECTION)
         } else {
             let m = self.sample_m(wo, u[0], u[1])?;
             // A micro-facet that faces away from wo scatters nothing (the
