@@ -2,7 +2,7 @@
 //! against the [`World`], exposed as `extern "C"` functions.
 
 use super::world::World;
-use crate::geometry::{RayPre, offset_at};
+use crate::geometry::{Prim, RayPre, offset_at, sphere};
 use glam::Vec3;
 use snell_plugin::abi::{HitC, HostApi, LightSampleC, TraceCost, U3};
 use snell_plugin::{Ray, Rgb, V3};
@@ -152,7 +152,14 @@ fn shadow_tmax(
         V3::new(wi.x, wi.y, wi.z),
     ));
     let prim = &w.accel.prims[light_prim as usize];
-    match prim.intersect(&RayPre::new(o, wi), f32::INFINITY, &w.accel.cylinders) {
+    // A sphere needs no per-ray precomputation (its reciprocals and shear
+    // cost more than its own test); the others take the common path.
+    let hit = match *prim {
+        Prim::Sphere { center, radius } => sphere::intersect(center, radius, o, wi, f32::INFINITY)
+            .map(|t| crate::geometry::PrimHit { t, uv: (0.0, 0.0) }),
+        _ => prim.intersect(&RayPre::new(o, wi), f32::INFINITY, &w.accel.cylinders),
+    };
+    match hit {
         // `intersect` accepts t < tmax strictly, and the occlusion test
         // recomputes the very same t, so tmax = t excludes exactly this hit.
         Some(h) if h.t >= dist - 4.0 * light_offset - 1e-3 * dist => h.t,
