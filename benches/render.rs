@@ -28,6 +28,7 @@ fn job(prep: &Prepared) -> Job<'_> {
         camera: prep.camera,
         integrator: &prep.integrator,
         seed: 1,
+        sampler: Default::default(),
         passes: 1,
         shard: snell::render::Shard::WHOLE,
     }

@@ -311,6 +311,7 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         camera: prep.camera,
         integrator: &prep.integrator,
         seed: 1,
+        sampler: p.sampler,
         passes: opts.spp,
         shard: render::Shard::WHOLE,
     };

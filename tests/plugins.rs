@@ -12,7 +12,7 @@ fn dirs() -> Vec<std::path::PathBuf> {
 #[test]
 fn shipped_plugins_are_found_and_listed() {
     let d = plugin::find("diffuse", Kind::Brdf, &dirs(), false).unwrap();
-    assert_eq!((d.name.as_str(), d.abi), ("diffuse", (1, 1)));
+    assert_eq!((d.name.as_str(), d.abi), ("diffuse", (1, 2)));
     let p = plugin::find("path", Kind::Integrator, &dirs(), false).unwrap();
     assert_eq!(p.kind, Kind::Integrator);
     let o = snell().arg("plugins").output().unwrap();
@@ -46,7 +46,7 @@ fn wrong_kind_missing_and_wrong_abi_are_clear_errors() {
     let e = plugin::find("test-wrong-abi", Kind::Brdf, &dirs(), false)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("ABI v99.3") && e.contains("ABI v1.1"), "{e}");
+    assert!(e.contains("ABI v99.3") && e.contains("ABI v1.2"), "{e}");
 }
 
 #[test]

@@ -218,6 +218,7 @@ fn render_measured(
         camera: prep.camera,
         integrator: &prep.integrator,
         seed,
+        sampler: p.sampler,
         passes: if budget.is_some() {
             crate::pipeline::MAX_PASSES
         } else {

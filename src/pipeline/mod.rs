@@ -10,6 +10,7 @@ use crate::accel::Quality;
 use crate::image::export::Format;
 use crate::image::tonemap::{Operator, ToneMap};
 use serde::Deserialize;
+use snell_plugin::SamplerKind;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
@@ -126,6 +127,8 @@ struct RenderSection {
     #[serde(default = "default_seed")]
     seed: u64,
     #[serde(default)]
+    sampler: SamplerName,
+    #[serde(default)]
     pass_timeout: f64,
     params: Option<Spanned<BTreeMap<String, toml::Value>>>,
 }
@@ -161,6 +164,15 @@ struct TonemapSection {
 struct ExportSection {
     path: Spanned<String>,
     at_passes: Option<Spanned<Vec<u32>>>,
+}
+
+/// `render.sampler`: which random numbers the samples draw.
+#[derive(Deserialize, Debug, Clone, Copy, Default)]
+#[serde(rename_all = "lowercase")]
+enum SamplerName {
+    #[default]
+    Sobol,
+    Independent,
 }
 
 fn default_integrator() -> Spanned<String> {
@@ -264,6 +276,8 @@ pub struct Pipeline {
     pub size: (Option<u32>, Option<u32>),
     /// render seed
     pub seed: u64,
+    /// Owen-scrambled Sobol points (default) or independent numbers
+    pub sampler: SamplerKind,
     /// seconds one pass may take before the render is declared stuck (0: no limit)
     pub pass_timeout: f64,
     /// display transform
@@ -601,6 +615,10 @@ impl Pipeline {
                 f.render.height.map(|h| *h.get_ref()),
             ),
             seed: f.render.seed,
+            sampler: match f.render.sampler {
+                SamplerName::Sobol => SamplerKind::Sobol,
+                SamplerName::Independent => SamplerKind::Independent,
+            },
             pass_timeout: f.render.pass_timeout,
             tonemap: ToneMap {
                 operator: f.tonemap.operator,

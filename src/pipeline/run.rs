@@ -186,6 +186,7 @@ fn aov_previews(
             camera: prep.camera,
             integrator: &inst,
             seed: p.seed,
+            sampler: p.sampler,
             passes: AOV_PASSES,
             shard: Shard::WHOLE,
         };
@@ -283,8 +284,8 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         ]);
     }
     let text = format!(
-        "{}|{:?}|{}|{:?}|{:?}",
-        p.integrator.spec, p.integrator.params, p.brdf.spec, p.brdf.params, p.bvh
+        "{}|{:?}|{}|{:?}|{:?}|{:?}",
+        p.integrator.spec, p.integrator.params, p.brdf.spec, p.brdf.params, p.bvh, p.sampler
     );
     h.update(text.as_bytes());
     h.digest()
@@ -539,6 +540,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         camera: prep.camera,
         integrator: &prep.integrator,
         seed: p.seed,
+        sampler: p.sampler,
         passes: p.passes,
         shard,
     };

@@ -13,7 +13,7 @@ use camera::PixelCamera;
 use film::Film;
 use rayon::prelude::*;
 use snell_plugin::abi::STATUS_OK;
-use snell_plugin::{Rgb, Sampler};
+use snell_plugin::{Rgb, Sampler, SamplerKind};
 use std::time::{Duration, Instant};
 use world::World;
 
@@ -90,6 +90,8 @@ pub struct Job<'a> {
     pub integrator: &'a IntegratorInstance,
     /// render seed
     pub seed: u64,
+    /// which random numbers the samples draw
+    pub sampler: SamplerKind,
     /// total passes
     pub passes: u32,
     /// this process renders passes with `pass % count == index`
@@ -215,7 +217,7 @@ fn render_band(
     for (i, px) in out.iter_mut().enumerate() {
         let (x, y) = (i % w, y0 + i / w);
         let pixel = (y * w + x) as u64;
-        let mut s = Sampler::for_pixel(job.seed, pixel, pass as u64);
+        let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
         let (jx, jy) = s.next_2d();
         let ray = job.camera.ray(x as f32 + jx, y as f32 + jy);
         let mut sc = s.to_c();

@@ -60,6 +60,7 @@ pub fn render_counted(path: &Path, sets: &[&str]) -> (Film, u64) {
         camera: prep.camera,
         integrator: &prep.integrator,
         seed: p.seed,
+        sampler: p.sampler,
         passes: p.passes,
         shard: snell::render::Shard::WHOLE,
     };

@@ -19,8 +19,8 @@ use std::ffi::c_void;
 pub const ABI_MAJOR: u32 = 1;
 /// Minor version: additions that keep older plugins working. A host
 /// refuses plugins built for a newer minor version (v1.1 added
-/// [`HostApi::trace_cost`]).
-pub const ABI_MINOR: u32 = 1;
+/// [`HostApi::trace_cost`]; v1.2 appended the Sobol fields to [`SamplerC`]).
+pub const ABI_MINOR: u32 = 2;
 /// First field of every header: "SNELLPLG" in little-endian bytes.
 pub const MAGIC: u64 = u64::from_le_bytes(*b"SNELLPLG");
 /// Name of the exported entry function (NUL-terminated for `dlsym`).
@@ -346,6 +346,15 @@ pub struct SamplerC {
     pub state: u64,
     /// PCG32 stream (odd)
     pub inc: u64,
+    /// (v1.2) the pixel's Sobol scramble seed; plugins built for v1.1 read
+    /// only the fields above, a valid independent stream
+    pub seed: u32,
+    /// (v1.2) the point of the pixel's Sobol sequence (the pass)
+    pub index: u32,
+    /// (v1.2) requests drawn so far
+    pub set: u32,
+    /// (v1.2) 1: Sobol, 0: independent
+    pub kind: u32,
 }
 
 /// Function table of an integrator plugin.

@@ -42,4 +42,4 @@ pub use host::{Bsdf, Hit, Host, LightSample};
 pub use integrator::Integrator;
 pub use math::{Frame, Ray, Rgb, V3};
 pub use params::Params;
-pub use sampler::Sampler;
+pub use sampler::{Sampler, SamplerKind};

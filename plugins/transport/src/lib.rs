@@ -253,7 +253,8 @@ impl PathTracer {
             if !within(depth + 1) {
                 break;
             }
-            let Some(bs) = bsdf.sample(wo, s.next_u3()) else {
+            let (u_bsdf, u_rr) = s.next_u3_and_1d();
+            let Some(bs) = bsdf.sample(wo, u_bsdf) else {
                 break;
             };
             if !(bs.pdf > 0.0) || bs.weight.is_black() {
@@ -261,7 +262,7 @@ impl PathTracer {
             }
             beta *= bs.weight;
             if rr_active {
-                if !(s.next_f32() < q_cont) {
+                if !(u_rr < q_cont) {
                     break;
                 }
                 beta = beta / q_cont;
