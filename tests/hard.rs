@@ -163,6 +163,41 @@ fn tiny_sphere_lights_keep_their_irradiance() {
     }
 }
 
+/// A floor under a sphere light subtending 60° (L = ρ Le r²/D² = 0.5 · 8 ·
+/// 0.25 = 1 straight below it) is unbiased with either sampler — it caught
+/// cone samples near the silhouette being taken for hidden (−0.3%) — and
+/// Owen-scrambled Sobol points leave far less error per pixel at 64 passes
+/// than independent numbers do on this smooth integrand.
+#[test]
+fn a_wide_sphere_light_is_unbiased_and_sobol_beats_independent_numbers() {
+    let dir = tempdir();
+    let scene = variant(
+        dir.path(),
+        "tiny-light.scn",
+        &[
+            ("camera 0 0.5 0", "camera 0 0.25 0"),
+            ("light 1e8 1e8 1e8", "light 8 8 8"),
+            ("sphere 0 1 0 1e-4", "sphere 0 1 0 0.5"),
+        ],
+    );
+    let render = |sampler: &str| {
+        let set = format!("render.sampler={sampler}");
+        let out = render_scene(&scene, "path", "diffuse", 64, &[&set]);
+        assert_eq!(out.dropped, 0);
+        let px = &out.film.pixels;
+        let mse = px.iter().map(|p| (p.mean()[1] - 1.0).powi(2)).sum::<f64>() / px.len() as f64;
+        (out.all(1), mse.sqrt())
+    };
+    let (sobol_mean, sobol) = render("sobol");
+    let (independent_mean, independent) = render("independent");
+    assert_near("sobol", sobol_mean, 1.0);
+    assert_near("independent", independent_mean, 1.0);
+    assert!(
+        sobol < 0.5 * independent,
+        "per-pixel RMSE: sobol {sobol}, independent {independent}"
+    );
+}
+
 #[test]
 fn lights_and_perfect_mirrors_are_exact() {
     // Left half: Le = 2 seen directly; right half: the same in a delta mirror.

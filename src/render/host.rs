@@ -98,7 +98,7 @@ extern "C" fn sample_light(
     let tmax = shadow_tmax(
         w,
         hit,
-        s.light_prim,
+        (s.light_prim, s.front),
         wi,
         dist,
         offset_at(s.point.p, w.extent),
@@ -138,11 +138,15 @@ extern "C" fn light_pdf(
 /// own primitive is intersected from the exact origin the integrator will
 /// use, and the ray ends right before that hit. If that hit is well short of
 /// the sampled point, the point lies behind the light's own front surface
-/// and the full length lets the occlusion test find the front.
+/// and the full length lets the occlusion test find the front — unless
+/// the sample is a front point by construction (`front`, a sphere's cone
+/// sample): near a sphere's silhouette the offset origin moves the first
+/// hit by √(2 r δ), far beyond any tolerance, and treating those samples as
+/// hidden lost 0.3% of a sphere light subtending 30° (0.75% at 44°).
 fn shadow_tmax(
     w: &World,
     hit: &HitC,
-    light_prim: u32,
+    (light_prim, front): (u32, bool),
     wi: Vec3,
     dist: f32,
     light_offset: f32,
@@ -162,7 +166,7 @@ fn shadow_tmax(
     match hit {
         // `intersect` accepts t < tmax strictly, and the occlusion test
         // recomputes the very same t, so tmax = t excludes exactly this hit.
-        Some(h) if h.t >= dist - 4.0 * light_offset - 1e-3 * dist => h.t,
+        Some(h) if front || h.t >= dist - 4.0 * light_offset - 1e-3 * dist => h.t,
         Some(_) => dist,
         None => (dist - 2.0 * light_offset).max(0.0),
     }

@@ -37,6 +37,10 @@ pub struct Sampled {
     pub pdf: f32,
     /// the light's primitive (BVH order)
     pub light_prim: u32,
+    /// true if the point is by construction the first surface of the light
+    /// along its direction (a sphere's cone sample), false for area samples,
+    /// which may lie on a face the light's own front hides
+    pub front: bool,
 }
 
 /// Rec. 709 luminance, the light-selection weight per unit area.
@@ -125,6 +129,7 @@ impl Lights {
                     le: light.le,
                     pdf: sel * sphere::cone_pdf(radius, dist2),
                     light_prim: light.prim,
+                    front: true,
                 });
             }
         }
@@ -140,6 +145,7 @@ impl Lights {
             le: light.le,
             pdf: sel * dist2 / (light.area * cos_l),
             light_prim: light.prim,
+            front: false,
         })
     }
 
