@@ -42,6 +42,14 @@ pub struct Sampler {
     /// requests drawn so far: the next 4-D set
     set: u32,
     kind: SamplerKind,
+    /// `index` within its block, bit-reversed (derived, not in the ABI form)
+    index_rev: u32,
+}
+
+/// The bit-reversed position of point `index` within its block of 2¹⁶.
+#[inline]
+fn block_rev(index: u32) -> u32 {
+    (index & ((1 << SOBOL_BITS) - 1)).reverse_bits()
 }
 
 /// SplitMix64 finaliser: decorrelates nearby seeds.
@@ -77,22 +85,24 @@ fn sobol_table() -> &'static [[[u16; 4]; 256]; 2] {
     })
 }
 
-/// `sobol_burley::sample_4d(index, 0, seed)` (index < 2¹⁶) through [`sobol_table`].
+/// The first `N` of `sobol_burley::sample_4d(index, 0, seed)` (index <
+/// 2¹⁶, passed bit-reversed) through [`sobol_table`]: only the lanes asked
+/// for are scrambled (each costs a hash and a bit reversal).
 #[inline]
-fn sobol_4d(index: u32, seed: u32) -> [f32; 4] {
+fn sobol_nd<const N: usize>(index_rev: u32, seed: u32) -> [f32; N] {
     // Shuffle the index, then Owen-scramble each dimension: the crate's
     // own steps and constants, so results match it bit for bit.
-    let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash(seed ^ 0x79c6_8e4a));
+    let shuffled_rev = owen_scramble_rev(index_rev, hash(seed ^ 0x79c6_8e4a));
     let t = sobol_table();
     let (lo, hi) = (
         t[0][((shuffled_rev >> 16) & 0xff) as usize],
         t[1][(shuffled_rev >> 24) as usize],
     );
-    let sobol: [u16; 4] = std::array::from_fn(|d| lo[d] ^ hi[d]);
     let seed = seed.wrapping_mul(0x9c8f_2d3b);
     let lane = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8u32];
     std::array::from_fn(|d| {
-        u32_to_f32_norm(owen_scramble_rev(sobol[d] as u32, hash(seed ^ lane[d])).reverse_bits())
+        let sobol = (lo[d] ^ hi[d]) as u32;
+        u32_to_f32_norm(owen_scramble_rev(sobol, hash(seed ^ lane[d])).reverse_bits())
     })
 }
 
@@ -116,6 +126,7 @@ impl Sampler {
             index: pass.min(u32::MAX as u64) as u32,
             set: 0,
             kind,
+            index_rev: block_rev(pass.min(u32::MAX as u64) as u32),
         };
         s.next_u32();
         s.state = s.state.wrapping_add(c);
@@ -123,16 +134,16 @@ impl Sampler {
         s
     }
 
-    /// The next 4-D set of this sample's Sobol point.
+    /// The first `N` dimensions of the next 4-D set of this sample's Sobol point.
     #[inline]
-    fn next_set(&mut self) -> [f32; 4] {
+    fn next_set<const N: usize>(&mut self) -> [f32; N] {
         let block = (self.index >> SOBOL_BITS) as u64;
         let key = mix64(
             ((self.seed as u64) << 32 | self.set as u64)
                 ^ block.wrapping_mul(0x9e37_79b9_7f4a_7c15),
         );
         self.set = self.set.wrapping_add(1);
-        sobol_4d(self.index & ((1 << SOBOL_BITS) - 1), key as u32)
+        sobol_nd(self.index_rev, key as u32)
     }
 
     /// Next 32 random bits (always independent: for choices, not integrands).
@@ -157,7 +168,7 @@ impl Sampler {
     #[inline]
     pub fn next_f32(&mut self) -> f32 {
         match self.kind {
-            SamplerKind::Sobol => self.next_set()[0],
+            SamplerKind::Sobol => self.next_set::<1>()[0],
             SamplerKind::Independent => self.independent(),
         }
     }
@@ -167,7 +178,7 @@ impl Sampler {
     pub fn next_2d(&mut self) -> (f32, f32) {
         match self.kind {
             SamplerKind::Sobol => {
-                let [a, b, ..] = self.next_set();
+                let [a, b] = self.next_set();
                 (a, b)
             }
             SamplerKind::Independent => (self.independent(), self.independent()),
@@ -179,7 +190,7 @@ impl Sampler {
     pub fn next_u3(&mut self) -> U3 {
         match self.kind {
             SamplerKind::Sobol => {
-                let [u1, u2, u3, _] = self.next_set();
+                let [u1, u2, u3] = self.next_set();
                 U3 { u1, u2, u3 }
             }
             SamplerKind::Independent => U3 {
@@ -231,6 +242,7 @@ impl Sampler {
             } else {
                 SamplerKind::Independent
             },
+            index_rev: block_rev(c.index),
         }
     }
 }
@@ -294,7 +306,7 @@ mod tests {
         for seed in [0u32, 1, 0xdead_beef, 77_777] {
             for index in (0..1u32 << 16).step_by(97).chain([65_535]) {
                 assert_eq!(
-                    sobol_4d(index, seed),
+                    sobol_nd::<4>(index.reverse_bits(), seed),
                     sobol_burley::sample_4d(index, 0, seed),
                     "index {index}, seed {seed}"
                 );
