@@ -13,7 +13,8 @@ pub struct RayPre {
     pub d: Vec3,
     /// 1 / d, for slab tests
     pub inv_d: Vec3,
-    k: [usize; 3],
+    /// the axis `d` is largest along (the paper's kz)
+    kz: u8,
     s: Vec3,
 }
 
@@ -29,16 +30,20 @@ impl RayPre {
         } else {
             2
         };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        // The paper swaps kx and ky when d[kz] < 0 to keep the winding;
+        // this test accepts both windings, and the swap would only flip
+        // the signs of U, V, W and det together (same t, same
+        // barycentrics), so the axes are fixed by kz alone.
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        // The shear is the paper's, divisions and all: reusing 1/d[kz]
+        // (d[kx]·(1/d[kz])) let a ray aimed at a shared vertex slip
+        // between two triangles in `shared_edge_is_watertight`.
         RayPre {
             o,
             d,
             inv_d: d.recip(),
-            k: [kx, ky, kz],
+            kz: kz as u8,
             s: Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]),
         }
     }
@@ -47,7 +52,24 @@ impl RayPre {
 /// Closest hit with `t` in `(0, tmax)`; `uv` are the barycentrics of `v[1]`, `v[2]`.
 #[inline]
 pub fn intersect(v: &[Vec3; 3], r: &RayPre, tmax: f32) -> Option<PrimHit> {
-    let [kx, ky, kz] = r.k;
+    // One copy of the test per axis: constant component indices keep the
+    // vertices in registers (a runtime index sent each through the stack).
+    // The branch goes the same way for every triangle along one ray.
+    match r.kz {
+        0 => intersect_axes::<1, 2, 0>(v, r, tmax),
+        1 => intersect_axes::<2, 0, 1>(v, r, tmax),
+        _ => intersect_axes::<0, 1, 2>(v, r, tmax),
+    }
+}
+
+/// [`intersect`] with the ray's axes as constants.
+#[inline(always)]
+fn intersect_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    v: &[Vec3; 3],
+    r: &RayPre,
+    tmax: f32,
+) -> Option<PrimHit> {
+    let (kx, ky, kz) = (KX, KY, KZ);
     let a = v[0] - r.o;
     let b = v[1] - r.o;
     let c = v[2] - r.o;
