@@ -8,6 +8,7 @@
 #   bash ../shared/anchors/mitsuba/setup.sh
 # Usage: bench/vs-mitsuba.sh [SCENE.scn ...]
 # Env:   SPP (256), RES (320x240), RUNS (3), REF_SPP (2048), VARIANT (llvm_ad_rgb),
+#        SAMPLER (snell's render.sampler: sobol, or independent as Mitsuba's),
 #        OUT (output/vs-mitsuba), MITSUBA_ANCHOR (../shared/anchors/mitsuba)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -18,7 +19,7 @@ source "$ANCHOR/env.sh"
 PY="$MITSUBA_VENV/bin/python"
 [ -x "$PY" ] || { echo "no Mitsuba virtualenv at $MITSUBA_VENV: run bash $ANCHOR/setup.sh" >&2; exit 1; }
 SPP="${SPP:-256}"; RES="${RES:-320x240}"; RUNS="${RUNS:-3}"; REF_SPP="${REF_SPP:-2048}"
-VARIANT="${VARIANT:-llvm_ad_rgb}"; OUT="${OUT:-$ROOT/output/vs-mitsuba}"
+VARIANT="${VARIANT:-llvm_ad_rgb}"; SAMPLER="${SAMPLER:-sobol}"; OUT="${OUT:-$ROOT/output/vs-mitsuba}"
 W="${RES%x*}"; H="${RES#*x}"
 mkdir -p "$OUT"
 (cd "$ROOT" && cargo build --release -q)
@@ -50,7 +51,7 @@ fi
 
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'), $(nproc) cores; $(date -u +%F)"
 echo "snell $("$SNELL" --version | cut -d' ' -f2); $("$PY" -c 'import mitsuba, drjit; print("mitsuba", mitsuba.__version__, "drjit", drjit.__version__)') ($VARIANT)"
-echo "size $RES, $SPP spp, $RUNS interleaved runs, reference: Mitsuba $REF_SPP spp"
+echo "size $RES, $SPP spp, $RUNS interleaved runs, reference: Mitsuba $REF_SPP spp; snell sampler $SAMPLER, Mitsuba independent"
 printf '%-22s %-8s %12s %10s %12s\n' scene renderer samples/s seconds rmse
 for scene in "${SCENES[@]}"; do
   name="$(basename "$scene" .scn)"; d="$OUT/$name"; mkdir -p "$d"
@@ -69,7 +70,7 @@ path = "snell.exr"
 TOML
   for run in $(seq 1 "$RUNS"); do
     "$SNELL" converge "$d/snell.toml" --reference "$d/ref.exr" --passes "$SPP" \
-      --set "render.seed=$run" --out "$d/snell-$run" >/dev/null
+      --set "render.seed=$run" --set "render.sampler=$SAMPLER" --out "$d/snell-$run" >/dev/null
     last="$(tail -n 1 "$d/snell-$run/convergence.csv")"
     s_sec="$(echo "$last" | cut -d, -f3)"; s_rmse="$(echo "$last" | cut -d, -f4)"
     m="$("$PY" "$ANCHOR/scn2mi.py" "$scene" "$SPP" "$VARIANT" "$d/mi-$run.exr" --res "$RES" --seed "$run" --ref "$d/ref.exr" | tail -n 1)"

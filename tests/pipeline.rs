@@ -43,6 +43,28 @@ fn unknown_key_names_file_line_and_key() {
 }
 
 #[test]
+fn sampler_defaults_to_sobol_and_names_a_wrong_one() {
+    use snell_plugin::SamplerKind;
+    let p = Pipeline::parse(GOOD, Path::new("dir/p.toml"), &[]).unwrap();
+    assert_eq!(p.sampler, SamplerKind::Sobol);
+    let p = Pipeline::parse(
+        GOOD,
+        Path::new("dir/p.toml"),
+        &["render.sampler=independent".into()],
+    )
+    .unwrap();
+    assert_eq!(p.sampler, SamplerKind::Independent);
+    let e = err(
+        &GOOD.replace("passes = 4", "passes = 4\nsampler = \"halton\""),
+        &[],
+    );
+    assert!(
+        e.starts_with("dir/p.toml:7:") && e.contains("`halton`") && e.contains("`sobol`"),
+        "{e}"
+    );
+}
+
+#[test]
 fn wrong_type_and_missing_key() {
     let e = err(&GOOD.replace("passes = 4", "passes = \"many\""), &[]);
     assert!(
