@@ -17,7 +17,7 @@
 //! block of 2¹⁶, so any pass count stays unbiased.
 
 use crate::abi::{SamplerC, U3};
-use sobol_burley::parts::{hash, owen_scramble_rev, sobol_rev, u32_to_f32_norm};
+use sobol_burley::parts::{hash, owen_scramble_rev, sobol_rev};
 use std::sync::OnceLock;
 
 /// Which numbers a [`Sampler`] draws.
@@ -85,6 +85,28 @@ fn sobol_table() -> &'static [[[u16; 4]; 256]; 2] {
     })
 }
 
+/// Each byte bit-reversed: x86-64 has no bit-reversal instruction, and
+/// `u32::reverse_bits` costs about 15 instructions.
+const REV8: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = (i as u8).reverse_bits();
+        i += 1;
+    }
+    t
+};
+
+/// `u32_to_f32_norm(n_rev.reverse_bits())` from three byte lookups: the
+/// float keeps 23 bits, the reversal of `n_rev`'s low 23.
+#[inline(always)]
+fn rev_to_f32(n_rev: u32) -> f32 {
+    let top24 = (REV8[(n_rev & 0xff) as usize] as u32) << 16
+        | (REV8[((n_rev >> 8) & 0xff) as usize] as u32) << 8
+        | REV8[((n_rev >> 16) & 0xff) as usize] as u32;
+    f32::from_bits((top24 >> 1) | 0x3f80_0000) - 1.0
+}
+
 /// The first `N` of `sobol_burley::sample_4d(index, 0, seed)` (index <
 /// 2¹⁶, passed bit-reversed) through [`sobol_table`]: only the lanes asked
 /// for are scrambled (each costs a hash and a bit reversal).
@@ -102,7 +124,7 @@ fn sobol_nd<const N: usize>(index_rev: u32, seed: u32) -> [f32; N] {
     let lane = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8u32];
     std::array::from_fn(|d| {
         let sobol = (lo[d] ^ hi[d]) as u32;
-        u32_to_f32_norm(owen_scramble_rev(sobol, hash(seed ^ lane[d])).reverse_bits())
+        rev_to_f32(owen_scramble_rev(sobol, hash(seed ^ lane[d])))
     })
 }
 
