@@ -12,7 +12,8 @@ fn dirs() -> Vec<std::path::PathBuf> {
 #[test]
 fn shipped_plugins_are_found_and_listed() {
     let d = plugin::find("diffuse", Kind::Brdf, &dirs(), false).unwrap();
-    assert_eq!((d.name.as_str(), d.abi), ("diffuse", (1, 2)));
+    let abi = (snell_plugin::ABI_MAJOR, snell_plugin::ABI_MINOR);
+    assert_eq!((d.name.as_str(), d.abi), ("diffuse", abi));
     let p = plugin::find("path", Kind::Integrator, &dirs(), false).unwrap();
     assert_eq!(p.kind, Kind::Integrator);
     let o = snell().arg("plugins").output().unwrap();
@@ -24,7 +25,12 @@ fn shipped_plugins_are_found_and_listed() {
             && s.contains("path"),
         "{s}"
     );
-    assert!(s.contains("abi v1.1"), "{s}");
+    let abi = format!(
+        "abi v{}.{}",
+        snell_plugin::ABI_MAJOR,
+        snell_plugin::ABI_MINOR
+    );
+    assert!(s.contains(&abi), "{s}");
 }
 
 #[test]
@@ -46,7 +52,12 @@ fn wrong_kind_missing_and_wrong_abi_are_clear_errors() {
     let e = plugin::find("test-wrong-abi", Kind::Brdf, &dirs(), false)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("ABI v99.3") && e.contains("ABI v1.2"), "{e}");
+    let ours = format!(
+        "ABI v{}.{}",
+        snell_plugin::ABI_MAJOR,
+        snell_plugin::ABI_MINOR
+    );
+    assert!(e.contains("ABI v99.3") && e.contains(&ours), "{e}");
 }
 
 #[test]
