@@ -89,19 +89,17 @@ extern "C" fn sample_light(
     let Some(s) = w.lights.sample(&w.accel, p, [u.u1, u.u2, u.u3]) else {
         return 0;
     };
-    let d = s.point.p - p;
-    let dist = d.length();
+    let (wi, dist) = (s.wi, s.dist);
     if !(dist > 0.0) || !(s.pdf > 0.0) || !s.pdf.is_finite() {
         return 0;
     }
-    let wi = d / dist;
     let tmax = shadow_tmax(
         w,
         hit,
         (s.light_prim, s.front),
         wi,
         dist,
-        offset_at(s.point.p, w.extent),
+        offset_at(s.p, w.extent),
     );
     // SAFETY: `out` is valid for writing (ABI contract).
     unsafe {

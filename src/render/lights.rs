@@ -3,7 +3,7 @@
 //! uniformly over the cone they subtend (no samples wasted on the far side).
 
 use crate::accel::Accel;
-use crate::geometry::{Prim, SurfacePoint, sphere};
+use crate::geometry::{Prim, sphere};
 use glam::Vec3;
 
 /// One emitting primitive.
@@ -29,8 +29,12 @@ pub struct Lights {
 /// A light point sampled from a shading point.
 #[derive(Clone, Copy, Debug)]
 pub struct Sampled {
-    /// the point and its outward normal
-    pub point: SurfacePoint,
+    /// the point on the light
+    pub p: Vec3,
+    /// unit direction from the shading point to it
+    pub wi: Vec3,
+    /// distance from the shading point to it
+    pub dist: f32,
     /// radiance towards the shading point
     pub le: Vec3,
     /// solid-angle pdf including light selection
@@ -88,6 +92,10 @@ impl Lights {
     /// Picks a light with `u`, returning it, its probability and `u` rescaled to `[0, 1)`.
     #[inline]
     fn pick(&self, u: f32) -> (usize, f32, f32) {
+        if self.lights.len() == 1 {
+            // The common case: no search, and `u` is already uniform.
+            return (0, 1.0, u);
+        }
         let i = self
             .cdf
             .partition_point(|&c| c <= u)
@@ -122,10 +130,10 @@ impl Lights {
                     (a * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + w * cos_t).normalize();
                 // Distance to the near side of the sphere along `dir`.
                 let ds = dc * cos_t - (radius * radius - dist2 * sin_t * sin_t).max(0.0).sqrt();
-                let q = p + dir * ds;
-                let n = (q - center).normalize();
                 return Some(Sampled {
-                    point: SurfacePoint { p: q, n },
+                    p: p + dir * ds,
+                    wi: dir,
+                    dist: ds,
                     le: light.le,
                     pdf: sel * sphere::cone_pdf(radius, dist2),
                     light_prim: light.prim,
@@ -136,12 +144,15 @@ impl Lights {
         let point = prim.sample_area([u[0], u[1], u3], &accel.cylinders);
         let d = point.p - p;
         let dist2 = d.length_squared();
-        let cos_l = point.n.dot(d).abs() / dist2.sqrt();
+        let dist = dist2.sqrt();
+        let cos_l = point.n.dot(d).abs() / dist;
         if !(cos_l > 0.0) || !(dist2 > 0.0) {
             return None;
         }
         Some(Sampled {
-            point,
+            p: point.p,
+            wi: d / dist,
+            dist,
             le: light.le,
             pdf: sel * dist2 / (light.area * cos_l),
             light_prim: light.prim,
