@@ -77,6 +77,11 @@ pub struct Figures {
     pub incoherent_mrays_s: f64,
     /// the same rays as shadow (any-hit) rays, millions per second
     pub shadow_mrays_s: f64,
+    /// BVH nodes an incoherent closest-hit ray tests, on average (a count:
+    /// compares BVH presets where wall time on a shared machine cannot)
+    pub incoherent_nodes_per_ray: f64,
+    /// primitives an incoherent closest-hit ray tests, on average
+    pub incoherent_prims_per_ray: f64,
     /// end-to-end render time, seconds
     pub render_s: f64,
     /// end-to-end camera samples per second, millions
@@ -303,6 +308,14 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         .collect();
     let (incoherent_mrays_s, _) = rate(&incoherent, closest);
     let (shadow_mrays_s, _) = rate(&incoherent, |r| w.accel.occluded(r, f32::INFINITY));
+    let [nodes, prims] = incoherent
+        .par_iter()
+        .map(|(o, d)| {
+            let (_, [n, p]) = w.accel.closest_counted(&RayPre::new(*o, *d), f32::INFINITY);
+            [n as u64, p as u64]
+        })
+        .reduce(|| [0, 0], |a, b| [a[0] + b[0], a[1] + b[1]]);
+    let per_ray = |k: u64| k as f64 / incoherent.len().max(1) as f64;
 
     // End to end: the integrator through the plugin ABI.
     let mut film = Film::new(width, height);
@@ -338,6 +351,8 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         primary_mrays_s,
         incoherent_mrays_s,
         shadow_mrays_s,
+        incoherent_nodes_per_ray: per_ray(nodes),
+        incoherent_prims_per_ray: per_ray(prims),
         render_s: secs,
         msamples_s: samples as f64 / secs.max(1e-9) / 1e6,
         render_mrays_s: rays as f64 / secs.max(1e-9) / 1e6,
@@ -360,7 +375,7 @@ type Row = (&'static str, Box<dyn Fn(&Figures) -> String>);
 /// The figures as an aligned text table.
 pub fn table(figs: &[Figures]) -> String {
     let mut s = String::new();
-    let rows: [Row; 14] = [
+    let rows: [Row; 15] = [
         (
             "primitives (tri + analytic)",
             Box::new(|f| format!("{} + {}", f.triangles, f.analytic)),
@@ -390,6 +405,15 @@ pub fn table(figs: &[Figures]) -> String {
         (
             "incoherent shadow (Mrays/s)",
             Box::new(|f| format!("{:.2}", f.shadow_mrays_s)),
+        ),
+        (
+            "incoherent nodes + prims / ray",
+            Box::new(|f| {
+                format!(
+                    "{:.2} + {:.2}",
+                    f.incoherent_nodes_per_ray, f.incoherent_prims_per_ray
+                )
+            }),
         ),
         (
             "render (Msamples/s)",

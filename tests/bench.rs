@@ -35,6 +35,8 @@ fn bench_reports_every_stage_for_a_generated_mesh() {
         "shadow_mrays_s",
         "msamples_s",
         "bytes_per_prim",
+        "incoherent_nodes_per_ray",
+        "incoherent_prims_per_ray",
     ] {
         let v = mesh[key].as_f64().unwrap();
         assert!(v > 0.0 && v.is_finite(), "{key} = {v}");
