@@ -1,6 +1,7 @@
 //! The host side of the integrator callbacks: tracing and light queries
 //! against the [`World`], exposed as `extern "C"` functions.
 
+use super::lights::Sampled;
 use super::world::World;
 use crate::geometry::{Prim, RayPre, offset_at, sphere};
 use glam::Vec3;
@@ -89,18 +90,10 @@ extern "C" fn sample_light(
     let Some(s) = w.lights.sample(&w.accel, p, [u.u1, u.u2, u.u3]) else {
         return 0;
     };
-    let (wi, dist) = (s.wi, s.dist);
-    if !(dist > 0.0) || !(s.pdf > 0.0) || !s.pdf.is_finite() {
+    if !(s.dist > 0.0) || !(s.pdf > 0.0) || !s.pdf.is_finite() {
         return 0;
     }
-    let tmax = shadow_tmax(
-        w,
-        hit,
-        (s.light_prim, s.front),
-        wi,
-        dist,
-        offset_at(s.p, w.extent),
-    );
+    let (wi, tmax) = (s.wi, shadow_tmax(w, hit, &s));
     // SAFETY: `out` is valid for writing (ABI contract).
     unsafe {
         *out = LightSampleC {
@@ -129,7 +122,7 @@ extern "C" fn light_pdf(
         .pdf(&w.accel, on.light, vec(from.p), vec(on.p), vec(on.ng))
 }
 
-/// Length of the shadow ray towards a light point at `dist`: it must stop
+/// Length of the shadow ray towards the light point `s`: it must stop
 /// just before the light's own surface. Near a light's silhouette a ray from
 /// the offset origin meets the surface well before `dist − offset` (a sphere
 /// seen at grazing angles lost 3.5% of its light that way), so the light's
@@ -140,31 +133,27 @@ extern "C" fn light_pdf(
 /// the sample is a front point by construction (`front`, a sphere's cone
 /// sample): near a sphere's silhouette the offset origin moves the first
 /// hit by √(2 r δ), far beyond any tolerance, and treating those samples as
-/// hidden lost 0.3% of a sphere light subtending 30° (0.75% at 44°).
-fn shadow_tmax(
-    w: &World,
-    hit: &HitC,
-    (light_prim, front): (u32, bool),
-    wi: Vec3,
-    dist: f32,
-    light_offset: f32,
-) -> f32 {
+/// hidden lost 0.3% of a sphere light subtending 60° (0.75% at 88°).
+fn shadow_tmax(w: &World, hit: &HitC, s: &Sampled) -> f32 {
+    let (wi, dist) = (s.wi, s.dist);
+    let light_offset = offset_at(s.p, w.extent);
     let o = vec(snell_plugin::host::spawn_origin(
         hit,
         V3::new(wi.x, wi.y, wi.z),
     ));
-    let prim = &w.accel.prims[light_prim as usize];
+    let prim = &w.accel.prims[s.light_prim as usize];
     // A sphere needs no per-ray precomputation (its reciprocals and shear
     // cost more than its own test); the others take the common path.
-    let hit = match *prim {
-        Prim::Sphere { center, radius } => sphere::intersect(center, radius, o, wi, f32::INFINITY)
-            .map(|t| crate::geometry::PrimHit { t, uv: (0.0, 0.0) }),
-        _ => prim.intersect(&RayPre::new(o, wi), f32::INFINITY, &w.accel.cylinders),
+    let t = match *prim {
+        Prim::Sphere { center, radius } => sphere::intersect(center, radius, o, wi, f32::INFINITY),
+        _ => prim
+            .intersect(&RayPre::new(o, wi), f32::INFINITY, &w.accel.cylinders)
+            .map(|h| h.t),
     };
-    match hit {
+    match t {
         // `intersect` accepts t < tmax strictly, and the occlusion test
         // recomputes the very same t, so tmax = t excludes exactly this hit.
-        Some(h) if front || h.t >= dist - 4.0 * light_offset - 1e-3 * dist => h.t,
+        Some(t) if s.front || t >= dist - 4.0 * light_offset - 1e-3 * dist => t,
         Some(_) => dist,
         None => (dist - 2.0 * light_offset).max(0.0),
     }
