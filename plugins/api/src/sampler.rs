@@ -139,16 +139,17 @@ impl Sampler {
         let a = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
         let b = mix64(a ^ pixel.wrapping_mul(0xd6e8_feb8_6659_fd93));
         let c = mix64(b ^ pass.wrapping_mul(0xa076_1d64_78bd_642f));
+        let index = pass.min(u32::MAX as u64) as u32;
         let mut s = Sampler {
             state: 0,
             inc: (mix64(c ^ 0x5851_f42d_4c95_7f2d) << 1) | 1,
             // The scramble belongs to the pixel, not the pass: all passes
             // of a pixel are points of one sequence.
             seed: (b >> 32) as u32,
-            index: pass.min(u32::MAX as u64) as u32,
+            index,
             set: 0,
             kind,
-            index_rev: block_rev(pass.min(u32::MAX as u64) as u32),
+            index_rev: block_rev(index),
         };
         s.next_u32();
         s.state = s.state.wrapping_add(c);
