@@ -114,15 +114,14 @@ fn eval_and_sample_print_json() {
 #[test]
 fn beers_law_through_an_index_matched_slab() {
     let dir = tempdir();
-    write(
+    let p = scene_pipeline(
         dir.path(),
         "slab.scn",
         "screen 8 8\ncamera 0 0 0 0.001\nlight 1 1 1\nbox -10 -10 -10 20 20 20\nbrdf 0 0 0  0 0 0  50  0.5 0.25 0  1\nbox -3 -3 -1.5  6 6 0.5\n",
-    );
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("slab.scn", 4, 8, 8, "ggx"),
+        4,
+        8,
+        8,
+        "ggx",
     );
     let film = render_film(
         &p,

@@ -4,12 +4,7 @@ mod common;
 use common::*;
 
 fn room_pipeline(dir: &std::path::Path) -> std::path::PathBuf {
-    write(dir, "room.scn", &room_scene(24, 24));
-    write(
-        dir,
-        "p.toml",
-        &pipeline_text("room.scn", 8, 24, 24, "diffuse"),
-    )
+    scene_pipeline(dir, "room.scn", &room_scene(24, 24), 8, 24, 24, "diffuse")
 }
 
 /// Final RMSE of `variant` in a convergence CSV.

@@ -19,12 +19,7 @@ fn floor_radiance(light: &str, extra_files: &[(&str, &str)], sets: &[&str]) -> (
     let scene = format!(
         "screen 16 16\ncamera 0 1 0 0.002 x -90\nbrdf 0.5 0.5 0.5 0 0 0 0\nbox -50 -1 -50 100 1 100\n{light}"
     );
-    write(dir.path(), "s.scn", &scene);
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("s.scn", 512, 16, 16, "diffuse"),
-    );
+    let p = scene_pipeline(dir.path(), "s.scn", &scene, 512, 16, 16, "diffuse");
     let film = render_film(&p, sets);
     film.region_mean(4, 4, 12, 12, 1)
 }

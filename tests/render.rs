@@ -61,12 +61,7 @@ sphere 0 0 -3 1
 
 fn check_furnace(brdf: &str, expected: f64) {
     let dir = tempdir();
-    write(dir.path(), "furnace.scn", FURNACE);
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("furnace.scn", 256, 32, 32, brdf),
-    );
+    let p = scene_pipeline(dir.path(), "furnace.scn", FURNACE, 256, 32, 32, brdf);
     let film = render_film(&p, &[]);
     // The central 8 x 8 pixels all see the sphere.
     for c in 0..3 {
@@ -215,15 +210,14 @@ fn scaled_scenes_render_the_same() {
 fn nan_free_sphere_light_seen_from_inside() {
     // Shading points inside a sphere light use area sampling (no cone exists).
     let dir = tempdir();
-    write(
+    let p = scene_pipeline(
         dir.path(),
         "inside.scn",
         "screen 16 16\ncamera 0 0 0 0.5\nlight 1 1 1\nsphere 0 0 0 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
-    );
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("inside.scn", 128, 16, 16, "diffuse"),
+        128,
+        16,
+        16,
+        "diffuse",
     );
     let film = render_film(&p, &[]);
     let (mean, se) = film.region_mean(6, 6, 10, 10, 1);
@@ -233,15 +227,14 @@ fn nan_free_sphere_light_seen_from_inside() {
 #[test]
 fn nan_samples_are_dropped_counted_and_reported() {
     let dir = tempdir();
-    write(
+    let p = scene_pipeline(
         dir.path(),
         "s.scn",
         "screen 8 8\ncamera 0 0 0 0.5\nlight 1 1 1\nbox -5 -5 -5 10 10 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
-    );
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("s.scn", 2, 8, 8, "test-half-lambert"),
+        2,
+        8,
+        8,
+        "test-half-lambert",
     );
     let o = snell()
         .arg("run")
@@ -296,15 +289,14 @@ impl snell::pipeline::run::Observer for AovRecorder {
 fn dashboard_aov_previews_show_albedo_and_normals() {
     // A diffuse wall (Kd 0.25, 0.5, 0.75) filling the view, facing the camera.
     let dir = tempdir();
-    write(
+    let p = scene_pipeline(
         dir.path(),
         "s.scn",
         "screen 8 8\ncamera 0 0 2 0.2\nbrdf 0.25 0.5 0.75 0 0 0 0\nbox -5 -5 -1 10 10 0.5\nlight 1 1 1\nsphere 0 0 5 0.5\n",
-    );
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("s.scn", 2, 8, 8, "diffuse"),
+        2,
+        8,
+        8,
+        "diffuse",
     );
     let pipeline = snell::pipeline::Pipeline::load(&p, &[]).unwrap();
     let opts = snell::pipeline::run::RunOptions {

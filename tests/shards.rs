@@ -13,12 +13,7 @@ fn scene() -> String {
 #[test]
 fn shards_merge_to_the_single_render() {
     let dir = tempdir();
-    write(dir.path(), "s.scn", &scene());
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("s.scn", 7, 24, 18, "diffuse"),
-    );
+    let p = scene_pipeline(dir.path(), "s.scn", &scene(), 7, 24, 18, "diffuse");
     let single = dir.path().join("single");
     ok_stdout(&run_headless(&p, &single, &[]));
     let shards = dir.path().join("shards");
@@ -87,12 +82,7 @@ fn shards_merge_to_the_single_render() {
 #[test]
 fn merge_refuses_films_that_do_not_belong_together() {
     let dir = tempdir();
-    write(dir.path(), "s.scn", &scene());
-    let p = write(
-        dir.path(),
-        "p.toml",
-        &pipeline_text("s.scn", 4, 24, 18, "diffuse"),
-    );
+    let p = scene_pipeline(dir.path(), "s.scn", &scene(), 4, 24, 18, "diffuse");
     let a = dir.path().join("a");
     ok_stdout(&run_headless(&p, &a, &["--shard", "0/2"]));
     ok_stdout(&run_headless(

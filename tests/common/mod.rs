@@ -22,6 +22,21 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// Writes `scene` into `dir` as `name`, and beside it `p.toml`, a
+/// [`pipeline_text`] rendering it; returns the pipeline's path.
+pub fn scene_pipeline(
+    dir: &Path,
+    name: &str,
+    scene: &str,
+    passes: u32,
+    w: u32,
+    h: u32,
+    brdf: &str,
+) -> PathBuf {
+    write(dir, name, scene);
+    write(dir, "p.toml", &pipeline_text(name, passes, w, h, brdf))
+}
+
 /// A pipeline for `scene` with the test fixtures on the plugin path.
 pub fn pipeline_text(scene: &str, passes: u32, w: u32, h: u32, brdf: &str) -> String {
     format!(
