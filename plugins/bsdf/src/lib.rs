@@ -7,7 +7,7 @@
 //! (unbounded), as for `path`.
 
 use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
-use snell_transport::{PathTracer, Roulette, Strategy};
+use snell_transport::{PathTracer, Strategy};
 
 /// The `bsdf` integrator.
 pub struct BsdfOnly(PathTracer);
@@ -21,13 +21,7 @@ impl Integrator for BsdfOnly {
     const OPTIONS: &'static [&'static str] = KEYS;
 
     fn create(options: &mut Params) -> Result<Self, String> {
-        let defaults = PathTracer {
-            strategy: Strategy::Bsdf,
-            rr: Roulette::Throughput,
-            rr_depth: 2,
-            rr_in_mis: false,
-            max_depth: 0,
-        };
+        let defaults = PathTracer::new(Strategy::Bsdf);
         Ok(BsdfOnly(defaults.read(options, KEYS)?))
     }
 

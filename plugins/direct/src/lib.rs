@@ -20,12 +20,12 @@ impl Integrator for Direct {
     const OPTIONS: &'static [&'static str] = KEYS;
 
     fn create(options: &mut Params) -> Result<Self, String> {
+        // One bounce, so no path is ended early.
         let defaults = PathTracer {
-            strategy: Strategy::Mis(Mis::Power),
             rr: Roulette::Fixed(1.0),
             rr_depth: 0,
-            rr_in_mis: false,
             max_depth: 2,
+            ..PathTracer::new(Strategy::Mis(Mis::Power))
         };
         Ok(Direct(defaults.read(options, KEYS)?))
     }

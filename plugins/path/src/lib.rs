@@ -17,7 +17,7 @@
 //!   (Russian roulette alone ends paths and the estimator stays unbiased).
 
 use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
-use snell_transport::{Mis, PathTracer, Roulette, Strategy};
+use snell_transport::{Mis, PathTracer, Strategy};
 
 /// The `path` integrator.
 pub struct Path(PathTracer);
@@ -32,13 +32,7 @@ impl Integrator for Path {
     const OPTIONS: &'static [&'static str] = KEYS;
 
     fn create(options: &mut Params) -> Result<Self, String> {
-        let defaults = PathTracer {
-            strategy: Strategy::Mis(Mis::Power),
-            rr: Roulette::Throughput,
-            rr_depth: 2,
-            rr_in_mis: false,
-            max_depth: 0,
-        };
+        let defaults = PathTracer::new(Strategy::Mis(Mis::Power));
         Ok(Path(defaults.read(options, KEYS)?))
     }
 

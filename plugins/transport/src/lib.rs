@@ -143,6 +143,19 @@ pub struct PathTracer {
 }
 
 impl PathTracer {
+    /// The shipped defaults for `strategy`: throughput Russian roulette from
+    /// the second bounce, the continuation probability outside the MIS
+    /// pdfs, unbounded paths.
+    pub fn new(strategy: Strategy) -> PathTracer {
+        PathTracer {
+            strategy,
+            rr: Roulette::Throughput,
+            rr_depth: 2,
+            rr_in_mis: false,
+            max_depth: 0,
+        }
+    }
+
     /// Reads the options named in `keys` from `options` over `self`'s defaults.
     pub fn read(mut self, options: &mut Params, keys: &[&str]) -> Result<Self, String> {
         if keys.contains(&"mis")
