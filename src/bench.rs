@@ -82,6 +82,8 @@ pub struct Figures {
     pub incoherent_nodes_per_ray: f64,
     /// primitives an incoherent closest-hit ray tests, on average
     pub incoherent_prims_per_ray: f64,
+    /// BVH node test in use (`avx2` or `baseline`; `SNELL_SIMD=baseline` forces the latter)
+    pub node_test: String,
     /// end-to-end render time, seconds
     pub render_s: f64,
     /// end-to-end camera samples per second, millions
@@ -353,6 +355,7 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         shadow_mrays_s,
         incoherent_nodes_per_ray: per_ray(nodes),
         incoherent_prims_per_ray: per_ray(prims),
+        node_test: w.accel.simd().name().into(),
         render_s: secs,
         msamples_s: samples as f64 / secs.max(1e-9) / 1e6,
         render_mrays_s: rays as f64 / secs.max(1e-9) / 1e6,
@@ -375,7 +378,7 @@ type Row = (&'static str, Box<dyn Fn(&Figures) -> String>);
 /// The figures as an aligned text table.
 pub fn table(figs: &[Figures]) -> String {
     let mut s = String::new();
-    let rows: [Row; 15] = [
+    let rows: [Row; 16] = [
         (
             "primitives (tri + analytic)",
             Box::new(|f| format!("{} + {}", f.triangles, f.analytic)),
@@ -394,6 +397,7 @@ pub fn table(figs: &[Figures]) -> String {
             "bytes / primitive",
             Box::new(|f| format!("{:.1}", f.bytes_per_prim)),
         ),
+        ("BVH node test", Box::new(|f| f.node_test.clone())),
         (
             "primary rays (Mrays/s)",
             Box::new(|f| format!("{:.2}", f.primary_mrays_s)),

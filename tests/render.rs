@@ -325,3 +325,33 @@ fn dashboard_aov_previews_show_albedo_and_normals() {
         );
     }
 }
+
+/// The AVX2 node test and obvhs's find the same hits: the shipped pipelines
+/// render to the same bits with either. (On a CPU without AVX2 both runs take
+/// the baseline test; `src/accel/wide.rs` compares the tests node by node.)
+#[test]
+fn wide_and_baseline_node_tests_render_the_same_bits() {
+    for (pipeline, exr) in [
+        ("pipelines/cornell.toml", "cornell.exr"),
+        ("pipelines/seed-ggx.toml", "seed-ggx.exr"),
+    ] {
+        let render = |simd: &str| {
+            let dir = tempdir();
+            let out = dir.path().join("out");
+            let o = snell()
+                .args(["run", pipeline, "--headless", "--out"])
+                .arg(&out)
+                .args(["--set", "render.passes=3", "--set", "render.width=40"])
+                .args(["--set", "render.height=30"])
+                .env("SNELL_SIMD", simd)
+                .current_dir(root())
+                .output()
+                .unwrap();
+            ok_stdout(&o);
+            snell::image::export::read_exr(&out.join(exr)).unwrap().2
+        };
+        let (base, wide) = (render("baseline"), render("auto"));
+        assert!(base.iter().any(|p| p[0] > 0.0), "{pipeline}: black image");
+        assert!(base == wide, "{pipeline}: the node tests disagree");
+    }
+}

@@ -9,11 +9,20 @@
 //! the way in and out, which is exact in floating point, and primitives stay
 //! in world space.
 
+mod wide;
+
+pub use wide::Simd;
+
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
 // `obvhs::traverse!` names `UVec2` unqualified.
 use glam::UVec2;
 use glam::Vec3A;
-use obvhs::{BvhBuildParams, aabb::Aabb, cwbvh::CwBvh, ray::Ray};
+use obvhs::{
+    BvhBuildParams,
+    aabb::Aabb,
+    cwbvh::{CwBvh, node::CwBvhNode},
+    ray::Ray,
+};
 use std::time::{Duration, Instant};
 
 /// BVH build presets, from quick previews to final renders.
@@ -66,6 +75,8 @@ pub struct Accel {
     pub stats: BuildStats,
     /// power of two from world space to BVH space
     scale: f32,
+    /// the node test traversal uses
+    simd: Simd,
 }
 
 /// The power of two that maps a scene of size `extent` to about 1024 units.
@@ -133,7 +144,23 @@ impl Accel {
             order,
             stats,
             scale,
+            simd: Simd::detect(),
         }
+    }
+
+    /// The node test traversal uses.
+    pub fn simd(&self) -> Simd {
+        self.simd
+    }
+
+    /// Traverses with `simd` from now on, or with the baseline test if this
+    /// CPU lacks it (both find the same hits, bit for bit).
+    pub fn set_simd(&mut self, simd: Simd) {
+        self.simd = if simd == Simd::best() {
+            simd
+        } else {
+            Simd::Baseline
+        };
     }
 
     /// Bytes held: BVH nodes, primitives, cylinders, the order map (if not yet taken).
@@ -148,19 +175,65 @@ impl Accel {
     /// Closest primitive along `(o, d)` closer than `tmax`: its index and hit.
     #[inline]
     pub fn closest(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
-        self.closest_impl::<false>(pre, tmax).0
+        #[cfg(target_arch = "x86_64")]
+        if self.simd == Simd::Avx2 {
+            // SAFETY: `simd` is Avx2 only on a CPU with AVX2.
+            return unsafe { self.closest_avx2::<false>(pre, tmax).0 };
+        }
+        self.closest_impl::<false, false>(pre, tmax).0
     }
 
     /// Like [`Accel::closest`], also counting the BVH nodes and primitives
     /// the query tested (for traversal heat maps and `snell bench`).
     pub fn closest_counted(&self, pre: &RayPre, tmax: f32) -> (Option<(u32, PrimHit)>, [u32; 2]) {
-        self.closest_impl::<true>(pre, tmax)
+        #[cfg(target_arch = "x86_64")]
+        if self.simd == Simd::Avx2 {
+            // SAFETY: `simd` is Avx2 only on a CPU with AVX2.
+            return unsafe { self.closest_avx2::<true>(pre, tmax) };
+        }
+        self.closest_impl::<true, false>(pre, tmax)
+    }
+
+    /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
+    /// the first hit found (any-hit).
+    #[inline]
+    pub fn occluded(&self, pre: &RayPre, tmax: f32) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd == Simd::Avx2 {
+            // SAFETY: `simd` is Avx2 only on a CPU with AVX2.
+            return unsafe { self.occluded_avx2(pre, tmax) };
+        }
+        self.occluded_impl::<false>(pre, tmax)
+    }
+
+    /// [`Accel::closest_impl`] compiled for AVX2, with the wide node test.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn closest_avx2<const COUNT: bool>(
+        &self,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
+        self.closest_impl::<COUNT, true>(pre, tmax)
+    }
+
+    /// [`Accel::occluded_impl`] compiled for AVX2, with the wide node test.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn occluded_avx2(&self, pre: &RayPre, tmax: f32) -> bool {
+        self.occluded_impl::<true>(pre, tmax)
     }
 
     /// Closest-hit traversal; counts the work only when `COUNT` (compiled
-    /// out of the render's queries).
+    /// out of the render's queries), with the AVX2 node test when `WIDE`.
     #[inline(always)]
-    fn closest_impl<const COUNT: bool>(
+    fn closest_impl<const COUNT: bool, const WIDE: bool>(
         &self,
         pre: &RayPre,
         tmax: f32,
@@ -182,7 +255,7 @@ impl Accel {
                 if COUNT {
                     nodes += 1;
                 }
-                node.intersect_ray(&ray, state.oct_inv4)
+                node_hits::<WIDE>(node, &ray, state.oct_inv4)
             },
             {
                 if COUNT {
@@ -202,10 +275,9 @@ impl Accel {
         (best, [nodes, tested])
     }
 
-    /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
-    /// the first hit found (any-hit).
-    #[inline]
-    pub fn occluded(&self, pre: &RayPre, tmax: f32) -> bool {
+    /// Any-hit traversal, with the AVX2 node test when `WIDE`.
+    #[inline(always)]
+    fn occluded_impl<const WIDE: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
         if self.bvh.nodes.is_empty() {
             return false;
         }
@@ -221,7 +293,7 @@ impl Accel {
                     self.bvh,
                     node,
                     state,
-                    node.intersect_ray(&ray, state.oct_inv4),
+                    node_hits::<WIDE>(node, &ray, state.oct_inv4),
                     {
                         if self.prims[state.primitive_id as usize]
                             .intersect(pre, t, &self.cylinders)
@@ -236,6 +308,18 @@ impl Accel {
         }
         hit
     }
+}
+
+/// The children of `node` that `ray` enters: the AVX2 test when `WIDE` (only
+/// ever inside a function compiled for AVX2), else obvhs's.
+#[inline(always)]
+fn node_hits<const WIDE: bool>(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if WIDE {
+        // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
+        return unsafe { wide::node_hits_avx2(node, ray, oct_inv4) };
+    }
+    node.intersect_ray(ray, oct_inv4)
 }
 
 #[cfg(test)]

@@ -391,13 +391,14 @@ pub fn prepare(
         Stage::Bvh,
         t.elapsed(),
         &format!(
-            "{} primitives ({} triangles, {} analytic, {} lights), {} nodes, built in {:.1} ms; {}",
+            "{} primitives ({} triangles, {} analytic, {} lights), {} nodes, built in {:.1} ms, {} node test; {}",
             s.primitives,
             summary.triangles,
             summary.analytic,
             summary.lights,
             s.nodes,
             s.time.as_secs_f64() * 1e3,
+            world.accel.simd().name(),
             summary.features()
         ),
     );

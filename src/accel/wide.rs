@@ -1,0 +1,204 @@
+//! The node test of BVH traversal, eight children at once with AVX2 when the
+//! CPU has it (picked at run time, so a portable build still gets it).
+//!
+//! obvhs's own test works four children at a time with SSE2 and builds the
+//! hit mask child by child in scalar code; here the 8 quantized planes of an
+//! axis load as one vector, and the hit mask is one variable shift and an OR
+//! reduction. The arithmetic is obvhs's, operation for operation (multiply
+//! then add, no fused multiply-add; the same min/max nesting, so NaNs fall
+//! out the same way): the two tests return the same mask bit for bit, which
+//! a test checks on every node of a real BVH.
+
+use obvhs::{cwbvh::node::CwBvhNode, ray::Ray};
+
+/// The node-test implementation traversal uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// obvhs's SSE2 test (every x86-64 CPU; other architectures: its scalar test)
+    Baseline,
+    /// eight children per instruction (x86-64 with AVX2)
+    Avx2,
+}
+
+impl Simd {
+    /// The widest test this CPU runs, unless `SNELL_SIMD=baseline` asks for
+    /// the portable one (for comparisons; both give the same images).
+    pub fn detect() -> Simd {
+        if std::env::var("SNELL_SIMD").is_ok_and(|v| v.eq_ignore_ascii_case("baseline")) {
+            return Simd::Baseline;
+        }
+        Simd::best()
+    }
+
+    /// The widest test this CPU runs.
+    pub fn best() -> Simd {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx2;
+        }
+        Simd::Baseline
+    }
+
+    /// Lower-case name, for logs and `snell bench`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Baseline => "baseline",
+            Simd::Avx2 => "avx2",
+        }
+    }
+}
+
+/// obvhs's near-plane cull (`cwbvh::node::EPSILON`, not public).
+const EPSILON: f32 = 0.0001;
+
+/// The hit mask of `node`'s children for `ray`, as `CwBvhNode::intersect_ray`
+/// returns it: child bits shifted into traversal-order slots.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
+    use glam::Vec3A;
+    use std::arch::x86_64::*;
+    let dir_inv = node.compute_extent() * ray.inv_direction;
+    let orig = (Vec3A::from(node.p) - ray.origin) * ray.inv_direction;
+    // Eight quantized planes as floats.
+    let q = |v: &[u8; 8]| {
+        // SAFETY: an 8-byte load from an 8-byte array.
+        let b = unsafe { _mm_loadl_epi64(v.as_ptr() as *const __m128i) };
+        _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
+    };
+    // The near and far planes of an axis, by the ray's direction sign.
+    let slab = |lo: &[u8; 8], hi: &[u8; 8], neg: bool, s: f32, o: f32| {
+        let (near, far) = if neg { (q(hi), q(lo)) } else { (q(lo), q(hi)) };
+        let (s, o) = (_mm256_set1_ps(s), _mm256_set1_ps(o));
+        (
+            _mm256_add_ps(_mm256_mul_ps(near, s), o),
+            _mm256_add_ps(_mm256_mul_ps(far, s), o),
+        )
+    };
+    let d = ray.direction;
+    let (tmin_x, tmax_x) = slab(
+        &node.child_min_x,
+        &node.child_max_x,
+        d.x < 0.0,
+        dir_inv.x,
+        orig.x,
+    );
+    let (tmin_y, tmax_y) = slab(
+        &node.child_min_y,
+        &node.child_max_y,
+        d.y < 0.0,
+        dir_inv.y,
+        orig.y,
+    );
+    let (tmin_z, tmax_z) = slab(
+        &node.child_min_z,
+        &node.child_max_z,
+        d.z < 0.0,
+        dir_inv.z,
+        orig.z,
+    );
+    let tmin = _mm256_max_ps(tmin_x, _mm256_max_ps(tmin_y, tmin_z));
+    let tmax = _mm256_min_ps(tmax_x, _mm256_min_ps(tmax_y, tmax_z));
+    let tmin = _mm256_max_ps(tmin, _mm256_set1_ps(EPSILON));
+    let tmax = _mm256_min_ps(tmax, _mm256_set1_ps(ray.tmax));
+    let hit = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax));
+    // Each hit child contributes child_bits << bit_index (obvhs's encoding).
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+    let bytes = |x: u64| _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(x as i64));
+    let bits = _mm256_and_si256(
+        _mm256_sllv_epi32(bytes(child_bits8), bytes(bit_index8)),
+        hit,
+    );
+    let x = _mm_or_si128(
+        _mm256_castsi256_si128(bits),
+        _mm256_extracti128_si256::<1>(bits),
+    );
+    let x = _mm_or_si128(x, _mm_shuffle_epi32::<0b01_00_11_10>(x));
+    let x = _mm_or_si128(x, _mm_shuffle_epi32::<0b10_11_00_01>(x));
+    _mm_cvtsi128_si32(x) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::{Accel, Quality};
+    use crate::geometry::{Prim, sphere};
+    use glam::Vec3;
+
+    /// On every node of a real BVH (triangles of all sizes, spheres, boxes),
+    /// for rays from inside and outside, along axes and with finite and
+    /// infinite ends, the AVX2 test returns obvhs's mask bit for bit.
+    #[test]
+    fn wide_node_test_matches_obvhs_on_every_node() {
+        if Simd::best() != Simd::Avx2 {
+            eprintln!("this CPU has no AVX2: only the baseline node test runs here");
+            return;
+        }
+        let mut rng = snell_plugin::Sampler::for_pixel(11, 0, 0);
+        let mut r = || rng.next_f32();
+        let mut prims = Vec::new();
+        for i in 0..3000 {
+            let c = Vec3::new(r(), r(), r()) * 4.0 - 2.0;
+            let s = if i % 10 == 0 { 0.5 } else { 0.02 };
+            let e = |r: &mut dyn FnMut() -> f32| Vec3::new(r() - 0.5, r() - 0.5, r() - 0.5) * s;
+            prims.push(Prim::Triangle([
+                c + e(&mut r),
+                c + e(&mut r),
+                c + e(&mut r),
+            ]));
+        }
+        prims.push(Prim::Sphere {
+            center: Vec3::ZERO,
+            radius: 0.3,
+        });
+        prims.push(Prim::Cuboid {
+            min: Vec3::splat(-3.0),
+            max: Vec3::new(3.0, -2.5, 3.0),
+        });
+        let accel = Accel::build(prims, vec![], Quality::High);
+        let (mut tested, mut hit, mut leaf) = (0u64, 0u64, 0u64);
+        for node in &accel.bvh.nodes {
+            // Rays aimed into one of this node's children, so most tests are
+            // near hits, and the size of the node sets the distances.
+            let size = Vec3::from(node.compute_extent()) * 255.0;
+            let children: Vec<usize> = (0..8).filter(|&c| !node.is_child_empty(c)).collect();
+            for k in 0..16 {
+                let b = node.child_aabb(children[k % children.len()]);
+                let target =
+                    Vec3::from(b.min) + Vec3::from(b.max - b.min) * Vec3::new(r(), r(), r());
+                let mut d = sphere::uniform_direction(r(), r());
+                match k % 8 {
+                    0 => d = Vec3::new(0.0, d.y, d.z).normalize(),
+                    1 => d = Vec3::new(0.0, 0.0, if d.z < 0.0 { -1.0 } else { 1.0 }),
+                    _ => {}
+                }
+                // From outside the box, or from inside it.
+                let o =
+                    target - d * (size.max_element() * if k % 2 == 0 { 2.0 } else { 0.2 * r() });
+                let tmax = if k % 3 == 0 {
+                    size.max_element() * r()
+                } else {
+                    f32::INFINITY
+                };
+                let ray = obvhs::ray::Ray::new(o.into(), (d + Vec3::ZERO).into(), 0.0, tmax);
+                let oct_inv4 = accel.bvh.new_traversal(ray.direction).oct_inv4;
+                let want = node.intersect_ray(&ray, oct_inv4);
+                // SAFETY: the CPU has AVX2 (checked above).
+                let got = unsafe { node_hits_avx2(node, &ray, oct_inv4) };
+                assert_eq!(got, want, "ray {o} {d} tmax {tmax}, node {node:?}");
+                tested += 1;
+                hit += (want >> 24 != 0) as u64;
+                leaf += (want & 0xff_ffff != 0) as u64;
+            }
+        }
+        // The comparison covers inner and leaf children, hit and missed.
+        assert!(
+            hit > tested / 20 && leaf > tested / 2 && (hit < tested || leaf < tested),
+            "{tested} tests, {hit} with inner hits, {leaf} with leaf hits"
+        );
+    }
+}
