@@ -6,6 +6,7 @@
 
 use super::{Placement, Scene, SceneError, Surface};
 use glam::Vec3;
+use rayon::prelude::*;
 use snell_plugin::{MaterialParams, Rgb};
 use std::path::Path;
 
@@ -73,9 +74,19 @@ pub fn load(
                 * Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2])
                 * flip
         };
-        for f in mesh.indices.chunks_exact(3) {
-            let p = [pos(f[0]), pos(f[1]), pos(f[2])];
-            let n = has_n.then(|| [nor(f[0]), nor(f[1]), nor(f[2])]);
+        let points: Vec<Vec3> = (0..(mesh.positions.len() / 3) as u32).map(pos).collect();
+        let smooth = if has_n {
+            Vec::new()
+        } else {
+            smooth_normals(&points, &mesh.indices)
+        };
+        for (k, f) in mesh.indices.chunks_exact(3).enumerate() {
+            let p = [0, 1, 2].map(|c| points[f[c] as usize]);
+            let n = if has_n {
+                Some([nor(f[0]), nor(f[1]), nor(f[2])])
+            } else {
+                smooth[k]
+            };
             if !scene.add_triangle(p, n, s) {
                 skipped += 1;
             }
@@ -89,6 +100,77 @@ pub fn load(
     }
     super::warn_skipped(scene, path, skipped);
     Ok(())
+}
+
+/// Faces meeting at a sharper angle than this keep their edge (a box's
+/// faces meet at 90°, neighbouring faces of a scanned surface at a few degrees).
+const CREASE_DEG: f32 = 60.0;
+
+/// Shading normals for a mesh whose file has none: at each corner, the
+/// angle-weighted mean (Thürmer and Wüthrich 1998) of the unit normals of
+/// the faces around that vertex that meet the corner's face within
+/// [`CREASE_DEG`]. Mitsuba 3 smooths such OBJ meshes with the same weights
+/// (over all faces, without a crease), so smooth scans render alike in both;
+/// the crease keeps boxes and other hard edges flat. `None` for a face whose
+/// corners all come out at its own normal (no need to store them).
+fn smooth_normals(points: &[Vec3], indices: &[u32]) -> Vec<Option<[Vec3; 3]>> {
+    let faces: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|f| [f[0], f[1], f[2]])
+        .collect();
+    // Unit normal and corner angles of each face (zero for degenerate ones).
+    let geometry: Vec<(Vec3, [f32; 3])> = faces
+        .par_iter()
+        .map(|f| {
+            let p = f.map(|i| points[i as usize]);
+            let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+            let angle = |c: usize| {
+                let e1 = (p[(c + 1) % 3] - p[c]).normalize_or_zero();
+                let e2 = (p[(c + 2) % 3] - p[c]).normalize_or_zero();
+                e1.dot(e2).clamp(-1.0, 1.0).acos()
+            };
+            (n, [angle(0), angle(1), angle(2)])
+        })
+        .collect();
+    // The corners (face, corner) at each vertex, in compressed rows.
+    let mut start = vec![0u32; points.len() + 1];
+    for &i in indices {
+        start[i as usize + 1] += 1;
+    }
+    for v in 0..points.len() {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut corners = vec![(0u32, 0u8); indices.len()];
+    for (f, face) in faces.iter().enumerate() {
+        for (c, &v) in face.iter().enumerate() {
+            corners[fill[v as usize] as usize] = (f as u32, c as u8);
+            fill[v as usize] += 1;
+        }
+    }
+    let cos_crease = CREASE_DEG.to_radians().cos();
+    faces
+        .par_iter()
+        .zip(&geometry)
+        .map(|(face, &(nf, _))| {
+            if nf == Vec3::ZERO {
+                return None;
+            }
+            let corner = |v: u32| {
+                let around = &corners[start[v as usize] as usize..start[v as usize + 1] as usize];
+                around
+                    .iter()
+                    .map(|&(g, c)| (geometry[g as usize].0, geometry[g as usize].1[c as usize]))
+                    .filter(|(ng, _)| ng.dot(nf) >= cos_crease)
+                    .map(|(ng, angle)| ng * angle)
+                    .sum::<Vec3>()
+                    .normalize_or_zero()
+            };
+            let n = face.map(corner);
+            let flat = n.iter().all(|c| c.dot(nf) > 1.0 - 1e-7);
+            (!flat).then_some(n)
+        })
+        .collect()
 }
 
 fn rgb(v: Option<[f32; 3]>, default: Rgb) -> Rgb {
@@ -205,4 +287,106 @@ fn precheck(text: &str, path: &Path) -> Result<(), SceneError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two faces at 35°: the shared corners get Mitsuba 3.9's normals for
+    /// the same OBJ (printed by its `obj` loader), the others their face's.
+    #[test]
+    fn smooth_normals_match_mitsuba_on_a_fold() {
+        let p = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.5),
+        ];
+        let n = smooth_normals(&p, &[0, 1, 2, 2, 1, 3]);
+        let mitsuba = [
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(-0.227046, -0.227046, 0.947048),
+            Vec3::new(-0.227046, -0.227046, 0.947048),
+            Vec3::new(-0.408248, -0.408248, 0.816497),
+        ];
+        let (a, b) = (n[0].unwrap(), n[1].unwrap());
+        for (got, want) in [
+            (a[0], mitsuba[0]),
+            (a[1], mitsuba[1]),
+            (a[2], mitsuba[2]),
+            (b[0], mitsuba[2]),
+            (b[1], mitsuba[1]),
+            (b[2], mitsuba[3]),
+        ] {
+            assert!((got - want).length() < 2e-6, "{got} vs {want}");
+        }
+    }
+
+    /// A cube whose corners are shared by three faces at 90° stays flat.
+    #[test]
+    fn a_shared_corner_cube_keeps_its_edges() {
+        let p: Vec<Vec3> = (0..8)
+            .map(|i| Vec3::new((i & 1) as f32, (i >> 1 & 1) as f32, (i >> 2) as f32))
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let tris: Vec<u32> = quads
+            .iter()
+            .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
+            .collect();
+        assert!(smooth_normals(&p, &tris).iter().all(Option::is_none));
+    }
+
+    /// On a tessellated sphere the corner normals are the sphere's normals
+    /// to well within the facets' own error.
+    #[test]
+    fn smooth_normals_of_a_sphere_are_radial() {
+        let (rings, segs) = (24u32, 48u32);
+        let mut p = vec![Vec3::Y, -Vec3::Y];
+        for r in 1..rings {
+            let th = std::f32::consts::PI * r as f32 / rings as f32;
+            for s in 0..segs {
+                let ph = std::f32::consts::TAU * s as f32 / segs as f32;
+                p.push(Vec3::new(
+                    th.sin() * ph.cos(),
+                    th.cos(),
+                    th.sin() * ph.sin(),
+                ));
+            }
+        }
+        let at = |r: u32, s: u32| 2 + (r - 1) * segs + s % segs;
+        let mut tris = Vec::new();
+        for s in 0..segs {
+            tris.extend([0, at(1, s + 1), at(1, s)]);
+            tris.extend([1, at(rings - 1, s), at(rings - 1, s + 1)]);
+            for r in 1..rings - 1 {
+                let (a, b, c, d) = (at(r, s), at(r, s + 1), at(r + 1, s + 1), at(r + 1, s));
+                tris.extend([a, b, c, a, c, d]);
+            }
+        }
+        let n = smooth_normals(&p, &tris);
+        let (mut worst, mut worst_flat) = (0f32, 0f32);
+        for (f, n) in tris.chunks_exact(3).zip(&n) {
+            let n = n.expect("a curved face has smooth normals");
+            let q = [0, 1, 2].map(|c| p[f[c] as usize]);
+            let flat = (q[1] - q[0]).cross(q[2] - q[0]).normalize();
+            for c in 0..3 {
+                worst = worst.max(n[c].angle_between(q[c]));
+                worst_flat = worst_flat.max(flat.angle_between(q[c]));
+            }
+        }
+        assert!(
+            worst < 0.15 * worst_flat && worst.to_degrees() < 0.5,
+            "corner normals {}° off radial, facets {}°",
+            worst.to_degrees(),
+            worst_flat.to_degrees()
+        );
+    }
 }
