@@ -108,98 +108,10 @@ fn rev_to_f32(n_rev: u32) -> f32 {
 }
 
 /// The first `N` of `sobol_burley::sample_4d(index, 0, seed)` (index <
-/// 2¹⁶, passed bit-reversed) through [`sobol_table`]. Two or more lanes
-/// take the SSE4.1 path where the CPU has it (all four lanes for the price
-/// of about one); one lane, or an older CPU, the scalar path. Both give the
-/// crate's numbers bit for bit.
+/// 2¹⁶, passed bit-reversed) through [`sobol_table`]: only the lanes asked
+/// for are scrambled (each costs a hash and a bit reversal).
 #[inline]
 fn sobol_nd<const N: usize>(index_rev: u32, seed: u32) -> [f32; N] {
-    #[cfg(target_arch = "x86_64")]
-    if N > 1 && std::arch::is_x86_feature_detected!("sse4.1") {
-        // SAFETY: the CPU has SSE4.1 (and with it SSSE3), checked above.
-        let v = unsafe { sobol_4_sse41(index_rev, seed) };
-        return std::array::from_fn(|d| v[d]);
-    }
-    sobol_nd_scalar(index_rev, seed)
-}
-
-/// Per lane, the scramble seeds of the four dimensions (the crate's constants).
-const LANE_SEEDS: [u32; 4] = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
-
-/// [`sobol_nd`] four lanes at a time: the same integer steps as the scalar
-/// path (32-bit multiplies, shifts, XORs), the bit reversal by nibble
-/// shuffles, so every lane comes out identical to it.
-///
-/// # Safety
-/// The CPU must support SSE4.1 and SSSE3.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "sse4.1,ssse3")]
-unsafe fn sobol_4_sse41(index_rev: u32, seed: u32) -> [f32; 4] {
-    use std::arch::x86_64::*;
-    let shuffled_rev = owen_scramble_rev(index_rev, hash(seed ^ 0x79c6_8e4a));
-    let t = sobol_table();
-    let row = |r: &[u16; 4]| {
-        // SAFETY: an 8-byte load from an 8-byte row.
-        unsafe { _mm_loadl_epi64(r.as_ptr() as *const __m128i) }
-    };
-    let sobol = _mm_cvtepu16_epi32(_mm_xor_si128(
-        row(&t[0][((shuffled_rev >> 16) & 0xff) as usize]),
-        row(&t[1][(shuffled_rev >> 24) as usize]),
-    ));
-    let k = |c: u32| _mm_set1_epi32(c as i32);
-    // hash() of each lane's seed.
-    let lanes = _mm_setr_epi32(
-        LANE_SEEDS[0] as i32,
-        LANE_SEEDS[1] as i32,
-        LANE_SEEDS[2] as i32,
-        LANE_SEEDS[3] as i32,
-    );
-    let mut h = _mm_xor_si128(
-        _mm_xor_si128(k(seed.wrapping_mul(0x9c8f_2d3b)), lanes),
-        k(0xe6fe_3beb),
-    );
-    h = _mm_xor_si128(h, _mm_srli_epi32::<16>(h));
-    h = _mm_mullo_epi32(h, k(0x7feb_352d));
-    h = _mm_xor_si128(h, _mm_srli_epi32::<15>(h));
-    h = _mm_mullo_epi32(h, k(0x846c_a68b));
-    h = _mm_xor_si128(h, _mm_srli_epi32::<16>(h));
-    // owen_scramble_rev(sobol, h) per lane.
-    let mut n = sobol;
-    n = _mm_xor_si128(n, _mm_mullo_epi32(n, k(0x3d20_adea)));
-    n = _mm_add_epi32(n, h);
-    n = _mm_mullo_epi32(n, _mm_or_si128(_mm_srli_epi32::<16>(h), k(1)));
-    n = _mm_xor_si128(n, _mm_mullo_epi32(n, k(0x0552_6c56)));
-    n = _mm_xor_si128(n, _mm_mullo_epi32(n, k(0x53a2_2864)));
-    // Reverse the bits: within each byte by nibble tables, then the bytes.
-    let low = _mm_and_si128(n, _mm_set1_epi8(0x0f));
-    let high = _mm_and_si128(_mm_srli_epi16::<4>(n), _mm_set1_epi8(0x0f));
-    let rev_hi = _mm_setr_epi8(
-        0, -128, 64, -64, 32, -96, 96, -32, 16, -112, 80, -48, 48, -80, 112, -16,
-    );
-    let rev_lo = _mm_setr_epi8(0, 8, 4, 12, 2, 10, 6, 14, 1, 9, 5, 13, 3, 11, 7, 15);
-    let bytes = _mm_or_si128(
-        _mm_shuffle_epi8(rev_hi, low),
-        _mm_shuffle_epi8(rev_lo, high),
-    );
-    let r = _mm_shuffle_epi8(
-        bytes,
-        _mm_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12),
-    );
-    // u32_to_f32_norm of the reversed value.
-    let f = _mm_sub_ps(
-        _mm_castsi128_ps(_mm_or_si128(_mm_srli_epi32::<9>(r), k(0x3f80_0000))),
-        _mm_set1_ps(1.0),
-    );
-    let mut out = [0.0f32; 4];
-    // SAFETY: a 16-byte store into four f32s.
-    unsafe { _mm_storeu_ps(out.as_mut_ptr(), f) };
-    out
-}
-
-/// [`sobol_nd`] one lane at a time: only the lanes asked for are scrambled
-/// (each costs a hash and a bit reversal).
-#[inline]
-fn sobol_nd_scalar<const N: usize>(index_rev: u32, seed: u32) -> [f32; N] {
     // Shuffle the index, then Owen-scramble each dimension: the crate's
     // own steps and constants, so results match it bit for bit.
     let shuffled_rev = owen_scramble_rev(index_rev, hash(seed ^ 0x79c6_8e4a));
@@ -209,9 +121,10 @@ fn sobol_nd_scalar<const N: usize>(index_rev: u32, seed: u32) -> [f32; N] {
         t[1][(shuffled_rev >> 24) as usize],
     );
     let seed = seed.wrapping_mul(0x9c8f_2d3b);
+    let lane = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8u32];
     std::array::from_fn(|d| {
         let sobol = (lo[d] ^ hi[d]) as u32;
-        rev_to_f32(owen_scramble_rev(sobol, hash(seed ^ LANE_SEEDS[d])))
+        rev_to_f32(owen_scramble_rev(sobol, hash(seed ^ lane[d])))
     })
 }
 
@@ -410,34 +323,17 @@ mod tests {
         }
     }
 
-    /// The table path, scalar and four lanes at a time, returns exactly
-    /// what `sobol_burley` computes.
+    /// The table path returns exactly what `sobol_burley` computes.
     #[test]
     fn sobol_table_matches_the_crate() {
         for seed in [0u32, 1, 0xdead_beef, 77_777] {
             for index in (0..1u32 << 16).step_by(97).chain([65_535]) {
-                let want = sobol_burley::sample_4d(index, 0, seed);
-                let rev = index.reverse_bits();
-                assert_eq!(sobol_nd::<4>(rev, seed), want, "index {index}, seed {seed}");
-                assert_eq!(sobol_nd_scalar::<4>(rev, seed), want);
-                assert_eq!(sobol_nd::<1>(rev, seed)[0], want[0]);
-                assert_eq!(sobol_nd::<2>(rev, seed), [want[0], want[1]]);
-                #[cfg(target_arch = "x86_64")]
-                if std::arch::is_x86_feature_detected!("sse4.1") {
-                    // SAFETY: checked just above.
-                    assert_eq!(unsafe { sobol_4_sse41(rev, seed) }, want);
-                }
+                assert_eq!(
+                    sobol_nd::<4>(index.reverse_bits(), seed),
+                    sobol_burley::sample_4d(index, 0, seed),
+                    "index {index}, seed {seed}"
+                );
             }
-        }
-        // Many seeds, for the lane arithmetic's carries and shifts.
-        let mut s = Sampler::for_pixel(5, 0, 0);
-        for _ in 0..20_000 {
-            let (index, seed) = (s.next_u32() & 0xffff, s.next_u32());
-            let rev = index.reverse_bits();
-            assert_eq!(
-                sobol_nd::<4>(rev, seed),
-                sobol_burley::sample_4d(index, 0, seed)
-            );
         }
     }
 
