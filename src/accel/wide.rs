@@ -9,6 +9,7 @@
 //! out the same way): the two tests return the same mask bit for bit, which
 //! a test checks on every node of a real BVH.
 
+#[cfg(target_arch = "x86_64")]
 use obvhs::{cwbvh::node::CwBvhNode, ray::Ray};
 
 /// The node-test implementation traversal uses.
@@ -49,6 +50,7 @@ impl Simd {
 }
 
 /// obvhs's near-plane cull (`cwbvh::node::EPSILON`, not public).
+#[cfg(target_arch = "x86_64")]
 const EPSILON: f32 = 0.0001;
 
 /// The hit mask of `node`'s children for `ray`, as `CwBvhNode::intersect_ray`
@@ -122,7 +124,7 @@ pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 
     _mm_cvtsi128_si32(x) as u32
 }
 
-#[cfg(test)]
+#[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
     use crate::accel::{Accel, Quality};
