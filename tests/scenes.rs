@@ -357,3 +357,55 @@ fn absurd_mesh_sizes_fail_early_with_a_clear_error() {
         t.elapsed()
     );
 }
+
+/// An OBJ without normals shades smooth across gentle folds (every corner
+/// gets the angle-weighted normal of the faces around it) and keeps a cube's
+/// 90° edges flat.
+#[test]
+fn obj_without_normals_gets_smooth_normals_within_the_crease() {
+    let dir = tempdir();
+    // A strip folded by 20° along x = 1, and a unit cube sharing its corners.
+    let fold = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0.364\nv 2 1 0.364\n\
+                f 1 2 3\nf 1 3 4\nf 2 5 6\nf 2 6 3\n";
+    let mut cube = String::new();
+    for i in 0..8 {
+        cube += &format!("v {} {} {}\n", i & 1, (i >> 1) & 1, i >> 2);
+    }
+    for q in [
+        [1, 3, 4, 2],
+        [5, 6, 8, 7],
+        [1, 2, 6, 5],
+        [3, 7, 8, 4],
+        [1, 5, 7, 3],
+        [2, 4, 8, 6],
+    ] {
+        cube += &format!(
+            "f {} {} {}\nf {} {} {}\n",
+            q[0], q[1], q[2], q[0], q[2], q[3]
+        );
+    }
+    for (name, text, smooth) in [("fold.obj", fold, true), ("cube.obj", cube.as_str(), false)] {
+        write(dir.path(), name, text);
+        let s = Scene::load(&dir.path().join(name)).unwrap();
+        for shape in &s.shapes {
+            let Geometry::Triangle { p, n } = &shape.geometry else {
+                panic!("{name}: not a triangle")
+            };
+            let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+            match (smooth, n) {
+                (false, None) => {}
+                (true, Some(n)) => {
+                    // Corners on the fold line lean 10° (half the fold) from
+                    // each face; the others keep their face's normal.
+                    for (v, n) in p.iter().zip(n) {
+                        let deg = n.angle_between(face).to_degrees();
+                        let on_fold = (v.x - 1.0).abs() < 1e-6;
+                        let want = if on_fold { 10.0 } else { 0.0 };
+                        assert!((deg - want).abs() < 0.01, "{name}: corner {v} at {deg}°");
+                    }
+                }
+                _ => panic!("{name}: shading normals {n:?}, wanted smooth = {smooth}"),
+            }
+        }
+    }
+}
