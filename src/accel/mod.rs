@@ -153,15 +153,6 @@ impl Accel {
         self.simd
     }
 
-    /// Traverses with `simd` from now on, or with the baseline test if this
-    /// CPU lacks it (both find the same hits, bit for bit).
-    pub fn set_simd(&mut self, simd: Simd) {
-        self.simd = if simd == Simd::best() {
-            simd
-        } else {
-            Simd::Baseline
-        };
-    }
 
     /// Bytes held: BVH nodes, primitives, cylinders, the order map (if not yet taken).
     pub fn bytes(&self) -> usize {
