@@ -153,7 +153,6 @@ impl Accel {
         self.simd
     }
 
-
     /// Bytes held: BVH nodes, primitives, cylinders, the order map (if not yet taken).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
