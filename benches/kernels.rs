@@ -5,7 +5,7 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
-use snell::accel::{Accel, Quality};
+use snell::accel::{Accel, Quality, Simd};
 use snell::geometry::{Cylinder, Prim, RayPre, sphere};
 use snell::render::film::Film;
 use snell::scene::{Geometry, Scene};
@@ -104,25 +104,37 @@ fn bvh(c: &mut Criterion) {
             )
         });
     }
-    let accel = Accel::build(prims, vec![], Quality::High);
+    let built = Accel::build(prims, vec![], Quality::High);
     // From inside the bumpy sphere every ray hits: incoherent closest hits.
     let rays = rays(2, 1.0);
     g.throughput(Throughput::Elements(N as u64));
     g.sample_size(30);
-    g.bench_function("closest_incoherent", |b| {
-        b.iter(|| {
-            rays.iter()
-                .filter(|r| accel.closest(r, f32::INFINITY).is_some())
-                .count()
-        })
-    });
-    g.bench_function("shadow_incoherent", |b| {
-        b.iter(|| {
-            rays.iter()
-                .filter(|r| accel.occluded(r, f32::INFINITY))
-                .count()
-        })
-    });
+    // The node test the CPU runs best, then obvhs's portable one.
+    let best = built.simd();
+    let tests = if best == Simd::Baseline {
+        vec![best]
+    } else {
+        vec![best, Simd::Baseline]
+    };
+    let mut accel = built;
+    for simd in tests {
+        accel = accel.with_simd(simd);
+        let name = |what: &str| format!("{what}_incoherent_{}", simd.name());
+        g.bench_function(name("closest"), |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter(|r| accel.closest(r, f32::INFINITY).is_some())
+                    .count()
+            })
+        });
+        g.bench_function(name("shadow"), |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter(|r| accel.occluded(r, f32::INFINITY))
+                    .count()
+            })
+        });
+    }
     g.finish();
 }
 

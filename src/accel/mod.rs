@@ -153,6 +153,17 @@ impl Accel {
         self.simd
     }
 
+    /// This BVH traversed with `simd`'s node test, or the baseline one where
+    /// the CPU lacks it (both find the same hits; for benchmarks).
+    pub fn with_simd(mut self, simd: Simd) -> Accel {
+        self.simd = if simd == Simd::best() {
+            simd
+        } else {
+            Simd::Baseline
+        };
+        self
+    }
+
     /// Bytes held: BVH nodes, primitives, cylinders, the order map (if not yet taken).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
