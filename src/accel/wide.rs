@@ -108,13 +108,29 @@ pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 
     let tmin = _mm256_max_ps(tmin, _mm256_set1_ps(EPSILON));
     let tmax = _mm256_min_ps(tmax, _mm256_set1_ps(ray.tmax));
     let hit = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax));
-    // Each hit child contributes child_bits << bit_index (obvhs's encoding).
-    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
-    let bytes = |x: u64| _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(x as i64));
-    let bits = _mm256_and_si256(
-        _mm256_sllv_epi32(bytes(child_bits8), bytes(bit_index8)),
-        hit,
+    // Each hit child contributes child_bits << bit_index, decoded from its
+    // meta byte as obvhs's `get_child_and_index_bits` does, a lane per child:
+    // inner children (meta 24..31) take slot (meta ^ octant) & 31 and one
+    // bit; leaves their primitive offset and the unary count in bits 5..7.
+    // SAFETY: an 8-byte load from an 8-byte array.
+    let meta = _mm256_cvtepu8_epi32(unsafe {
+        _mm_loadl_epi64(node.child_meta.as_ptr() as *const __m128i)
+    });
+    let k = |c: i32| _mm256_set1_epi32(c);
+    let inner = _mm256_cmpeq_epi32(
+        _mm256_and_si256(
+            _mm256_and_si256(meta, _mm256_slli_epi32::<1>(meta)),
+            k(0x10),
+        ),
+        k(0x10),
     );
+    let octant = k((oct_inv4 & 0xff) as i32);
+    let bit_index = _mm256_and_si256(
+        _mm256_xor_si256(meta, _mm256_and_si256(octant, inner)),
+        k(0x1f),
+    );
+    let child_bits = _mm256_and_si256(_mm256_srli_epi32::<5>(meta), k(7));
+    let bits = _mm256_and_si256(_mm256_sllv_epi32(child_bits, bit_index), hit);
     let x = _mm_or_si128(
         _mm256_castsi256_si128(bits),
         _mm256_extracti128_si256::<1>(bits),
