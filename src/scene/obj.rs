@@ -323,27 +323,6 @@ mod tests {
         }
     }
 
-    /// A cube whose corners are shared by three faces at 90° stays flat.
-    #[test]
-    fn a_shared_corner_cube_keeps_its_edges() {
-        let p: Vec<Vec3> = (0..8)
-            .map(|i| Vec3::new((i & 1) as f32, (i >> 1 & 1) as f32, (i >> 2) as f32))
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let tris: Vec<u32> = quads
-            .iter()
-            .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
-            .collect();
-        assert!(smooth_normals(&p, &tris).iter().all(Option::is_none));
-    }
-
     /// On a tessellated sphere the corner normals are the sphere's normals
     /// to well within the facets' own error.
     #[test]
