@@ -178,7 +178,7 @@ impl Accel {
     pub fn closest(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
-            // SAFETY: `simd` is Avx2 only on a CPU with AVX2.
+            // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
             return unsafe { self.closest_avx2::<false>(pre, tmax).0 };
         }
         self.closest_impl::<false, false>(pre, tmax).0
@@ -189,7 +189,7 @@ impl Accel {
     pub fn closest_counted(&self, pre: &RayPre, tmax: f32) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
-            // SAFETY: `simd` is Avx2 only on a CPU with AVX2.
+            // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
             return unsafe { self.closest_avx2::<true>(pre, tmax) };
         }
         self.closest_impl::<true, false>(pre, tmax)
@@ -201,7 +201,7 @@ impl Accel {
     pub fn occluded(&self, pre: &RayPre, tmax: f32) -> bool {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
-            // SAFETY: `simd` is Avx2 only on a CPU with AVX2.
+            // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
             return unsafe { self.occluded_avx2(pre, tmax) };
         }
         self.occluded_impl::<false>(pre, tmax)
@@ -210,9 +210,9 @@ impl Accel {
     /// [`Accel::closest_impl`] compiled for AVX2, with the wide node test.
     ///
     /// # Safety
-    /// The CPU must support AVX2.
+    /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     unsafe fn closest_avx2<const COUNT: bool>(
         &self,
         pre: &RayPre,
@@ -224,9 +224,9 @@ impl Accel {
     /// [`Accel::occluded_impl`] compiled for AVX2, with the wide node test.
     ///
     /// # Safety
-    /// The CPU must support AVX2.
+    /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     unsafe fn occluded_avx2(&self, pre: &RayPre, tmax: f32) -> bool {
         self.occluded_impl::<true>(pre, tmax)
     }

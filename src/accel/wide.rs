@@ -17,7 +17,8 @@ use obvhs::{cwbvh::node::CwBvhNode, ray::Ray};
 pub enum Simd {
     /// obvhs's SSE2 test (every x86-64 CPU; other architectures: its scalar test)
     Baseline,
-    /// eight children per instruction (x86-64 with AVX2)
+    /// eight children per instruction (x86-64 with AVX2, and the BMI1/2,
+    /// LZCNT and POPCNT that come with it)
     Avx2,
 }
 
@@ -34,7 +35,14 @@ impl Simd {
     /// The widest test this CPU runs.
     pub fn best() -> Simd {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        // Every AVX2 CPU also has these; the traversal loop uses them for
+        // its child index (popcount) and next child (leading zeros).
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("bmi1")
+            && std::arch::is_x86_feature_detected!("bmi2")
+            && std::arch::is_x86_feature_detected!("lzcnt")
+            && std::arch::is_x86_feature_detected!("popcnt")
+        {
             return Simd::Avx2;
         }
         Simd::Baseline
