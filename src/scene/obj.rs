@@ -114,15 +114,11 @@ const CREASE_DEG: f32 = 60.0;
 /// the crease keeps boxes and other hard edges flat. `None` for a face whose
 /// corners all come out at its own normal (no need to store them).
 fn smooth_normals(points: &[Vec3], indices: &[u32]) -> Vec<Option<[Vec3; 3]>> {
-    let faces: Vec<[u32; 3]> = indices
-        .chunks_exact(3)
-        .map(|f| [f[0], f[1], f[2]])
-        .collect();
     // Unit normal and corner angles of each face (zero for degenerate ones).
-    let geometry: Vec<(Vec3, [f32; 3])> = faces
-        .par_iter()
+    let geometry: Vec<(Vec3, [f32; 3])> = indices
+        .par_chunks_exact(3)
         .map(|f| {
-            let p = f.map(|i| points[i as usize]);
+            let p = [0, 1, 2].map(|c| points[f[c] as usize]);
             let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
             let angle = |c: usize| {
                 let e1 = (p[(c + 1) % 3] - p[c]).normalize_or_zero();
@@ -142,15 +138,15 @@ fn smooth_normals(points: &[Vec3], indices: &[u32]) -> Vec<Option<[Vec3; 3]>> {
     }
     let mut fill = start.clone();
     let mut corners = vec![(0u32, 0u8); indices.len()];
-    for (f, face) in faces.iter().enumerate() {
+    for (f, face) in indices.chunks_exact(3).enumerate() {
         for (c, &v) in face.iter().enumerate() {
             corners[fill[v as usize] as usize] = (f as u32, c as u8);
             fill[v as usize] += 1;
         }
     }
     let cos_crease = CREASE_DEG.to_radians().cos();
-    faces
-        .par_iter()
+    indices
+        .par_chunks_exact(3)
         .zip(&geometry)
         .map(|(face, &(nf, _))| {
             if nf == Vec3::ZERO {
@@ -166,7 +162,7 @@ fn smooth_normals(points: &[Vec3], indices: &[u32]) -> Vec<Option<[Vec3; 3]>> {
                     .sum::<Vec3>()
                     .normalize_or_zero()
             };
-            let n = face.map(corner);
+            let n = [0, 1, 2].map(|c| corner(face[c]));
             let flat = n.iter().all(|c| c.dot(nf) > 1.0 - 1e-7);
             (!flat).then_some(n)
         })
