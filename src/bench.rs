@@ -269,7 +269,7 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
     let w = &prep.world;
     let stats = w.accel.stats;
     log(&format!(
-        "{label}: {} primitives, BVH {:.1} ms (obvhs {:.1} ms)",
+        "{label}: {} primitives, BVH {:.1} ms (tree {:.1} ms)",
         stats.primitives,
         stats.time.as_secs_f64() * 1e3,
         stats.core_time.as_secs_f64() * 1e3

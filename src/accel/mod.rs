@@ -9,6 +9,7 @@
 //! the way in and out, which is exact in floating point, and primitives stay
 //! in world space.
 
+mod collapse;
 mod wide;
 
 pub use wide::Simd;
@@ -20,9 +21,12 @@ use glam::Vec3A;
 use obvhs::{
     BvhBuildParams,
     aabb::Aabb,
+    bvh2::reinsertion::ReinsertionOptimizer,
     cwbvh::{CwBvh, node::CwBvhNode},
+    ploc::PlocBuilder,
     ray::Ray,
 };
+use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
 /// BVH build presets, from quick previews to final renders.
@@ -57,7 +61,7 @@ pub struct BuildStats {
     pub nodes: usize,
     /// wall time of the build
     pub time: Duration,
-    /// of which obvhs's own build (the rest: bounds, reordering)
+    /// of which the tree: obvhs's PLOC build and reinsertion, the collapse to 8 wide (the rest: bounds, reordering)
     pub core_time: Duration,
 }
 
@@ -103,34 +107,47 @@ impl Accel {
     /// Builds the BVH; `prims` come back reordered (see [`Accel::order`]).
     pub fn build(prims: Vec<Prim>, cylinders: Vec<Cylinder>, quality: Quality) -> Accel {
         let start = Instant::now();
-        let bounds: Vec<_> = prims.iter().map(|p| p.bounds(&cylinders)).collect();
-        let (lo, hi) = bounds.iter().fold(
+        let bounds: Vec<_> = prims.par_iter().map(|p| p.bounds(&cylinders)).collect();
+        let empty = || {
             (
                 glam::Vec3::splat(f32::INFINITY),
                 glam::Vec3::splat(f32::NEG_INFINITY),
-            ),
-            |(a, b), (lo, hi)| (a.min(*lo), b.max(*hi)),
-        );
+            )
+        };
+        let (lo, hi) = bounds
+            .par_iter()
+            .fold(empty, |(a, b), (lo, hi)| (a.min(*lo), b.max(*hi)))
+            .reduce(empty, |(a, b), (c, d)| (a.min(c), b.max(d)));
         let scale = bvh_scale((hi - lo).max_element());
         // Boxes grow by a few ulps: a ray through a vertex or along an edge
         // enters and leaves a box that ends exactly there at the same t, and
         // rounding in the slab test can then reject the node although the
         // watertight triangle test would accept the hit.
         let aabbs: Vec<Aabb> = bounds
-            .iter()
+            .par_iter()
             .map(|(lo, hi)| {
                 let (lo, hi) = (*lo * scale, *hi * scale);
                 let pad = lo.abs().max(hi.abs()) * 4e-7 + 1e-30;
                 Aabb::new(Vec3A::from(lo - pad), Vec3A::from(hi + pad))
             })
             .collect();
-        let mut core = Duration::ZERO;
-        let bvh = obvhs::cwbvh::builder::build_cwbvh(&aabbs, quality.params(), &mut core);
+        let core_start = Instant::now();
+        let p = quality.params();
+        let mut bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
+            p.ploc_search_distance,
+            &aabbs,
+            (0..aabbs.len() as u32).collect(),
+            p.sort_precision,
+            p.search_depth_threshold,
+        );
+        ReinsertionOptimizer::default().run(&mut bvh2, p.reinsertion_batch_ratio, None);
+        let mut bvh = collapse::to_cwbvh(&bvh2);
+        drop(bvh2);
+        let core = core_start.elapsed();
         // Primitives move into leaf order, so traversal indexes them
         // directly and the BVH's own index list is not kept.
-        let mut bvh = bvh;
         let order = std::mem::take(&mut bvh.primitive_indices);
-        let prims: Vec<Prim> = order.iter().map(|&i| prims[i as usize]).collect();
+        let prims: Vec<Prim> = order.par_iter().map(|&i| prims[i as usize]).collect();
         let stats = BuildStats {
             primitives: prims.len(),
             nodes: bvh.nodes.len(),
