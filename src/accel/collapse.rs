@@ -11,6 +11,7 @@
 //! binary tree, and the wide nodes are written by subtree, each subtree into
 //! its own arrays that are then stitched together.
 
+use super::balance;
 use glam::{UVec3, Vec3A};
 use obvhs::{
     aabb::Aabb,
@@ -83,7 +84,8 @@ impl Decision {
 
 /// The wide BVH of `bvh2`, whose leaves must each hold one primitive (as
 /// obvhs's PLOC builds them). `primitive_indices` index `bvh2`'s inputs.
-pub fn to_cwbvh(bvh2: &Bvh2) -> CwBvh {
+/// A degenerate `bvh2` (see [`balance`]) is rebalanced first.
+pub fn to_cwbvh(bvh2: &mut Bvh2) -> CwBvh {
     if bvh2.nodes.is_empty() {
         return CwBvh::default();
     }
@@ -95,8 +97,24 @@ pub fn to_cwbvh(bvh2: &Bvh2) -> CwBvh {
         .into_par_iter()
         .map(|_| AtomicU64::new(0))
         .collect();
-    let c = Collapse { bvh2, table };
-    c.cost(0, 0);
+    let limit = balance::height_bound(bvh2.primitive_indices.len() as u32);
+    let fits = |bvh2: &Bvh2| {
+        let c = Collapse {
+            bvh2,
+            table: &table,
+            limit,
+        };
+        c.cost(0, 1).is_some()
+    };
+    if !fits(bvh2) {
+        balance::rebalance(bvh2);
+        assert!(fits(bvh2), "a rebalanced tree is within the height bound");
+    }
+    let c = Collapse {
+        bvh2,
+        table: &table,
+        limit,
+    };
     let part = c.emit_parallel(0, 0);
     CwBvh {
         nodes: part.nodes,
@@ -111,7 +129,9 @@ pub fn to_cwbvh(bvh2: &Bvh2) -> CwBvh {
 /// `table[7 p + i]`, `p` the pair index of `n`'s children.
 struct Collapse<'a> {
     bvh2: &'a Bvh2,
-    table: Vec<AtomicU64>,
+    table: &'a [AtomicU64],
+    /// deepest node the cost pass visits before giving up (`depth` from 1)
+    limit: u32,
 }
 
 /// Wide nodes (the subtree's root first) and their primitives.
@@ -146,8 +166,13 @@ impl Collapse<'_> {
         self.table[self.slot(n, i)].store(d.pack(), Relaxed);
     }
 
-    /// Fills `C(n, ·)` for `n`'s subtree; returns its primitive count.
-    fn cost(&self, n: usize, depth: u32) -> u32 {
+    /// Fills `C(n, ·)` for `n`'s subtree; returns its primitive count, or
+    /// `None` if the subtree reaches deeper than `limit` (its recursion,
+    /// and the wide tree's, stay that shallow).
+    fn cost(&self, n: usize, depth: u32) -> Option<u32> {
+        if depth > self.limit {
+            return None;
+        }
         let node = self.node(n);
         let area = node.aabb().half_area();
         if node.is_leaf() {
@@ -155,7 +180,7 @@ impl Collapse<'_> {
                 node.prim_count, 1,
                 "the collapse needs one primitive per binary leaf"
             );
-            return 1;
+            return Some(1);
         }
         let (l, r) = (node.first_index as usize, node.first_index as usize + 1);
         let (pl, pr) = if depth < COST_PAR_DEPTH {
@@ -163,6 +188,7 @@ impl Collapse<'_> {
         } else {
             (self.cost(l, depth + 1), self.cost(r, depth + 1))
         };
+        let (pl, pr) = (pl?, pr?);
         let prims = pl + pr;
         let cl: [f32; 7] = std::array::from_fn(|k| self.decision(l, k).cost);
         let cr: [f32; 7] = std::array::from_fn(|k| self.decision(r, k).cost);
@@ -212,7 +238,7 @@ impl Collapse<'_> {
             }
             self.set(n, i, prev);
         }
-        prims
+        Some(prims)
     }
 
     /// The binary nodes that fill the slots of the wide node made from `n`.
@@ -507,8 +533,8 @@ mod tests {
             (40_000, BvhBuildParams::slow_build()),
         ] {
             let aabbs = boxes(n);
-            let bvh2 = bvh2(&aabbs, p);
-            let ours = to_cwbvh(&bvh2);
+            let mut bvh2 = bvh2(&aabbs, p);
+            let ours = to_cwbvh(&mut bvh2);
             let theirs = bvh2_to_cwbvh(&bvh2, MAX_LEAF, true, false);
             assert_eq!(ours.nodes.len(), theirs.nodes.len(), "{n} boxes");
             assert_eq!(ours.total_aabb, theirs.total_aabb);
@@ -525,8 +551,43 @@ mod tests {
         }
     }
 
+    /// Wide-tree depth, and every primitive exactly once.
+    fn depth_and_prims(bvh: &CwBvh, at: usize) -> (usize, Vec<u32>) {
+        let node = &bvh.nodes[at];
+        let (mut depth, mut prims) = (1, Vec::new());
+        let mut internal = 0;
+        for i in 0..8 {
+            let meta = node.child_meta[i];
+            if node.imask & (1 << i) != 0 {
+                let (d, p) = depth_and_prims(bvh, (node.child_base_idx + internal) as usize);
+                depth = depth.max(d + 1);
+                prims.extend(p);
+                internal += 1;
+            } else if meta != 0 {
+                let first = node.primitive_base_idx as usize + (meta & 31) as usize;
+                let count = (meta >> 5).count_ones() as usize;
+                prims.extend(&bvh.primitive_indices[first..first + count]);
+            }
+        }
+        (depth, prims)
+    }
+
+    /// PLOC chains 3000 equal boxes; collapsing such a chain as it is would
+    /// recurse 3000 deep and make a wide tree ~430 deep.
+    #[test]
+    fn a_chain_of_equal_boxes_collapses_shallow() {
+        let n = 3000;
+        let aabbs = vec![Aabb::new(Vec3A::splat(-1.0), Vec3A::splat(1.0)); n];
+        let mut bvh2 = bvh2(&aabbs, BvhBuildParams::medium_build());
+        let ours = to_cwbvh(&mut bvh2);
+        let (depth, mut prims) = depth_and_prims(&ours, 0);
+        assert!(depth <= 6, "wide depth {depth}");
+        prims.sort_unstable();
+        assert_eq!(prims, (0..n as u32).collect::<Vec<_>>());
+    }
+
     #[test]
     fn empty_bvh_collapses_to_empty() {
-        assert!(to_cwbvh(&Bvh2::default()).nodes.is_empty());
+        assert!(to_cwbvh(&mut Bvh2::default()).nodes.is_empty());
     }
 }

@@ -9,6 +9,7 @@
 //! the way in and out, which is exact in floating point, and primitives stay
 //! in world space.
 
+mod balance;
 mod collapse;
 mod wide;
 
@@ -33,7 +34,7 @@ use std::time::{Duration, Instant};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Quality {
-    /// obvhs `very_fast_build`: quickest build (1.6–1.9 Mprims/s on igea, 2 cores), slower traversal
+    /// obvhs `very_fast_build`: quickest build (2.2–2.8 Mprims/s on igea, 2 cores), slower traversal
     Fast,
     /// obvhs `medium_build`: about Embree's build time
     Medium,
@@ -141,7 +142,7 @@ impl Accel {
             p.search_depth_threshold,
         );
         ReinsertionOptimizer::default().run(&mut bvh2, p.reinsertion_batch_ratio, None);
-        let mut bvh = collapse::to_cwbvh(&bvh2);
+        let mut bvh = collapse::to_cwbvh(&mut bvh2);
         drop(bvh2);
         let core = core_start.elapsed();
         // Primitives move into leaf order, so traversal indexes them
