@@ -346,6 +346,25 @@ mod tests {
     use super::*;
     use glam::Vec3;
 
+    /// Thousands of copies of one triangle (PLOC makes them a chain) build
+    /// and are hit where they are.
+    #[test]
+    fn copies_of_one_triangle_build_and_are_hit() {
+        let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let prims = vec![Prim::Triangle(tri); 3000];
+        let accel = Accel::build(prims, vec![], Quality::Fast);
+        let mut rng = snell_plugin::Sampler::for_pixel(1, 2, 3);
+        for _ in 0..1000 {
+            let (u, v) = (rng.next_f32() * 0.5, rng.next_f32() * 0.5);
+            let o = Vec3::new(u, v, 2.0);
+            let (_, hit) = accel
+                .closest(&RayPre::new(o, -Vec3::Z), f32::INFINITY)
+                .expect("a ray onto the triangle hits it");
+            assert!((hit.t - 2.0).abs() < 1e-5, "t = {}", hit.t);
+            assert!(accel.occluded(&RayPre::new(o, -Vec3::Z), 3.0));
+        }
+    }
+
     /// Rays from inside a closed box (with other shapes inside) must all hit,
     /// at any scale: the BVH may not lose hits to absolute epsilons.
     #[test]
