@@ -208,13 +208,14 @@ impl Collapse<'_> {
             }
         }
         let internal = best + area;
+        let (cost, kind) = if leaf < internal {
+            (leaf, Kind::Leaf)
+        } else {
+            (internal, Kind::Internal)
+        };
         let mut prev = Decision {
-            cost: leaf.min(internal),
-            kind: if leaf < internal {
-                Kind::Leaf
-            } else {
-                Kind::Internal
-            },
+            cost,
+            kind,
             left: split.0,
             right: split.1,
         };
