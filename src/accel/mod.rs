@@ -134,14 +134,25 @@ impl Accel {
             .collect();
         let core_start = Instant::now();
         let p = quality.params();
-        let mut bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
+        // Clusters of boxes with one centre make PLOC quadratic: each goes
+        // in as one box and comes back as a balanced subtree.
+        let clusters = balance::centre_clusters(&aabbs);
+        let stand_ins = (!clusters.is_empty()).then(|| balance::stand_ins(&aabbs, &clusters));
+        let (input, ids) = match &stand_ins {
+            Some((boxes, ids)) => (boxes.as_slice(), ids.clone()),
+            None => (aabbs.as_slice(), (0..aabbs.len() as u32).collect()),
+        };
+        let mut bvh2 = PlocBuilder::with_capacity(input.len()).build(
             p.ploc_search_distance,
-            &aabbs,
-            (0..aabbs.len() as u32).collect(),
+            input,
+            ids,
             p.sort_precision,
             p.search_depth_threshold,
         );
         ReinsertionOptimizer::default().run(&mut bvh2, p.reinsertion_batch_ratio, None);
+        if !clusters.is_empty() {
+            balance::expand(&mut bvh2, &clusters, &aabbs);
+        }
         let mut bvh = collapse::to_cwbvh(&mut bvh2);
         drop(bvh2);
         let core = core_start.elapsed();
@@ -363,6 +374,33 @@ mod tests {
             assert!((hit.t - 2.0).abs() < 1e-5, "t = {}", hit.t);
             assert!(accel.occluded(&RayPre::new(o, -Vec3::Z), 3.0));
         }
+    }
+
+    /// 3000 concentric spheres (one cluster for the build): a ray from the
+    /// centre meets the innermost, one from outside the outermost.
+    #[test]
+    fn concentric_spheres_build_and_the_nearest_is_hit() {
+        let radius = |i: usize| 0.5 + i as f32 * 1e-3;
+        let prims: Vec<Prim> = (0..3000)
+            .map(|i| Prim::Sphere {
+                center: Vec3::ZERO,
+                radius: radius(i),
+            })
+            .collect();
+        let accel = Accel::build(prims, vec![], Quality::High);
+        let d = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let (_, inner) = accel
+            .closest(&RayPre::new(Vec3::ZERO, d), f32::INFINITY)
+            .unwrap();
+        assert!((inner.t - radius(0)).abs() < 1e-5, "t = {}", inner.t);
+        let (_, outer) = accel
+            .closest(&RayPre::new(-10.0 * d, d), f32::INFINITY)
+            .unwrap();
+        assert!(
+            (outer.t - (10.0 - radius(2999))).abs() < 1e-4,
+            "t = {}",
+            outer.t
+        );
     }
 
     /// Rays from inside a closed box (with other shapes inside) must all hit,
