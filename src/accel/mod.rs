@@ -34,11 +34,14 @@ use std::time::{Duration, Instant};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Quality {
-    /// obvhs `very_fast_build`: quickest build (2.2–2.8 Mprims/s on igea, 2 cores), slower traversal
+    /// obvhs `very_fast_build`: 0.7–0.9× `high`'s build time, 0.5–4% more traversal work
     Fast,
-    /// obvhs `medium_build`: about Embree's build time
+    /// obvhs `fast_build`: 0.9–1.0× `high`'s build time, up to 1.3% more traversal work
     Medium,
-    /// obvhs `slow_build`: best traversal for final renders
+    /// obvhs `fast_build` with 2.5× its reinsertion, for final renders: as
+    /// little traversal work as obvhs's `slow_build` (±0.8% on six scenes;
+    /// without spatial splits, which apply to triangles only, its wider PLOC
+    /// search and finer sort buy nothing) at 0.5–0.7× its build time
     #[default]
     High,
 }
@@ -47,8 +50,11 @@ impl Quality {
     fn params(self) -> BvhBuildParams {
         match self {
             Quality::Fast => BvhBuildParams::very_fast_build(),
-            Quality::Medium => BvhBuildParams::medium_build(),
-            Quality::High => BvhBuildParams::slow_build(),
+            Quality::Medium => BvhBuildParams::fast_build(),
+            Quality::High => BvhBuildParams {
+                reinsertion_batch_ratio: 0.05,
+                ..BvhBuildParams::fast_build()
+            },
         }
     }
 }
