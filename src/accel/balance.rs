@@ -28,7 +28,7 @@ fn centre_bits(a: &Aabb) -> [u32; 3] {
 }
 
 /// Groups of at least [`CLUSTER`] boxes with the same centre, each sorted by
-/// size, the groups by first member. A counting pass over hashed centres
+/// size, the groups by lowest id. A counting pass over hashed centres
 /// comes first, so that a normal scene pays one cheap pass and no map.
 pub fn centre_clusters(aabbs: &[Aabb]) -> Vec<Vec<u32>> {
     // About four boxes per bucket: a table that stays in cache, and a
