@@ -143,11 +143,13 @@ impl Accel {
         // Clusters of boxes with one centre make PLOC quadratic: each goes
         // in as one box and comes back as a balanced subtree.
         let clusters = balance::centre_clusters(&aabbs);
-        let stand_ins = (!clusters.is_empty()).then(|| balance::stand_ins(&aabbs, &clusters));
-        let (input, ids) = match &stand_ins {
-            Some((boxes, ids)) => (boxes.as_slice(), ids.clone()),
-            None => (aabbs.as_slice(), (0..aabbs.len() as u32).collect()),
+        let (stand_ins, ids) = if clusters.is_empty() {
+            (None, (0..aabbs.len() as u32).collect())
+        } else {
+            let (boxes, ids) = balance::stand_ins(&aabbs, &clusters);
+            (Some(boxes), ids)
         };
+        let input = stand_ins.as_deref().unwrap_or(&aabbs);
         let mut bvh2 = PlocBuilder::with_capacity(input.len()).build(
             p.ploc_search_distance,
             input,
