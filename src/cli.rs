@@ -630,12 +630,18 @@ pub fn main() -> i32 {
             if !scenes.is_empty() {
                 opts.scenes = scenes;
             }
-            say!(
+            let header = format!(
                 "snell {} · {} threads · {}",
                 env!("CARGO_PKG_VERSION"),
                 rayon::current_num_threads(),
                 cpu_name()
             );
+            // With --json, standard output carries the JSON alone.
+            if json {
+                esay!("{header}");
+            } else {
+                say!("{header}");
+            }
             if let Some(dir) = scaling {
                 return match crate::bench::scaling(&dir, &opts, &mut |l| esay!("{l}")) {
                     Ok(csv) => {

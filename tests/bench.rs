@@ -21,8 +21,8 @@ fn bench_reports_every_stage_for_a_generated_mesh() {
         .output()
         .unwrap();
     let out = ok_stdout(&o);
-    let json = &out[out.find('[').expect("a JSON array")..];
-    let figs: serde_json::Value = serde_json::from_str(json).unwrap();
+    // Standard output is the JSON alone, so it pipes into a parser.
+    let figs: serde_json::Value = serde_json::from_str(&out).unwrap();
     let figs = figs.as_array().unwrap();
     assert_eq!(figs.len(), 2);
     let mesh = &figs[0];
