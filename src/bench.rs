@@ -92,6 +92,12 @@ pub struct Figures {
     pub render_mrays_s: f64,
     /// rays per camera sample
     pub rays_per_sample: f64,
+    /// the render's own rays (camera, bounce and shadow, of one pass)
+    /// traced again with nothing else, millions per second
+    pub render_traversal_mrays_s: f64,
+    /// samples/s if all but traversal were free: the rate above over the
+    /// rays per sample, millions (a ceiling for single-ray tracing)
+    pub traversal_bound_msamples_s: f64,
     /// the end-to-end render: width, height, spp
     pub render: (u32, u32, u32),
     /// peak resident memory of the process so far, MiB
@@ -242,6 +248,36 @@ fn rate(rays: &[(Vec3, Vec3)], f: impl Fn(&RayPre) -> bool + Sync) -> (f64, usiz
     (rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6, hits)
 }
 
+/// Millions of `rays` traced per second as the render traced them
+/// (closest hit or any hit, with their lengths), repeated for at least
+/// 0.3 s so that a small log still times reliably.
+fn replay(accel: &crate::accel::Accel, rays: &[render::host::Traced]) -> f64 {
+    let once = || {
+        rays.par_chunks(4096)
+            .map(|c| {
+                c.iter()
+                    .filter(|r| r.o.is_finite() && r.d.is_finite())
+                    .filter(|r| {
+                        let pre = RayPre::new(r.o, r.d);
+                        if r.shadow {
+                            r.tmax > 0.0 && accel.occluded(&pre, r.tmax)
+                        } else {
+                            accel.closest(&pre, r.tmax).is_some()
+                        }
+                    })
+                    .count()
+            })
+            .sum::<usize>()
+    };
+    let t = Instant::now();
+    let mut traced = 0usize;
+    while traced == 0 || t.elapsed().as_secs_f64() < 0.3 {
+        std::hint::black_box(once());
+        traced += rays.len().max(1);
+    }
+    traced as f64 / t.elapsed().as_secs_f64() / 1e6
+}
+
 /// Measures one scene.
 pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Figures, String> {
     let tmp = tempdir()?;
@@ -338,6 +374,11 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         Control::Continue
     })
     .map_err(|e| e.to_string())?;
+    // The same rays traced again alone: what this BVH allows the render
+    // if shading, sampling and bookkeeping cost nothing.
+    let traced = render::trace_log(&job, width as usize, height as usize, 0)?;
+    let render_traversal_mrays_s = replay(&w.accel, &traced);
+    let traced_per_sample = traced.len() as f64 / (width as f64 * height as f64).max(1.0);
     let summary = w.summary();
     let _ = std::fs::remove_dir_all(&tmp);
     Ok(Figures {
@@ -360,6 +401,8 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         msamples_s: samples as f64 / secs.max(1e-9) / 1e6,
         render_mrays_s: rays as f64 / secs.max(1e-9) / 1e6,
         rays_per_sample: rays as f64 / samples.max(1) as f64,
+        render_traversal_mrays_s,
+        traversal_bound_msamples_s: render_traversal_mrays_s / traced_per_sample.max(1e-9),
         render: (width, height, opts.spp),
         peak_mib: peak_mib(),
     })
@@ -378,7 +421,7 @@ type Row = (&'static str, Box<dyn Fn(&Figures) -> String>);
 /// The figures as an aligned text table.
 pub fn table(figs: &[Figures]) -> String {
     let mut s = String::new();
-    let rows: [Row; 16] = [
+    let rows: [Row; 18] = [
         (
             "primitives (tri + analytic)",
             Box::new(|f| format!("{} + {}", f.triangles, f.analytic)),
@@ -430,6 +473,14 @@ pub fn table(figs: &[Figures]) -> String {
         (
             "rays / sample",
             Box::new(|f| format!("{:.2}", f.rays_per_sample)),
+        ),
+        (
+            "render rays, traversal alone (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.render_traversal_mrays_s)),
+        ),
+        (
+            "traversal-only bound (Msamples/s)",
+            Box::new(|f| format!("{:.3}", f.traversal_bound_msamples_s)),
         ),
         (
             "render size",

@@ -7,7 +7,7 @@ use common::*;
 fn bench_reports_every_stage_for_a_generated_mesh() {
     let o = snell()
         .args([
-            "bench", "--scene", "gen:2000", "--scene", "room", "--spp", "2",
+            "bench", "--scene", "gen:2000", "--scene", "room", "--spp", "1",
         ])
         .args([
             "--size",
@@ -37,9 +37,22 @@ fn bench_reports_every_stage_for_a_generated_mesh() {
         "bytes_per_prim",
         "incoherent_nodes_per_ray",
         "incoherent_prims_per_ray",
+        "render_traversal_mrays_s",
+        "traversal_bound_msamples_s",
     ] {
         let v = mesh[key].as_f64().unwrap();
         assert!(v > 0.0 && v.is_finite(), "{key} = {v}");
+    }
+    // The replayed rays are the render's own: with one pass, as many per
+    // sample as the render counted (the log sees each traced ray once).
+    for f in figs {
+        let (rate, bound, rps) = (
+            f["render_traversal_mrays_s"].as_f64().unwrap(),
+            f["traversal_bound_msamples_s"].as_f64().unwrap(),
+            f["rays_per_sample"].as_f64().unwrap(),
+        );
+        assert!(rps >= 1.0, "{f}");
+        assert!((bound * rps / rate - 1.0).abs() < 1e-9, "{f}");
     }
     // The room: triangles with shading normals and analytic shapes, within
     // the 100-bytes-per-primitive budget.

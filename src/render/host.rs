@@ -7,12 +7,27 @@ use crate::geometry::{Prim, RayPre, offset_at, sphere};
 use glam::Vec3;
 use snell_plugin::abi::{HitC, HostApi, LightSampleC, TraceCost, U3};
 use snell_plugin::{Ray, Rgb, V3};
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::ffi::c_void;
 
 thread_local! {
     /// Rays traced on this thread since the last [`take_ray_count`].
     static RAYS: Cell<u64> = const { Cell::new(0) };
+    /// Rays the logging callbacks saw on this thread (see [`logging_host_api`]).
+    static LOG: RefCell<Vec<Traced>> = const { RefCell::new(Vec::new()) };
+}
+
+/// A ray a render traced, kept to trace again without the rest of the render.
+#[derive(Clone, Copy, Debug)]
+pub struct Traced {
+    /// origin
+    pub o: Vec3,
+    /// direction
+    pub d: Vec3,
+    /// length (closest hit: the integrator's `tmax`; shadow: up to the light)
+    pub tmax: f32,
+    /// an any-hit (shadow) query rather than a closest hit
+    pub shadow: bool,
 }
 
 /// Rays traced by this thread since the last call (no shared counter per ray).
@@ -156,6 +171,48 @@ fn shadow_tmax(w: &World, hit: &HitC, s: &Sampled) -> f32 {
         Some(t) if s.front || t >= dist - 4.0 * light_offset - 1e-3 * dist => t,
         Some(_) => dist,
         None => (dist - 2.0 * light_offset).max(0.0),
+    }
+}
+
+extern "C" fn trace_logged(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 {
+    // SAFETY: valid for the call (ABI contract).
+    let r = unsafe { &*ray };
+    log(Traced {
+        o: vec(r.o),
+        d: vec(r.d),
+        tmax: r.tmax,
+        shadow: false,
+    });
+    trace(ctx, ray, out)
+}
+
+extern "C" fn occluded_logged(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
+    log(Traced {
+        o: vec(o),
+        d: vec(d),
+        tmax,
+        shadow: true,
+    });
+    occluded(ctx, o, d, tmax)
+}
+
+fn log(t: Traced) {
+    LOG.with(|l| l.borrow_mut().push(t));
+}
+
+/// The rays this thread's logging callbacks saw since the last call.
+pub fn take_log() -> Vec<Traced> {
+    LOG.with(|l| std::mem::take(&mut *l.borrow_mut()))
+}
+
+/// Like [`host_api`], but every traced ray is also kept (per thread, for
+/// [`take_log`]): for `snell bench`, which traces a render's rays again
+/// alone. The render's own table has no such cost.
+pub fn logging_host_api(world: &World) -> HostApi {
+    HostApi {
+        trace: trace_logged,
+        occluded: occluded_logged,
+        ..host_api(world)
     }
 }
 

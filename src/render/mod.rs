@@ -197,6 +197,17 @@ pub fn render(
     Ok(done)
 }
 
+/// The rays pass `pass` of `job` traces, in order, from one thread: the
+/// camera, bounce and shadow rays of every pixel (for `snell bench`, which
+/// times tracing them without the rest of the render).
+pub fn trace_log(job: &Job, width: usize, height: usize, pass: u32) -> Result<Vec<host::Traced>, String> {
+    let api = SharedApi(host::logging_host_api(job.world));
+    let mut out = vec![Rgb::BLACK; width * height];
+    host::take_log();
+    render_band(job, &api, 0, width, pass, &mut out)?;
+    Ok(host::take_log())
+}
+
 /// The callback table, shared by the worker threads.
 struct SharedApi(snell_plugin::abi::HostApi);
 // SAFETY: its context is a `&World`, which is Sync; the callbacks are plain functions.
