@@ -93,24 +93,22 @@ TOML
     END { k = NR
       printf "%s: median speed ratio snell/mitsuba = %.2f; RMSE snell %.4g vs mitsuba %.4g (ratio %.2f); at mitsuba'"'"'s time snell RMSE %.4g\n",
         n, med(ms, k) / med(ss, k), med(sr, k), med(mr, k), med(sr, k) / med(mr, k), med(se, k) }'
-  # The ceiling of single-ray tracing: camera rays alone, one closest hit
-  # per sample and no shading (the `depth` integrator through the same
-  # render loop), and the bare traversal rate of those rays. A path tracer
-  # traces these and more per sample, so neither is a speed it can reach.
-  # Also the rays per sample of the path render (16 spp tell it).
-  read -r c_sps c_prim < <("$SNELL" bench --scene "$scene" --integrator depth --spp "$SPP" \
-      --size "${W}x${H}" --json 2>/dev/null \
-    | "$PY" -c 'import json, sys; f = json.load(sys.stdin)[0]; print(f["msamples_s"] * 1e6, f["primary_mrays_s"] * 1e6)')
-  rps="$("$SNELL" bench --scene "$scene" --spp 16 --size "${W}x${H}" --rays 1024 --json 2>/dev/null \
-    | "$PY" -c 'import json, sys; print(json.load(sys.stdin)[0]["rays_per_sample"])')"
-  tail -n "$RUNS" "$d/runs.txt" | awk -v n="$name" -v c="$c_sps" -v p="$c_prim" -v r="$rps" -v px=$((W * H * SPP)) '
+  # The ceilings of snell's single-ray tracing: camera rays alone (the
+  # `depth` integrator, one closest hit per sample, through the same render
+  # loop), and the path render's own rays traced again with nothing else
+  # (`snell bench`: the samples/s if shading, sampling and bookkeeping were
+  # free). A path tracer cannot beat either.
+  c_sps="$("$SNELL" bench --scene "$scene" --integrator depth --spp "$SPP" --size "${W}x${H}" \
+      --rays 1024 --json 2>/dev/null | "$PY" -c 'import json, sys; print(json.load(sys.stdin)[0]["msamples_s"] * 1e6)')"
+  read -r t_sps t_rays rps < <("$SNELL" bench --scene "$scene" --spp 16 --size "${W}x${H}" --rays 1024 \
+      --json 2>/dev/null | "$PY" -c 'import json, sys; f = json.load(sys.stdin)[0]
+print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6, f["rays_per_sample"])')
+  tail -n "$RUNS" "$d/runs.txt" | awk -v n="$name" -v c="$c_sps" -v tb="$t_sps" -v tr="$t_rays" -v r="$rps" -v px=$((W * H * SPP)) '
     { m[NR] = px / $5 }
     function med(a, k,   i, j, t, b) { for (i = 1; i <= k; i++) b[i] = a[i]
       for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { t = b[i]; b[i] = b[j]; b[j] = t }
       return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
     END { mm = med(m, NR)
-      printf "%s: the 2x target is %.4g samples/s; camera rays alone (snell depth integrator) %.4g samples/s = %.2fx mitsuba'"'"'s path tracer\n",
-        n, 2 * mm, c, c / mm
-      printf "%s: snell path traces %.2f rays/sample, so the target needs %.4g rays/s; bare primary traversal (snell'"'"'s fastest rays) %.4g rays/s\n",
-        n, r, 2 * mm * r, p }'
+      printf "%s: the 2x target is %.4g samples/s. Ceilings: camera rays alone (depth integrator) %.4g samples/s = %.2fx mitsuba'"'"'s path tracer;\n", n, 2 * mm, c, c / mm
+      printf "%s:   traversal alone (the path render'"'"'s %.2f rays/sample traced again at %.4g rays/s) %.4g samples/s = %.2fx mitsuba\n", n, r, tr, tb, tb / mm }'
 done
