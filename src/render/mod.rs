@@ -200,7 +200,12 @@ pub fn render(
 /// The rays pass `pass` of `job` traces, in order, from one thread: the
 /// camera, bounce and shadow rays of every pixel (for `snell bench`, which
 /// times tracing them without the rest of the render).
-pub fn trace_log(job: &Job, width: usize, height: usize, pass: u32) -> Result<Vec<host::Traced>, String> {
+pub fn trace_log(
+    job: &Job,
+    width: usize,
+    height: usize,
+    pass: u32,
+) -> Result<Vec<host::Traced>, String> {
     let api = SharedApi(host::logging_host_api(job.world));
     let mut out = vec![Rgb::BLACK; width * height];
     host::take_log();
