@@ -269,13 +269,18 @@ fn replay(accel: &crate::accel::Accel, rays: &[render::host::Traced]) -> f64 {
             })
             .sum::<usize>()
     };
+    if rays.is_empty() {
+        return 0.0;
+    }
     let t = Instant::now();
     let mut traced = 0usize;
-    while traced == 0 || t.elapsed().as_secs_f64() < 0.3 {
+    loop {
         std::hint::black_box(once());
-        traced += rays.len().max(1);
+        traced += rays.len();
+        if t.elapsed().as_secs_f64() >= 0.3 {
+            return traced as f64 / t.elapsed().as_secs_f64() / 1e6;
+        }
     }
-    traced as f64 / t.elapsed().as_secs_f64() / 1e6
 }
 
 /// Measures one scene.
