@@ -84,15 +84,6 @@ TOML
     awk -v n="$name" -v s="$m_sec" -v r="$m_rmse" -v px=$((W * H * SPP)) \
       'BEGIN { printf "%-22s %-8s %12.4g %10.3f %12.4g\n", n, "mitsuba", px / s, s, r }'
   done
-  # Medians over the runs: speed ratio, RMSE ratio, equal-time RMSE.
-  tail -n "$RUNS" "$d/runs.txt" | awk -v n="$name" '
-    { ss[NR] = $3; sr[NR] = $4; ms[NR] = $5; mr[NR] = $6; se[NR] = $7 }
-    function med(a, k,   i, j, t, b) { for (i = 1; i <= k; i++) b[i] = a[i]
-      for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { t = b[i]; b[i] = b[j]; b[j] = t }
-      return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
-    END { k = NR
-      printf "%s: median speed ratio snell/mitsuba = %.2f; RMSE snell %.4g vs mitsuba %.4g (ratio %.2f); at mitsuba'"'"'s time snell RMSE %.4g\n",
-        n, med(ms, k) / med(ss, k), med(sr, k), med(mr, k), med(sr, k) / med(mr, k), med(se, k) }'
   # The ceilings of snell's single-ray tracing: camera rays alone (the
   # `depth` integrator, one closest hit per sample, through the same render
   # loop), and the path render's own rays traced again with nothing else
@@ -103,12 +94,17 @@ TOML
   read -r t_sps t_rays rps < <("$SNELL" bench --scene "$scene" --spp 16 --size "${W}x${H}" --rays 1024 \
       --json 2>/dev/null | "$PY" -c 'import json, sys; f = json.load(sys.stdin)[0]
 print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6, f["rays_per_sample"])')
+  # Medians over the runs: speed ratio, RMSE ratio, equal-time RMSE; then
+  # the ceilings against Mitsuba's median samples/s and the 2x target.
   tail -n "$RUNS" "$d/runs.txt" | awk -v n="$name" -v c="$c_sps" -v tb="$t_sps" -v tr="$t_rays" -v r="$rps" -v px=$((W * H * SPP)) '
-    { m[NR] = px / $5 }
+    { ss[NR] = $3; sr[NR] = $4; ms[NR] = $5; mr[NR] = $6; se[NR] = $7 }
     function med(a, k,   i, j, t, b) { for (i = 1; i <= k; i++) b[i] = a[i]
       for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { t = b[i]; b[i] = b[j]; b[j] = t }
       return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
-    END { mm = med(m, NR)
+    END { k = NR
+      printf "%s: median speed ratio snell/mitsuba = %.2f; RMSE snell %.4g vs mitsuba %.4g (ratio %.2f); at mitsuba'"'"'s time snell RMSE %.4g\n",
+        n, med(ms, k) / med(ss, k), med(sr, k), med(mr, k), med(sr, k) / med(mr, k), med(se, k)
+      mm = px / med(ms, k)
       printf "%s: the 2x target is %.4g samples/s. Ceilings: camera rays alone (depth integrator) %.4g samples/s = %.2fx mitsuba'"'"'s path tracer;\n", n, 2 * mm, c, c / mm
       printf "%s:   traversal alone (the path render'"'"'s %.2f rays/sample traced again at %.4g rays/s) %.4g samples/s = %.2fx mitsuba\n", n, r, tr, tb, tb / mm }'
 done
