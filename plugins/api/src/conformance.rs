@@ -141,6 +141,8 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
     // Integrate the pdf over each cell; check support and finiteness on the way.
     let mut expected = vec![0.0f64; N_COS * N_PHI];
     let (mut bad_values, mut unsupported) = (0usize, 0usize);
+    // The largest weight f |cos| / pdf a sample towards a grid direction would have.
+    let mut grid_max = 0.0f32;
     for (cos_t, dc) in cos_nodes() {
         let ci = ((cos_t + 1.0) * 0.5 * N_COS as f64) as usize;
         // Grazing lobes of grazing wo have a 1/r peak at the horizon: resolve
@@ -163,6 +165,9 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
             // (f below 1e-20 is underflow of D at cos θm → 0, not a missing lobe)
             if f.max_channel() > 1e-20 && pdf == 0.0 {
                 unsupported += 1;
+            }
+            if pdf > 0.0 {
+                grid_max = grid_max.max(f.max_channel() * wi.z.abs() / pdf);
             }
             expected[ci.min(N_COS - 1) * N_PHI + pi / sub] += pdf as f64 * dc * dp;
         }
@@ -193,6 +198,9 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
     let (mut valid, mut delta) = (0usize, 0usize);
     let (mut inconsistent, mut bad_samples) = (0usize, 0usize);
     let mut albedo = [0.0f64; 3];
+    // Samples per lobe kind and the largest weight, for the rare-lobe test.
+    let mut kinds: Vec<(u32, u64)> = Vec::new();
+    let mut bulk_max = 0.0f32;
     let one_minus = 1.0 - f32::EPSILON / 2.0; // 1 − 2^−24, the largest u below 1
     for k in 0..cfg.samples {
         let u = match k {
@@ -222,6 +230,11 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
         } else {
             1.0
         };
+        bulk_max = bulk_max.max(smp.weight.max_channel());
+        match kinds.iter_mut().find(|(l, _)| *l == smp.lobe.0) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((smp.lobe.0, 1)),
+        }
         albedo[0] += smp.weight.r as f64 * flux;
         albedo[1] += smp.weight.g as f64 * flux;
         albedo[2] += smp.weight.b as f64 * flux;
@@ -249,6 +262,7 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
         }
     }
     let n = cfg.samples as f64;
+    rows_rare_lobes(s, wo, &kinds, (bulk_max, grid_max), cfg.samples, &mut row);
     row(
         "finite",
         format!("{bad_values} bad eval/pdf, {bad_samples} bad samples"),
@@ -407,6 +421,69 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
         worst <= 1e-3,
     );
     rows
+}
+
+/// Largest weight a sample of a rarely chosen lobe may have, as a multiple
+/// of the largest weight of the bulk samples (and at least this itself).
+pub const RARE_LOBE_BOUND: f32 = 16.0;
+/// A lobe kind picked by fewer than this fraction of the bulk samples is rare.
+pub const RARE_LOBE_PROBABILITY: f64 = 1e-6;
+
+/// Probes the ends of the lobe-selection uniform (u₂ = 0, 2⁻²⁴, 1 − 2⁻²⁰,
+/// 1 − 2⁻²⁴): a lobe picked there that the bulk samples (almost) never
+/// picked has a tiny selection probability. Its weight `f |cos| / pdf` must
+/// then stay within [`RARE_LOBE_BOUND`] × the bulk's largest weight; and
+/// `f |cos| / pdf` at every direction of the integration grid (a lobe that
+/// `eval` has but `sample` almost never picks) within that or
+/// 1/[`RARE_LOBE_PROBABILITY`], the weight of a lobe picked with probability
+/// 1e-6 for a unit of reflectance (seed-sampled grazing lobes reach ~1e3,
+/// which is variance, not a missing probability). A lobe whose
+/// probability is a rounding residue (`1 − p_d − p_s` ≈ 2.6e-8 for a
+/// material without that lobe) weighs its samples by ~1e7 and fails here,
+/// while a real lobe of small weight has a probability to match.
+fn rows_rare_lobes(
+    s: &dyn Subject,
+    wo: V3,
+    kinds: &[(u32, u64)],
+    (bulk_max, grid_max): (f32, f32),
+    samples: usize,
+    row: &mut dyn FnMut(&'static str, String, String, bool),
+) {
+    let bound = RARE_LOBE_BOUND * bulk_max.max(1.0);
+    let rare_below = (RARE_LOBE_PROBABILITY * samples as f64).max(1.0);
+    let (mut probes, mut rare, mut worst) = (0u32, 0u32, 0.0f32);
+    for u2 in [
+        0.0,
+        f32::EPSILON / 2.0,
+        1.0 - 16.0 * f32::EPSILON,
+        1.0 - f32::EPSILON / 2.0,
+    ] {
+        for (u0, u1) in [(0.5, 0.5), (0.25, 0.75), (0.1, 0.9), (0.9, 0.3)] {
+            let Some(smp) = s.sample(wo, [u0, u1, u2]) else {
+                continue;
+            };
+            probes += 1;
+            let seen = kinds
+                .iter()
+                .find(|(l, _)| *l == smp.lobe.0)
+                .map_or(0, |k| k.1);
+            if (seen as f64) < rare_below {
+                rare += 1;
+                worst = worst.max(smp.weight.max_channel());
+            }
+        }
+    }
+    row(
+        "rare lobe",
+        format!(
+            "{rare} of {probes} edge samples in lobes picked by < {RARE_LOBE_PROBABILITY:e} of the bulk, largest weight {worst:.3e}; largest f|cos|/pdf on the grid {grid_max:.3e}"
+        ),
+        format!(
+            "edge weight <= {RARE_LOBE_BOUND} × max(1, bulk's largest weight) = {bound:.3e}, grid <= max(that, 1/{RARE_LOBE_PROBABILITY:e})"
+        ),
+        // NaN weights fail here too.
+        !(worst > bound) && !(grid_max > bound.max(1.0 / RARE_LOBE_PROBABILITY as f32)),
+    );
 }
 
 /// 4 × 4 midpoint rule over `r = [c0, c1, p0, p1]`.

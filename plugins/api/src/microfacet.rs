@@ -11,7 +11,8 @@
 //! numerator with the index of `wi`'s side; that is the adjoint, importance
 //! form, so this module follows the paper.) Beer's law is the integrator's.
 //!
-//! Lobes are chosen as the seed does, by `|Kd|`, `|Ks|`, `|Kt|`; the
+//! Lobes are chosen as the seed does, by `|Kd|`, `|Ks|`, `|Kt|`, each over
+//! their sum, so an absent lobe has probability exactly 0; the
 //! transmission lobe turns into reflection under total internal reflection
 //! and, with exact (dielectric) Fresnel, also reflects with probability `F`,
 //! so that the glass's own reflection is sampled even when `Ks = 0`. `pdf` is
@@ -252,6 +253,50 @@ fn reflect(wo: V3, m: V3) -> V3 {
     m * (2.0 * wo.dot(m)) - wo
 }
 
+/// The three lobes of the seed's material.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Lobe {
+    Diffuse,
+    Reflection,
+    Transmission,
+}
+
+/// Lobe probabilities proportional to the lobes' weights `|Kd|`, `|Ks|`,
+/// `|Kt|`, each divided by their sum: a zero weight gives exactly zero (never
+/// a rounding residue of `1 − p_d − p_s`, whose reciprocal would weigh a
+/// sample of an absent lobe by ~1e8). A material with no lobe is diffuse.
+pub fn lobe_probabilities(nd: f32, ns: f32, nt: f32) -> [f32; 3] {
+    let sum = nd + ns + nt;
+    if sum > 0.0 && sum.is_finite() {
+        [nd / sum, ns / sum, nt / sum]
+    } else {
+        [1.0, 0.0, 0.0]
+    }
+}
+
+/// Picks a lobe with probabilities `p` by the uniform `u` and returns `u`
+/// rescaled to a uniform within that lobe. The last lobe present takes
+/// whatever rounding leaves of `[0, 1)`, so an absent lobe (probability 0) is
+/// never picked, even where `p` sums to 1 − 1 ulp.
+#[inline]
+fn pick_lobe(p: [f32; 3], u: f32) -> (Lobe, f32) {
+    let [pd, pr, pt] = p;
+    let within = |lo: f32, w: f32| {
+        if w > 0.0 {
+            ((u - lo) / w).clamp(0.0, 1.0 - f32::EPSILON / 2.0)
+        } else {
+            0.0
+        }
+    };
+    if u < pd || (pr == 0.0 && pt == 0.0) {
+        (Lobe::Diffuse, within(0.0, pd))
+    } else if u < pd + pr || pt == 0.0 {
+        (Lobe::Reflection, within(pd, pr))
+    } else {
+        (Lobe::Transmission, within(pd + pr, pt))
+    }
+}
+
 /// The seed's full material with distribution `D`.
 #[derive(Clone, Copy, Debug)]
 pub struct Microfacet<D: Distribution> {
@@ -316,13 +361,7 @@ impl<D: Distribution> Microfacet<D> {
         if !(m.ior > 0.0) {
             return Err(format!("ior must be > 0, got {}", m.ior));
         }
-        let (nd, ns, nt) = (m.kd.norm(), m.ks.norm(), m.kt.norm());
-        let sum = nd + ns + nt;
-        let p = if sum > 0.0 {
-            [nd / sum, ns / sum, (1.0 - nd / sum - ns / sum).max(0.0)]
-        } else {
-            [1.0, 0.0, 0.0]
-        };
+        let p = lobe_probabilities(m.kd.norm(), m.ks.norm(), m.kt.norm());
         Ok(Microfacet {
             kd: m.kd,
             ks: m.ks,
@@ -576,7 +615,7 @@ impl<D: Distribution> Microfacet<D> {
         if wo.z == 0.0 {
             return None;
         }
-        let [pd, pr, pt] = self.p;
+        let pt = self.p[2];
         if self.lambert_only() {
             // Model only what the material needs: f cos / pdf = Kd exactly.
             let wi = lambert_direction(wo, u);
@@ -591,7 +630,8 @@ impl<D: Distribution> Microfacet<D> {
                 eta: 1.0,
             });
         }
-        if self.index_matched() && u[2] >= pd + pr {
+        let (lobe, u_lobe) = pick_lobe(self.p, u[2]);
+        if self.index_matched() && lobe == Lobe::Transmission {
             // Straight through; its probability is the lobe's, p_t.
             let f = Rgb::WHITE + self.f_term(wo, -wo, V3::Z) * -1.0;
             return Some(BrdfSample {
@@ -602,10 +642,10 @@ impl<D: Distribution> Microfacet<D> {
                 eta: 1.0,
             });
         }
-        if self.smooth && u[2] >= pd {
-            return self.sample_smooth(wo, u[2] - pd);
+        if self.smooth && lobe != Lobe::Diffuse {
+            return self.sample_smooth(wo, lobe, u_lobe);
         }
-        let (wi, lobe) = if u[2] < pd {
+        let (wi, lobe) = if lobe == Lobe::Diffuse {
             (lambert_direction(wo, u), Lobes::DIFFUSE | Lobes::REFLECTION)
         } else {
             let m = self.sample_m(wo, u[0], u[1])?;
@@ -614,13 +654,12 @@ impl<D: Distribution> Microfacet<D> {
             if wo.dot(m) * wo.z <= 0.0 {
                 return None;
             }
-            if u[2] < pd + pr {
+            if lobe == Lobe::Reflection {
                 (reflect(wo, m), Lobes::GLOSSY | Lobes::REFLECTION)
             } else {
                 // Reuse the lobe uniform to choose reflection at the interface.
-                let ut = (u[2] - pd - pr) / (1.0 - pd - pr).max(f32::MIN_POSITIVE);
                 let (eo, ei) = self.etas(wo);
-                if ut < self.q_reflect(wo, m) {
+                if u_lobe < self.q_reflect(wo, m) {
                     (reflect(wo, m), Lobes::GLOSSY | Lobes::REFLECTION)
                 } else {
                     match refract(wo, m, eo / ei) {
@@ -658,13 +697,13 @@ impl<D: Distribution> Microfacet<D> {
 }
 
 impl<D: Distribution> Microfacet<D> {
-    /// Samples the delta lobes of a smooth surface; `u` in `[0, p_r + p_t)`
-    /// picks the mirror direction with probability `p_r + p_t F` (the ks
-    /// lobe, and the interface's Fresnel reflection within the
-    /// transmission lobe), else the refracted one. The returned pdf is that
+    /// Samples the delta lobes of a smooth surface: the mirror direction
+    /// with probability `p_r + p_t F` (the ks lobe, and the interface's
+    /// Fresnel reflection within the transmission lobe), else the refracted
+    /// one; `u` is uniform within the chosen `lobe`. The returned pdf is that
     /// discrete probability, the weight the delta mass over it: `F / p` for
     /// the mirror, `(1 − F) (η_o/η_i)² / p` for refraction (radiance form).
-    fn sample_smooth(&self, wo: V3, u: f32) -> Option<BrdfSample> {
+    fn sample_smooth(&self, wo: V3, lobe: Lobe, u: f32) -> Option<BrdfSample> {
         let [_, pr, pt] = self.p;
         let q = if pt > 0.0 {
             self.q_reflect(wo, V3::Z)
@@ -672,7 +711,7 @@ impl<D: Distribution> Microfacet<D> {
             0.0
         };
         let p_reflect = pr + pt * q;
-        if u < p_reflect {
+        if lobe == Lobe::Reflection || u < q {
             let wi = V3::new(-wo.x, -wo.y, wo.z);
             let f = if self.has_reflection() {
                 self.f_term(wo, wi, V3::Z)
@@ -864,6 +903,20 @@ mod tests {
                 "ggx plastic vndf",
                 false,
             );
+            // A glTF base colour of 0.7 with its 4% specular.
+            battery(
+                &material(
+                    Beckmann { a: 0.5 },
+                    0.7,
+                    0.04,
+                    0.0,
+                    1.5,
+                    fresnel,
+                    Sampling::Seed,
+                ),
+                "beckmann gltf plastic",
+                false,
+            );
             battery(
                 &material(
                     Ggx { a: 0.3 },
@@ -915,6 +968,108 @@ mod tests {
                 ),
                 "phong mix",
                 false,
+            );
+        }
+    }
+
+    /// A lobe of zero weight has probability exactly 0 and is never picked,
+    /// for the base colours glTF files use most (Ks 0.04 beside Kd 0.3 … 1,
+    /// where `1 − p_d − p_s` rounds to 2.6e-8 in f32), and the probabilities
+    /// sum to 1 within an ulp.
+    #[test]
+    fn absent_lobes_have_probability_zero() {
+        let one_minus = 1.0 - f32::EPSILON / 2.0;
+        for kd in [0.3f32, 0.5, 0.7, 0.8, 1.0] {
+            for ks in [0.0f32, 0.04, 0.5] {
+                let mp = MaterialParams {
+                    kd: Rgb::splat(kd),
+                    ks: Rgb::splat(ks),
+                    alpha: 50.0,
+                    kt: Rgb::BLACK,
+                    ior: 1.5,
+                    attenuation: Rgb::WHITE,
+                };
+                for fresnel in [Fresnel::Schlick, Fresnel::Dielectric] {
+                    let empty = crate::abi::ParamList {
+                        ptr: std::ptr::null(),
+                        len: 0,
+                    };
+                    // SAFETY: an empty list.
+                    let mut options = unsafe { Params::from_abi(empty) };
+                    let mut m =
+                        Microfacet::create(&mp, &mut options, Sampling::Vndf, |a, _| Ggx { a })
+                            .unwrap();
+                    m.fresnel = fresnel;
+                    assert_eq!(m.p[2], 0.0, "kd {kd} ks {ks}");
+                    assert!((m.p.iter().sum::<f32>() - 1.0).abs() <= f32::EPSILON);
+                    assert_eq!(m.lobes().0 & Lobes::TRANSMISSION, 0, "kd {kd} ks {ks}");
+                    for wo in [V3::new(0.6, 0.0, 0.8), V3::new(0.0, 0.6, -0.8)] {
+                        for u2 in [0.0, 0.5, 0.99, one_minus] {
+                            if let Some(smp) = Microfacet::sample(&m, wo, [0.4, 0.6, u2]) {
+                                assert!(smp.wi.z * wo.z > 0.0, "kd {kd} ks {ks} u2 {u2}");
+                                // (the seed's Kd + Ks is not energy-conserving: bounded, not by 1)
+                                assert!(smp.weight.max_channel() <= 4.0, "{:?}", smp.weight);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(
+            pick_lobe([0.5, 0.5 - 3e-8, 0.0], one_minus).0,
+            Lobe::Reflection
+        );
+        assert_eq!(
+            pick_lobe([1.0 - 3e-8, 0.0, 0.0], one_minus).0,
+            Lobe::Diffuse
+        );
+        assert_eq!(pick_lobe([0.0, 0.0, 1.0], 0.0).0, Lobe::Transmission);
+        assert_eq!(lobe_probabilities(0.0, 0.0, 0.0), [1.0, 0.0, 0.0]);
+    }
+
+    /// The battery's rare-lobe test catches the defect that exact lobe
+    /// probabilities fix: a transmission lobe whose probability is the
+    /// rounding residue `1 − p_d − p_s` of an opaque material, evaluated at
+    /// full strength and, where the residue makes the lobe reachable,
+    /// sampled with weight ~1/residue.
+    #[test]
+    fn battery_fails_a_rounding_residue_lobe() {
+        let cfg = Config {
+            samples: 20_000,
+            chi2_tests: 1,
+            ior: 1.5,
+            energy_conserving: false,
+        };
+        for kd in [0.3f32, 0.7] {
+            let (nd, ns) = (Rgb::splat(kd).norm(), Rgb::splat(0.04).norm());
+            let (pd, ps) = (nd / (nd + ns), ns / (nd + ns));
+            let mut m = material(
+                Ggx { a: 0.3 },
+                kd,
+                0.04,
+                0.0,
+                1.5,
+                Fresnel::Dielectric,
+                Sampling::Vndf,
+            );
+            m.p = [pd, ps, (1.0 - pd - ps).max(0.0)];
+            assert!(m.p[2] > 0.0, "kd {kd}: no residue to test");
+            let (_, wo) = conformance::wo_grid()[0];
+            let rows = conformance::run(&m, "residue", wo, &cfg);
+            let rare = rows.iter().find(|r| r.test == "rare lobe").unwrap();
+            assert!(
+                !rare.pass,
+                "kd {kd}: {} | {}",
+                rare.statistic, rare.threshold
+            );
+            // The same material with exact probabilities passes.
+            m.p = lobe_probabilities(nd, ns, 0.0);
+            let rows = conformance::run(&m, "exact", wo, &cfg);
+            let rare = rows.iter().find(|r| r.test == "rare lobe").unwrap();
+            assert!(
+                rare.pass,
+                "kd {kd}: {} | {}",
+                rare.statistic, rare.threshold
             );
         }
     }
