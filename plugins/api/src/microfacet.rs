@@ -417,10 +417,15 @@ impl<D: Distribution> Microfacet<D> {
         Lobes(l)
     }
 
-    /// (η_o, η_i): indices on wo's side and on the other side.
+    /// (η_o, η_i): indices on wo's side and on the other side. An opaque
+    /// material (no transmission lobe) has no inside: seen from behind (a
+    /// flat label, a backdrop, an open mesh) it is the same interface from
+    /// air, not the inside of a dielectric, whose total internal reflection
+    /// would reflect everything beyond the critical angle and raise its
+    /// albedo to Kd + 1.
     #[inline]
     fn etas(&self, wo: V3) -> (f32, f32) {
-        if wo.z > 0.0 {
+        if wo.z > 0.0 || self.p[2] == 0.0 {
             (1.0, self.ior)
         } else {
             (self.ior, 1.0)
