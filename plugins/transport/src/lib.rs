@@ -99,6 +99,20 @@ impl Strategy {
     }
 }
 
+/// Whether a direction leaves by the side of the face that the shading
+/// frame says it does (`wi` local, `wi_world` the same in world space). With
+/// shading normals the two can disagree: a reflection about the shading
+/// normal may point into the geometry, and continuing it would enter a
+/// closed opaque mesh, where the path bounces unseen (and, with Russian
+/// roulette's 1/q, grows) until it leaks out as a firefly. Such directions
+/// carry nothing, as in Veach's thesis (§5.3) and pbrt: the reflection or
+/// transmission is decided by the geometric normal. (`facing` already put wo
+/// on the same side in both.)
+#[inline]
+fn agrees_with_face(hit: &Hit, wi: snell_plugin::V3, wi_world: snell_plugin::V3) -> bool {
+    (wi.z > 0.0) == (wi_world.dot(hit.c.ng) > 0.0)
+}
+
 /// Transmittance `a^t` per channel over a distance `t` inside a medium.
 #[inline]
 pub fn beer(a: Rgb, t: f32) -> Rgb {
@@ -254,7 +268,11 @@ impl PathTracer {
                 && let Some(ls) = host.sample_light(&hit, s.next_u3())
             {
                 let wi = hit.to_local(ls.wi);
-                let f = bsdf.eval(wo, wi);
+                let f = if agrees_with_face(&hit, wi, ls.wi) {
+                    bsdf.eval(wo, wi)
+                } else {
+                    Rgb::BLACK
+                };
                 if !f.is_black() && !host.occluded(hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
                     let w = self.strategy.light_weight(ls.pdf, bsdf.pdf(wo, wi) * q_rr);
                     let tr = medium.map_or(Rgb::WHITE, |a| beer(a, ls.tmax));
@@ -273,6 +291,10 @@ impl PathTracer {
             if !(bs.pdf > 0.0) || bs.weight.is_black() {
                 break;
             }
+            let wi = hit.to_world(bs.wi);
+            if !agrees_with_face(&hit, bs.wi, wi) {
+                break;
+            }
             beta *= bs.weight;
             if rr_active {
                 if !(u_rr < q_cont) {
@@ -280,7 +302,6 @@ impl PathTracer {
                 }
                 beta = beta / q_cont;
             }
-            let wi = hit.to_world(bs.wi);
             if bs.lobe.has(Lobes::TRANSMISSION) {
                 medium = (wi.dot(hit.c.ng) < 0.0).then(|| hit.attenuation());
                 eta2 *= bs.eta * bs.eta;
