@@ -7,6 +7,7 @@ use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_mai
 use glam::Vec3;
 use snell::accel::{Accel, Quality, Simd};
 use snell::geometry::{Cylinder, Prim, RayPre, sphere};
+use rayon::prelude::*;
 use snell::render::film::Film;
 use snell::scene::{Geometry, Scene};
 use snell_plugin::{Rgb, Sampler};
@@ -149,6 +150,29 @@ fn film(c: &mut Criterion) {
             for (p, l) in film.pixels.iter_mut().zip(&samples) {
                 p.add(*l);
             }
+        })
+    });
+    // A pass's accumulation as the render did it before the firefly
+    // census (parallel, NaN/Inf skipped), against `Film::add_pass`, which
+    // also takes the census: the difference is the census's cost per pass.
+    g.bench_function("pass_without_census_320x240", |b| {
+        b.iter(|| {
+            film.pixels
+                .par_iter_mut()
+                .zip(samples.par_iter())
+                .for_each(|(p, l)| {
+                    if l.is_finite() {
+                        p.add(*l);
+                    }
+                })
+        })
+    });
+    let mut totals = film.totals();
+    let mut pass = 0;
+    g.bench_function("pass_with_census_320x240", |b| {
+        b.iter(|| {
+            pass += 1;
+            film.add_pass(&samples, pass, &mut totals)
         })
     });
     g.finish();

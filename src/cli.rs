@@ -3,7 +3,7 @@
 use crate::pipeline::Pipeline;
 use crate::pipeline::run::{self, Observer, RunOptions, Stage};
 use crate::plugin;
-use crate::render::film::Film;
+use crate::render::film::{Film, sci};
 use crate::render::{Control, PassStats};
 use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Write};
@@ -289,13 +289,20 @@ impl<W: Write> Observer for LogObserver<W> {
             self.last_print = Some(now);
             let _ = writeln!(
                 self.out,
-                "pass {}/{}  {} samples/s  {} rays/s  elapsed {}  eta {}{}",
+                "pass {}/{}  {} samples/s  {} rays/s  elapsed {}  eta {}  largest {} ({}× mean){}{}",
                 s.pass,
                 s.passes,
                 fmt_rate(s.samples_per_sec()),
                 fmt_rate(s.rays_per_sec()),
                 fmt_duration(s.elapsed),
                 fmt_duration(s.eta()),
+                sci(s.census_run.largest as f64),
+                sci(s.census_run.ratio()),
+                match s.census_run.fireflies {
+                    0 => String::new(),
+                    1 => "  1 firefly".into(),
+                    n => format!("  {n} fireflies"),
+                },
                 if s.dropped_total > 0 {
                     format!("  dropped {} NaN/Inf", s.dropped_total)
                 } else {

@@ -230,6 +230,8 @@ pub struct RunReport {
     pub files: Vec<PathBuf>,
     /// samples dropped as NaN/Inf
     pub dropped: u64,
+    /// the brightest samples of this run (none if no pass ran)
+    pub census: Option<crate::render::film::Census>,
     /// the render failure, if the render stopped early (files hold the passes before it)
     pub failure: Option<render::RenderError>,
     /// true if a stop was requested before all passes were done
@@ -546,10 +548,12 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         shard,
     };
     let mut dropped = 0;
+    let mut census = None;
     let mut files = Vec::new();
     let mut snapshot_error = None;
     let mut on_pass = |s: &PassStats, f: &Film| {
         dropped = s.dropped_total;
+        census = Some(s.census_run);
         // Snapshots like the seed's figure (1, 8, 64, … passes), and on request.
         let asked = snapshot_requested.swap(false, Ordering::Relaxed);
         let due: Vec<_> = p
@@ -663,8 +667,18 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         Stage::Render,
         t.elapsed(),
         &format!(
-            "{passes} passes of {} × {} ({} dropped samples)",
-            prep.width, prep.height, dropped
+            "{passes} passes of {} × {} ({} dropped samples){}",
+            prep.width,
+            prep.height,
+            dropped,
+            census.map_or(String::new(), |c| {
+                let (v, (x, y)) = film.brightest();
+                format!(
+                    "; {}; brightest pixel {} at ({x}, {y})",
+                    c.summary(),
+                    crate::render::film::sci(v)
+                )
+            })
         ),
     );
 
@@ -700,6 +714,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         passes,
         files,
         dropped,
+        census,
         failure,
         stopped,
     })

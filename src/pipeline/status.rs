@@ -6,7 +6,7 @@
 use crate::image::export::{self, ExportError};
 use crate::image::tonemap::ToneMap;
 use crate::render::PassStats;
-use crate::render::film::Film;
+use crate::render::film::{Census, Film};
 use crate::tui::app::downsample;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -40,6 +40,9 @@ pub struct Status {
     pub eta_s: f64,
     /// NaN/Inf samples dropped
     pub dropped: u64,
+    /// the brightest samples of this run so far (fireflies)
+    #[serde(default)]
+    pub census: Census,
     /// image size
     pub width: u32,
     /// image size
@@ -68,6 +71,7 @@ impl Status {
             elapsed_s: s.elapsed.as_secs_f64(),
             eta_s: s.eta().as_secs_f64(),
             dropped: s.dropped_total,
+            census: s.census_run,
             width: film.width,
             height: film.height,
             updated_unix: now(),

@@ -1,7 +1,84 @@
 //! The film: per-pixel f64 sums, sums of squares and sample counts, so mean,
-//! variance and standard error come for free to tests, reports and previews.
+//! variance and standard error come for free to tests, reports and previews;
+//! and the firefly census of the samples added to it.
 
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use snell_plugin::Rgb;
+
+/// A sample is counted as a firefly when its largest channel exceeds this
+/// many times the larger of its pixel's running mean and the image mean:
+/// noise at a few samples per pixel stays below it, a sample weighed by the
+/// reciprocal of a tiny probability does not.
+pub const FIREFLY_FACTOR: f64 = 100.0;
+
+/// The brightest samples of a pass or a run, so that fireflies can be told
+/// from noise. Sample values are their largest channel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Census {
+    /// the largest single sample
+    pub largest: f32,
+    /// its pixel (x, y), row 0 at the top
+    pub at: (u32, u32),
+    /// the pass it was drawn in (1-based)
+    pub pass: u32,
+    /// samples above [`FIREFLY_FACTOR`] × max(pixel mean, image mean)
+    pub fireflies: u64,
+    /// the image mean after the pass: the pixels' largest-channel means, averaged (see [`Totals`])
+    pub image_mean: f64,
+}
+
+impl Census {
+    /// The census of both: the larger sample, the fireflies of both, `later`'s image mean.
+    pub fn merge(self, later: Census) -> Census {
+        let top = if later.largest > self.largest {
+            later
+        } else {
+            self
+        };
+        Census {
+            largest: top.largest,
+            at: top.at,
+            pass: top.pass,
+            fireflies: self.fireflies + later.fireflies,
+            image_mean: later.image_mean,
+        }
+    }
+    /// The largest sample as a multiple of the image mean (0 for a black image).
+    pub fn ratio(&self) -> f64 {
+        if self.image_mean > 0.0 {
+            self.largest as f64 / self.image_mean
+        } else {
+            0.0
+        }
+    }
+    /// One line for logs: "largest sample 1.3e8 (2.6e8 × the image mean) at pixel (x, y) …".
+    pub fn summary(&self) -> String {
+        format!(
+            "largest sample {} ({} × the image mean) at pixel ({}, {}) in pass {}; {} firefl{} above {}× the pixel's mean",
+            sci(self.largest as f64),
+            sci(self.ratio()),
+            self.at.0,
+            self.at.1,
+            self.pass,
+            self.fireflies,
+            if self.fireflies == 1 { "y" } else { "ies" },
+            FIREFLY_FACTOR
+        )
+    }
+}
+
+/// A number in 3 significant digits, in scientific notation outside [0.01, 1e4).
+pub fn sci(x: f64) -> String {
+    if x == 0.0 || (0.01..1e4).contains(&x.abs()) {
+        let s = format!("{x:.3}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        format!("{x:.2e}")
+    }
+}
 
 /// One pixel's accumulated samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -25,7 +102,33 @@ pub struct Film {
     pub pixels: Vec<Pixel>,
 }
 
+/// Samples in a film and the sum over its pixels of their largest channel's
+/// sum: their ratio is the image mean the census compares samples with.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Totals {
+    /// samples accumulated
+    pub samples: u64,
+    /// Σ over pixels of max over channels of the pixel's sum
+    pub sum: f64,
+}
+
+impl Totals {
+    /// The image mean (0 with no samples).
+    pub fn mean(&self) -> f64 {
+        if self.samples > 0 {
+            self.sum / self.samples as f64
+        } else {
+            0.0
+        }
+    }
+}
+
 impl Pixel {
+    /// The largest channel of the sum of samples.
+    #[inline]
+    pub fn largest_sum(&self) -> f64 {
+        self.sum[0].max(self.sum[1]).max(self.sum[2])
+    }
     /// Adds one sample.
     #[inline]
     pub fn add(&mut self, l: Rgb) {
@@ -64,6 +167,103 @@ impl Film {
             height,
             pixels: vec![Pixel::default(); width as usize * height as usize],
         }
+    }
+
+    /// Adds one pass of samples (one per pixel, row-major), skipping NaN/Inf
+    /// ones, and returns the pass's firefly census; `pass` is 1-based and
+    /// `totals` the film's [`Film::totals`], kept up to date.
+    pub fn add_pass(&mut self, samples: &[Rgb], pass: u32, totals: &mut Totals) -> Census {
+        let image_mean = totals.mean();
+        let w = self.width.max(1) as usize;
+        #[derive(Clone, Copy)]
+        struct Acc {
+            largest: f32,
+            at: usize,
+            fireflies: u64,
+            grown: f64,
+            n: u64,
+        }
+        let zero = Acc {
+            largest: 0.0,
+            at: 0,
+            fireflies: 0,
+            grown: 0.0,
+            n: 0,
+        };
+        let acc = self
+            .pixels
+            .par_iter_mut()
+            .zip(samples.par_iter())
+            .enumerate()
+            .fold(
+                || zero,
+                |mut a, (i, (p, l))| {
+                    if !l.is_finite() {
+                        return a;
+                    }
+                    let v = l.max_channel().max(0.0);
+                    let before = p.largest_sum();
+                    // Before the first pass no mean exists to compare with.
+                    if image_mean > 0.0 {
+                        let pixel_mean = if p.n > 0 { before / p.n as f64 } else { 0.0 };
+                        if v as f64 > FIREFLY_FACTOR * pixel_mean.max(image_mean) {
+                            a.fireflies += 1;
+                        }
+                    }
+                    if v > a.largest {
+                        (a.largest, a.at) = (v, i);
+                    }
+                    p.add(*l);
+                    a.grown += p.largest_sum() - before;
+                    a.n += 1;
+                    a
+                },
+            )
+            .reduce(
+                || zero,
+                |a, b| {
+                    let top = if b.largest > a.largest { b } else { a };
+                    Acc {
+                        largest: top.largest,
+                        at: top.at,
+                        fireflies: a.fireflies + b.fireflies,
+                        grown: a.grown + b.grown,
+                        n: a.n + b.n,
+                    }
+                },
+            );
+        totals.samples += acc.n;
+        totals.sum += acc.grown;
+        Census {
+            largest: acc.largest,
+            at: ((acc.at % w) as u32, (acc.at / w) as u32),
+            pass,
+            fireflies: acc.fireflies,
+            image_mean: totals.mean(),
+        }
+    }
+
+    /// The brightest pixel: its mean's largest channel and (x, y).
+    pub fn brightest(&self) -> (f64, (u32, u32)) {
+        let w = self.width.max(1) as usize;
+        let (i, v) = self
+            .pixels
+            .iter()
+            .map(|p| p.mean().iter().fold(0.0f64, |m, &x| m.max(x)))
+            .enumerate()
+            .fold(
+                (0, 0.0),
+                |best, (i, v)| if v > best.1 { (i, v) } else { best },
+            );
+        (v, ((i % w) as u32, (i / w) as u32))
+    }
+
+    /// The totals the image mean is taken from.
+    pub fn totals(&self) -> Totals {
+        self.pixels.iter().fold(Totals::default(), |t, p| Totals {
+            samples: t.samples + p.n as u64,
+            sum: t.sum + p.largest_sum(),
+        })
     }
 
     /// Mean radiance per pixel as f32 RGB triples.

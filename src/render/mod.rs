@@ -10,7 +10,7 @@ pub mod world;
 
 use crate::plugin::{IntegratorInstance, Messages};
 use camera::PixelCamera;
-use film::Film;
+use film::{Census, Film};
 use rayon::prelude::*;
 use snell_plugin::abi::STATUS_OK;
 use snell_plugin::{Rgb, Sampler, SamplerKind};
@@ -41,6 +41,10 @@ pub struct PassStats {
     pub dropped_total: u64,
     /// passes already in the film when this run started (a resumed render)
     pub resumed_from: u32,
+    /// the brightest samples of this pass
+    pub census: Census,
+    /// the brightest samples of this run so far
+    pub census_run: Census,
 }
 
 impl PassStats {
@@ -156,6 +160,8 @@ pub fn render(
     let mut scratch = vec![Rgb::BLACK; w * h];
     let start = Instant::now();
     let mut dropped_total = 0;
+    let mut totals = film.totals();
+    let mut census_run = Census::default();
     let mut done = first_pass;
     for pass in (first_pass..job.passes).filter(|&p| job.shard.owns(p)) {
         let t0 = Instant::now();
@@ -169,14 +175,8 @@ pub fn render(
             plugin: job.integrator.name.clone(),
             message,
         })?;
-        film.pixels
-            .par_iter_mut()
-            .zip(scratch.par_iter())
-            .for_each(|(p, l)| {
-                if l.is_finite() {
-                    p.add(*l);
-                }
-            });
+        let census = film.add_pass(&scratch, pass + 1, &mut totals);
+        census_run = census_run.merge(census);
         dropped_total += dropped;
         done = pass + 1;
         let stats = PassStats {
@@ -189,6 +189,8 @@ pub fn render(
             dropped,
             dropped_total,
             resumed_from: first_pass,
+            census,
+            census_run,
         };
         if on_pass(&stats, film) == Control::Stop {
             break;

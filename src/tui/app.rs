@@ -144,6 +144,7 @@ fn apply(d: &mut Dashboard, e: Event, samples: &mut u64, rays: &mut u64) {
                 ));
             }
             d.dropped = s.dropped_total;
+            d.census = s.census_run;
             if let Some((beauty, error)) = preview {
                 d.set_previews(beauty, Some(error));
             }

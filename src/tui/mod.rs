@@ -11,6 +11,7 @@ pub mod watch;
 
 use crate::image::tonemap::{Operator, ToneMap};
 use crate::pipeline::run::Stage;
+use crate::render::film::{Census, sci};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
@@ -61,6 +62,8 @@ pub struct Dashboard {
     pub eta: Duration,
     /// NaN/Inf samples dropped so far
     pub dropped: u64,
+    /// the brightest samples so far (fireflies)
+    pub census: Census,
     /// resident memory in bytes, if known
     pub memory: Option<u64>,
     /// the preview
@@ -133,6 +136,7 @@ impl Dashboard {
             elapsed: Duration::ZERO,
             eta: Duration::ZERO,
             dropped: 0,
+            census: Census::default(),
             memory: None,
             preview: PreviewImage::default(),
             tonemap,
@@ -441,6 +445,12 @@ fn draw_progress(frame: &mut Frame, area: Rect, d: &Dashboard) {
             fmt_duration(d.eta)
         )),
         Line::from(format!("NaN/Inf   {} dropped", d.dropped)),
+        Line::from(format!(
+            "largest   {} ({}× mean)",
+            sci(d.census.largest as f64),
+            sci(d.census.ratio()),
+        )),
+        Line::from(format!("fireflies {}", d.census.fireflies)),
     ];
     if let Some(m) = d.memory {
         lines.push(Line::from(format!(
@@ -493,6 +503,13 @@ mod tests {
         d.samples_per_sec = (1.25e6, 1.2e6);
         d.rays_per_sec = (7.5e6, 7.0e6);
         d.dropped = 3;
+        d.census = Census {
+            largest: 1.3e8,
+            at: (3, 4),
+            pass: 9,
+            fireflies: 191,
+            image_mean: 0.5,
+        };
         d.log.push("warning: something harmless".into());
         // left half pure red, right half black
         d.preview = PreviewImage {
@@ -516,6 +533,8 @@ mod tests {
             "samples/s 1.25M",
             "rays/s    7.50M",
             "3 dropped",
+            "largest   1.30e8 (2.60e8× mean)",
+            "fireflies 191",
             "load",
             "bvh",
             "render",

@@ -41,6 +41,7 @@ fn apply(d: &mut Dashboard, s: &Status) {
     d.elapsed = Duration::from_secs_f64(s.elapsed_s.max(0.0));
     d.eta = Duration::from_secs_f64(s.eta_s.max(0.0));
     d.dropped = s.dropped;
+    d.census = s.census;
     for (stage, st) in &mut d.stages {
         *st = match (*stage, s.stage.as_str()) {
             (Stage::Load | Stage::Bvh, _) => StageState::Done(Duration::ZERO, String::new()),
