@@ -67,8 +67,8 @@ fn mat(kd: f32, ks: f32, alpha: f32, kt: f32, ior: f32) -> MaterialParams {
 }
 
 /// The default parameter sets, hard cases included: diffuse, plastic,
-/// glass, rough glass, and glass with ior < 1 (total internal reflection
-/// from outside). The seed adds Kd/π to the specular terms unweighted, so a
+/// glass, rough glass, glass with ior < 1 (total internal reflection from
+/// outside), and glTF's opaque plastic. The seed adds Kd/π to the specular terms unweighted, so a
 /// set with both is not bounded by albedo 1.
 pub fn default_sets() -> Vec<ParamSet> {
     let s = |name: &str, material, energy_conserving| ParamSet {
@@ -94,6 +94,13 @@ pub fn default_sets() -> Vec<ParamSet> {
             true,
         ),
         s("glass ior 0.7", mat(0.0, 0.04, 50.0, 0.96, 0.7), true),
+        // A glTF base colour with its 4% specular: no transmission lobe
+        // (in f32, 1 − p_d − p_s is 5e-8 here, not 0; the rare-lobe test).
+        s(
+            "gltf plastic kd 0.3 ks 0.04 alpha 8",
+            mat(0.3, 0.04, 8.0, 0.0, 1.5),
+            false,
+        ),
     ]
 }
 
@@ -195,6 +202,78 @@ pub fn check(
         }
     }
     Ok(rows)
+}
+
+/// What a BRDF's samples weigh: the figures the stability sweep
+/// (`tests/stability.rs`) bounds a render's samples by.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WeightProfile {
+    /// the largest `f |cos| / pdf` of any sample, in flux form (a
+    /// transmitted weight times `(η_i/η_o)²`, undoing the radiance scaling
+    /// that a path's exit from the object undoes too), largest channel
+    pub largest_weight: f32,
+    /// the largest flux albedo over the outgoing directions probed
+    pub largest_albedo: f32,
+}
+
+/// Probes a BRDF plugin's samples for material `m`: 2 × 14 outgoing
+/// directions, from normal to cos θ = 1e-3 on both sides, and each with 14³
+/// stratified uniforms (midpoints, for the albedo) and the edges u = 0 and
+/// 1 − 2⁻²⁴ of each dimension (for the weights).
+pub fn weight_profile(
+    plugin: &Plugin,
+    m: &MaterialParams,
+    options: &OwnedParams,
+) -> Result<WeightProfile, String> {
+    let inst = instance(plugin, m, options)?;
+    let s = ViaAbi(handle(&inst));
+    let (mut largest_weight, mut largest_albedo) = (0.0f32, 0.0f32);
+    let n = 16usize;
+    let u_at = |i: usize| match i {
+        0 => 0.0,
+        i if i == n - 1 => 1.0 - f32::EPSILON / 2.0,
+        i => (i as f32 - 0.5) / (n - 2) as f32,
+    };
+    for side in [1.0f32, -1.0] {
+        for c in [
+            1.0f32, 0.9, 0.75, 0.6, 0.45, 0.3, 0.2, 0.12, 0.07, 0.04, 0.02, 0.01, 0.003, 0.001,
+        ] {
+            let wo = V3::new((1.0 - c * c).sqrt(), 0.0, side * c);
+            let (eo, ei) = if side > 0.0 {
+                (1.0, m.ior)
+            } else {
+                (m.ior, 1.0)
+            };
+            let (mut sum, mut inner) = (0.0f64, 0usize);
+            for k in 0..n * n * n {
+                let i = [k % n, k / n % n, k / (n * n)];
+                let u = i.map(u_at);
+                // The albedo is the mean over the cell midpoints alone; the
+                // edges are probed for their weights.
+                let midpoint = i.iter().all(|&i| i > 0 && i < n - 1);
+                inner += midpoint as usize;
+                let Some(smp) = s.sample(wo, u) else { continue };
+                let flux = if smp.wi.z * wo.z < 0.0 {
+                    (ei / eo) * (ei / eo)
+                } else {
+                    1.0
+                };
+                let w = smp.weight.max_channel() * flux;
+                if !w.is_finite() {
+                    return Err(format!("a sample at wo {wo:?}, u {u:?} has weight {w}"));
+                }
+                largest_weight = largest_weight.max(w);
+                if midpoint {
+                    sum += w as f64;
+                }
+            }
+            largest_albedo = largest_albedo.max((sum / inner as f64) as f32);
+        }
+    }
+    Ok(WeightProfile {
+        largest_weight,
+        largest_albedo,
+    })
 }
 
 /// The report as an aligned table.

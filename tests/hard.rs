@@ -5,13 +5,14 @@
 
 mod common;
 use common::*;
-use snell::render::film::Film;
+use snell::render::film::{Census, Film};
 use std::path::{Path, PathBuf};
 
-/// A finished render: the film and the samples dropped as NaN/Inf.
+/// A finished render: the film, the samples dropped as NaN/Inf and the firefly census.
 struct Rendered {
     film: Film,
     dropped: u64,
+    census: Census,
 }
 
 impl Rendered {
@@ -63,8 +64,12 @@ fn render_scene(
         scene.to_str().unwrap()
     );
     let p = write(dir.path(), "p.toml", &text);
-    let (film, dropped) = render_counted(&p, sets);
-    Rendered { film, dropped }
+    let (film, dropped, census) = render_census(&p, sets);
+    Rendered {
+        film,
+        dropped,
+        census,
+    }
 }
 
 /// Asserts `mean ± se` is within 4 standard errors of `want` (and the error
@@ -489,4 +494,108 @@ fn rays_at_mesh_vertices_and_edges_never_escape() {
         "{escaped} of {} rays escaped",
         origins.len() * targets.len()
     );
+}
+
+/// The largest sample weight and albedo of `brdf` for glTF's opaque plastic
+/// (Kd 0.7, Ks 0.04, Kt 0, alpha as given) with `fresnel`.
+fn plastic_profile(brdf: &str, fresnel: &str, alpha: f32) -> snell::conformance::WeightProfile {
+    use snell_plugin::{MaterialParams, Rgb};
+    let plugin = snell::plugin::find(
+        brdf,
+        snell::plugin::Kind::Brdf,
+        &snell::plugin::search_dirs(&[]),
+        false,
+    )
+    .unwrap();
+    let mut options = toml::Table::new();
+    options.insert("fresnel".into(), fresnel.into());
+    let m = MaterialParams {
+        kd: Rgb::splat(0.7),
+        ks: Rgb::splat(0.04),
+        alpha,
+        kt: Rgb::BLACK,
+        ior: 1.5,
+        attenuation: Rgb::WHITE,
+    };
+    let options = snell::plugin::OwnedParams::from_table(&options).unwrap();
+    snell::conformance::weight_profile(&plugin, &m, &options).unwrap()
+}
+
+/// No sample above (3/2) W Le (one vertex on a convex opaque object; see
+/// tests/stability.rs), no firefly, and no pixel above max(1, the largest
+/// albedo) × Le.
+#[track_caller]
+fn assert_no_sample_outshines(what: &str, r: &Rendered, p: snell::conformance::WeightProfile) {
+    assert_eq!(r.dropped, 0, "{what}: NaN/Inf samples");
+    let bound = (1.5 * 1.25 * p.largest_weight as f64).max(1.0);
+    assert!(
+        (r.census.largest as f64) <= bound,
+        "{what}: {} above the bound {bound}",
+        r.census.summary()
+    );
+    assert_eq!(r.census.fireflies, 0, "{what}: {}", r.census.summary());
+    for (i, px) in r.film.pixels.iter().enumerate() {
+        for c in 0..3 {
+            let se = (px.variance()[c] / px.n as f64).sqrt();
+            // (pixels that see the emitter itself are Le = 1)
+            let most = (p.largest_albedo as f64).max(1.0);
+            assert!(
+                px.mean()[c] <= most + 4.0 * se + 1e-3,
+                "{what}: pixel {i} is {:?} ± {se}, above max(Le, the largest albedo {})",
+                px.mean(),
+                p.largest_albedo
+            );
+        }
+    }
+}
+
+#[test]
+fn opaque_plastic_in_an_emitter_outshines_nothing() {
+    for brdf in ["ggx", "phong", "beckmann"] {
+        for fresnel in ["schlick", "dielectric"] {
+            let set = format!("materials.params.fresnel=\"{fresnel}\"");
+            let r = render_scene(&hard("plastic-in-emitter.scn"), "path", brdf, 64, &[&set]);
+            let what = format!("{brdf} {fresnel}");
+            assert_no_sample_outshines(&what, &r, plastic_profile(brdf, fresnel, 8.0));
+        }
+    }
+}
+
+#[test]
+fn gltf_plastic_in_an_emitter_outshines_nothing() {
+    // roughness 0.67: a = r² = 0.4489, alpha = 2/a² − 2
+    let alpha = 2.0 / (0.67f32 * 0.67).powi(2) - 2.0;
+    for fresnel in ["schlick", "dielectric"] {
+        let set = format!("materials.params.fresnel=\"{fresnel}\"");
+        let r = render_scene(
+            &hard("plastic-in-emitter.gltf"),
+            "path",
+            "ggx",
+            64,
+            &[&set, "render.width=24", "render.height=24"],
+        );
+        assert_no_sample_outshines(fresnel, &r, plastic_profile("ggx", fresnel, alpha));
+    }
+}
+
+#[test]
+fn a_light_inside_a_smooth_plastic_mesh_leaks_nothing() {
+    for fresnel in ["schlick", "dielectric"] {
+        let set = format!("materials.params.fresnel=\"{fresnel}\"");
+        let r = render_scene(
+            &hard("light-in-smooth-mesh.scn"),
+            "path",
+            "ggx",
+            16,
+            &[&set],
+        );
+        let lit = r
+            .film
+            .pixels
+            .iter()
+            .filter(|p| p.mean().iter().any(|&v| v != 0.0))
+            .count();
+        assert_eq!(lit, 0, "{fresnel}: {lit} pixels received leaked light");
+        assert_eq!(r.dropped, 0);
+    }
 }

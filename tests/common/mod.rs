@@ -4,7 +4,7 @@
 
 use snell::pipeline::Pipeline;
 use snell::pipeline::run::{self, RunOptions};
-use snell::render::film::Film;
+use snell::render::film::{Census, Film};
 use snell::render::{self, Control, Job};
 use std::path::{Path, PathBuf};
 
@@ -65,6 +65,12 @@ pub fn render_film(path: &Path, sets: &[&str]) -> Film {
 
 /// [`render_film`], also returning the samples dropped as NaN/Inf.
 pub fn render_counted(path: &Path, sets: &[&str]) -> (Film, u64) {
+    let (film, dropped, _) = render_census(path, sets);
+    (film, dropped)
+}
+
+/// [`render_counted`], also returning the run's firefly census.
+pub fn render_census(path: &Path, sets: &[&str]) -> (Film, u64, Census) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let p = Pipeline::load(path, &sets).unwrap_or_else(|e| panic!("{e}"));
     let prep =
@@ -79,13 +85,14 @@ pub fn render_counted(path: &Path, sets: &[&str]) -> (Film, u64) {
         passes: p.passes,
         shard: snell::render::Shard::WHOLE,
     };
-    let mut dropped = 0;
+    let (mut dropped, mut census) = (0, Census::default());
     render::render(&job, &mut film, 0, &mut |s, _| {
         dropped = s.dropped_total;
+        census = s.census_run;
         Control::Continue
     })
     .unwrap_or_else(|e| panic!("{e}"));
-    (film, dropped)
+    (film, dropped, census)
 }
 
 /// The `snell` binary built for these tests.
