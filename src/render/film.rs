@@ -12,6 +12,9 @@ use snell_plugin::Rgb;
 /// reciprocal of a tiny probability does not.
 pub const FIREFLY_FACTOR: f64 = 100.0;
 
+/// Pixels per parallel work item when adding a pass.
+const CHUNK: usize = 4096;
+
 /// The brightest samples of a pass or a run, so that fireflies can be told
 /// from noise. Sample values are their largest channel.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -127,7 +130,11 @@ impl Pixel {
     /// The largest channel of the sum of samples.
     #[inline]
     pub fn largest_sum(&self) -> f64 {
-        self.sum[0].max(self.sum[1]).max(self.sum[2])
+        // Plain comparisons: the sums are never NaN (only finite samples are
+        // added), and `f64::max`'s NaN handling costs the census per pixel.
+        let [r, g, b] = self.sum;
+        let m = if r > g { r } else { g };
+        if m > b { m } else { b }
     }
     /// Adds one sample.
     #[inline]
@@ -190,35 +197,41 @@ impl Film {
             grown: 0.0,
             n: 0,
         };
+        // Chunks with a plain loop inside: rayon's per-item fold closure is
+        // not inlined and cost more than the census itself.
         let acc = self
             .pixels
-            .par_iter_mut()
-            .zip(samples.par_iter())
+            .par_chunks_mut(CHUNK)
+            .zip(samples.par_chunks(CHUNK))
             .enumerate()
-            .fold(
-                || zero,
-                |mut a, (i, (p, l))| {
+            .map(|(k, (pixels, samples))| {
+                let mut a = zero;
+                for (j, (p, l)) in pixels.iter_mut().zip(samples).enumerate() {
                     if !l.is_finite() {
-                        return a;
+                        continue;
                     }
-                    let v = l.max_channel().max(0.0);
+                    let m = if l.r > l.g { l.r } else { l.g };
+                    let v = if m > l.b { m } else { l.b };
+                    let v = if v > 0.0 { v } else { 0.0 };
                     let before = p.largest_sum();
-                    // Before the first pass no mean exists to compare with.
-                    if image_mean > 0.0 {
-                        let pixel_mean = if p.n > 0 { before / p.n as f64 } else { 0.0 };
-                        if v as f64 > FIREFLY_FACTOR * pixel_mean.max(image_mean) {
-                            a.fireflies += 1;
-                        }
+                    // v > F max(before / n, image mean), multiplied out by
+                    // n (1 for an empty pixel, whose `before` is 0). Before
+                    // the first pass no mean exists to compare with.
+                    let n = (p.n as f64).max(1.0);
+                    if image_mean > 0.0
+                        && v as f64 * n > FIREFLY_FACTOR * before.max(image_mean * n)
+                    {
+                        a.fireflies += 1;
                     }
                     if v > a.largest {
-                        (a.largest, a.at) = (v, i);
+                        (a.largest, a.at) = (v, k * CHUNK + j);
                     }
                     p.add(*l);
                     a.grown += p.largest_sum() - before;
                     a.n += 1;
-                    a
-                },
-            )
+                }
+                a
+            })
             .reduce(
                 || zero,
                 |a, b| {
