@@ -72,12 +72,14 @@ impl Census {
     }
 }
 
-/// A number in 3 significant digits, in scientific notation outside [0.01, 1e4).
+/// A number to 3 significant digits, in scientific notation outside [0.01, 1e4).
 pub fn sci(x: f64) -> String {
-    if x == 0.0 || (0.01..1e4).contains(&x.abs()) {
-        let s = format!("{x:.3}");
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        s.to_string()
+    let a = x.abs();
+    if x == 0.0 {
+        "0".into()
+    } else if (0.01..1e4).contains(&a) {
+        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
     } else {
         format!("{x:.2e}")
     }
@@ -302,5 +304,44 @@ impl Film {
             }
         }
         (sum / k, var.sqrt() / k)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sci_keeps_three_significant_digits() {
+        assert_eq!(sci(0.0), "0");
+        assert_eq!(sci(46.143), "46.1");
+        assert_eq!(sci(1.0), "1.00");
+        assert_eq!(sci(0.0123), "0.0123");
+        assert_eq!(sci(999.4), "999");
+        assert_eq!(sci(1.3e8), "1.30e8");
+    }
+
+    #[test]
+    fn the_census_finds_the_firefly_and_its_pixel() {
+        let mut film = Film::new(4, 2);
+        let mut totals = film.totals();
+        let flat = vec![Rgb::splat(0.5); 8];
+        let first = film.add_pass(&flat, 1, &mut totals);
+        assert_eq!((first.largest, first.fireflies), (0.5, 0));
+        assert_eq!(totals, film.totals());
+        let mut spike = flat.clone();
+        spike[6] = Rgb::new(0.0, 80.0, 1.0);
+        spike[1] = Rgb::splat(f32::NAN);
+        let c = film.add_pass(&spike, 2, &mut totals);
+        assert_eq!((c.largest, c.at, c.pass, c.fireflies), (80.0, (2, 1), 2, 1));
+        assert_eq!(film.pixels[1].n, 1, "NaN samples are not added");
+        assert_eq!(totals, film.totals());
+        assert!((c.image_mean - film.totals().mean()).abs() < 1e-12);
+        // 40 is 80× the pixel's running mean of 0.5: noise, not a firefly.
+        let mut high = flat.clone();
+        high[3] = Rgb::splat(40.0);
+        assert_eq!(film.add_pass(&high, 3, &mut totals).fireflies, 0);
+        let run = first.merge(c);
+        assert_eq!((run.largest, run.pass, run.fireflies), (80.0, 2, 1));
     }
 }
