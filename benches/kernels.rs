@@ -5,9 +5,9 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
+use rayon::prelude::*;
 use snell::accel::{Accel, Quality, Simd};
 use snell::geometry::{Cylinder, Prim, RayPre, sphere};
-use rayon::prelude::*;
 use snell::render::film::Film;
 use snell::scene::{Geometry, Scene};
 use snell_plugin::{Rgb, Sampler};
