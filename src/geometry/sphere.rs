@@ -38,14 +38,6 @@ pub fn uniform_direction(u1: f32, u2: f32) -> Vec3 {
     Vec3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
-/// Cosine of the half-angle of the cone a sphere subtends from a point at
-/// squared distance `dist2` from its centre (outside the sphere).
-#[inline]
-pub fn cone_cos_max(radius: f32, dist2: f32) -> f32 {
-    let sin2 = (radius * radius / dist2).min(1.0);
-    (1.0 - sin2).max(0.0).sqrt()
-}
-
 /// Solid-angle pdf of uniform cone sampling; `1 − cos` is computed from
 /// `sin²` so tiny, far spheres keep their precision.
 #[inline]

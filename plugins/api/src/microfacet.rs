@@ -441,14 +441,13 @@ impl<D: Distribution> Microfacet<D> {
 
     /// Fresnel reflectance at micro-normal `m` seen from `wo` (RGB for Schlick).
     #[inline]
-    fn f_term(&self, wo: V3, wi: V3, m: V3) -> Rgb {
+    fn f_term(&self, wo: V3, m: V3) -> Rgb {
         match self.fresnel {
             Fresnel::Schlick => {
                 // Schlick's curve in the cosine of the lower-index side (1
                 // beyond the critical angle): the same value for a facet's
                 // reflection and refraction and for both directions of a
                 // refraction pair, so energy and reciprocity hold.
-                let _ = wi;
                 let (eo, ei) = self.etas(wo);
                 let c = wo.dot(m).abs();
                 let c = if eo > ei {
@@ -543,7 +542,7 @@ impl<D: Distribution> Microfacet<D> {
                     let g = self.dist.g1(wo, m) * self.dist.g1(wi, m);
                     let s = self.dist.d(m) * g / (4.0 * ci.abs() * co.abs());
                     if s > 0.0 && s.is_finite() {
-                        f += self.f_term(wo, wi, m) * s;
+                        f += self.f_term(wo, m) * s;
                     }
                 }
             }
@@ -573,7 +572,7 @@ impl<D: Distribution> Microfacet<D> {
         if !(t > 0.0) || !t.is_finite() {
             return Rgb::BLACK;
         }
-        (Rgb::WHITE + self.f_term(wo, wi, m) * -1.0) * t
+        (Rgb::WHITE + self.f_term(wo, m) * -1.0) * t
     }
 
     /// Solid-angle pdf of `sample` producing `wi` (the full lobe mixture).
@@ -638,7 +637,7 @@ impl<D: Distribution> Microfacet<D> {
         let (lobe, u_lobe) = pick_lobe(self.p, u[2]);
         if self.index_matched() && lobe == Lobe::Transmission {
             // Straight through; its probability is the lobe's, p_t.
-            let f = Rgb::WHITE + self.f_term(wo, -wo, V3::Z) * -1.0;
+            let f = Rgb::WHITE + self.f_term(wo, V3::Z) * -1.0;
             return Some(BrdfSample {
                 wi: -wo,
                 weight: f * (1.0 / pt),
@@ -719,7 +718,7 @@ impl<D: Distribution> Microfacet<D> {
         if lobe == Lobe::Reflection || u < q {
             let wi = V3::new(-wo.x, -wo.y, wo.z);
             let f = if self.has_reflection() {
-                self.f_term(wo, wi, V3::Z)
+                self.f_term(wo, V3::Z)
             } else {
                 Rgb::BLACK
             };
@@ -737,7 +736,7 @@ impl<D: Distribution> Microfacet<D> {
         }
         let (eo, ei) = self.etas(wo);
         let wi = refract(wo, V3::Z, eo / ei)?;
-        let f = Rgb::WHITE + self.f_term(wo, wi, V3::Z) * -1.0;
+        let f = Rgb::WHITE + self.f_term(wo, V3::Z) * -1.0;
         let r = eo / ei;
         Some(BrdfSample {
             wi,
