@@ -844,15 +844,15 @@ mod tests {
                     sum += v * dcm * (2.0 * std::f64::consts::PI / np as f64);
                 }
             }
-            // the rational G1 of Beckmann/Phong is an approximation: within 1e-3 of cos θo as the issue asks
-            // GGX's G1 is exact; Beckmann's and Phong's are Walter's rational
-            // fit (and Phong maps its exponent onto it), good to about 1e-3
-            // and 3e-3 of cos θo.
-            // Phong's D is not Beckmann's, and the seed maps its exponent onto
-            // Beckmann's G1 fit: measured 0.3105 at cos 0.3 and 0.0547 at cos
-            // 0.05 for alpha = 6 (a = 0.5), within 2e-3 for alpha = 48.
+            // GGX's G1 is exact and Beckmann's is Walter's rational fit
+            // (within 1e-3). Phong's D is not Beckmann's, yet the seed puts
+            // its exponent into that fit: exact at the normal, it is off by
+            // 0.0105 at cos 0.3 and 0.0047 at cos 0.05 for alpha = 6
+            // (a = 0.5; measured), so its tolerance grows away from the
+            // normal as 0.1 cos (1 − cos).
+            let c = cos_o as f64;
             let tol = if name == "phong" {
-                1e-3 + 0.1 * cos_o as f64
+                1e-3 + 0.1 * c * (1.0 - c)
             } else {
                 1e-3
             };
