@@ -47,7 +47,7 @@ fn ctrl_c_stops_cleanly_and_resume_finishes() {
     let dir = tempdir();
     let p = setup(dir.path());
     let out = dir.path().join("out");
-    let child = snell()
+    let mut child = snell()
         .arg("run")
         .arg(&p)
         .args([
@@ -63,7 +63,18 @@ fn ctrl_c_stops_cleanly_and_resume_finishes() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // Interrupt once the first pass is reported (a slow machine may take
+    // longer than any fixed wait), then drain the rest of the output.
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(child.stdout.take().unwrap()));
+    let first = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .find(|l| l.starts_with("pass 1/"));
+    assert!(
+        first.is_some(),
+        "the render ended before its first pass line"
+    );
+    let drain = std::thread::spawn(move || lines.map_while(Result::ok).count());
     assert!(
         Command::new("kill")
             .arg("-INT")
@@ -73,6 +84,7 @@ fn ctrl_c_stops_cleanly_and_resume_finishes() {
             .success()
     );
     let o = child.wait_with_output().unwrap();
+    drain.join().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
     let done: u32 = err

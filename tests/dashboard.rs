@@ -1,6 +1,7 @@
 //! The dashboard driven as a person would, in tmux: it shows progress, `p`
 //! pauses, `q` stops with every output written, and the terminal comes back.
-//! Skipped (with a message) where tmux is not installed.
+//! Where tmux is not installed it is skipped with a message, except under
+//! CI (`CI` set), where a missing tmux fails: `.ci/run` installs it.
 
 mod common;
 use common::*;
@@ -26,6 +27,10 @@ fn wait_for(session: &str, what: &str, secs: u64) -> String {
 #[test]
 fn dashboard_pauses_stops_and_restores_the_terminal() {
     if Command::new("tmux").arg("-V").output().is_err() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "tmux is not installed: the dashboard cannot be tested"
+        );
         eprintln!("skipped: tmux is not installed");
         return;
     }
