@@ -477,12 +477,14 @@ pub fn main() -> i32 {
                     };
                     crate::conformance::check(&p, &sets, &options, samples.max(1000)).map(|rows| {
                         let failed = rows.iter().filter(|r| !r.pass).count();
+                        let skipped = rows.iter().filter(|r| r.skipped).count();
                         say!("{}", crate::conformance::table(&rows));
                         say!(
-                            "{}: {} passed, {} failed",
+                            "{}: {} passed, {} failed, {} skipped",
                             p.name,
-                            rows.len() - failed,
-                            failed
+                            rows.len() - failed - skipped,
+                            failed,
+                            skipped
                         );
                         if failed > 0 { 1 } else { 0 }
                     })

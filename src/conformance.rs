@@ -294,7 +294,13 @@ pub fn table(rows: &[Row]) -> String {
             r.test,
             r.setting,
             r.statistic,
-            if r.pass { "pass  " } else { "FAIL  " },
+            if r.skipped {
+                "skip  "
+            } else if r.pass {
+                "pass  "
+            } else {
+                "FAIL  "
+            },
             r.threshold
         );
     }

@@ -36,7 +36,34 @@ fn every_shipped_brdf_passes_the_battery() {
         let (code, out, err) = brdf(&args);
         assert_eq!(code, 0, "{args:?}\n{}{err}", failures(&out).join("\n"));
         assert!(out.contains(" 0 failed"), "{out}");
+        // Every default set has a non-delta lobe the grid resolves: the
+        // chi-square test must have run everywhere, not been skipped.
+        assert!(out.contains(", 0 skipped"), "{args:?}: chi2 skipped\n{out}");
     }
+}
+
+#[test]
+fn a_test_that_cannot_run_is_reported_skipped_not_passed() {
+    // Smooth glass is two delta lobes: no density for chi-square to test.
+    let (code, out, _) = brdf(&[
+        "ggx",
+        "--param",
+        "roughness=0",
+        "--param",
+        "kt=1",
+        "--param",
+        "ks=0",
+        "--param",
+        "kd=0",
+        "check",
+        "--samples",
+        "2000",
+    ]);
+    assert_eq!(code, 0, "{out}");
+    let chi2: Vec<&str> = out.lines().filter(|l| l.starts_with("chi2")).collect();
+    assert!(!chi2.is_empty());
+    assert!(chi2.iter().all(|l| l.contains("  skip  ")), "{out}");
+    assert!(out.contains(&format!(", {} skipped", chi2.len())), "{out}");
 }
 
 #[test]

@@ -32,8 +32,10 @@ pub struct Row {
     pub statistic: String,
     /// what it had to satisfy
     pub threshold: String,
-    /// verdict
+    /// verdict (true for a skipped test, which checked nothing)
     pub pass: bool,
+    /// the test could not run here and checked nothing (reported, not passed)
+    pub skipped: bool,
 }
 
 /// The battery's settings.
@@ -135,6 +137,7 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
             statistic,
             threshold,
             pass,
+            skipped: false,
         })
     };
 
@@ -350,20 +353,20 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
         (m, ((s2 / k as f64 - m * m).max(0.0) / k as f64).sqrt())
     };
     let resolved = (integral - mc).abs() <= 4.0 * mc_se + 2e-3 * mc;
-    if valid == 0 {
+    let mut chi2_skipped = false;
+    if valid == 0 || !resolved {
+        let statistic = if valid == 0 {
+            "no non-delta samples".into()
+        } else {
+            format!("unresolved: cell integral {integral:.4} vs Monte Carlo {mc:.4} ± {mc_se:.4}")
+        };
         row(
             "chi2",
-            "no non-delta samples".into(),
-            "skipped".into(),
+            statistic,
+            "skipped: nothing to test, or a lobe finer than the integration grid".into(),
             true,
         );
-    } else if !resolved {
-        row(
-            "chi2",
-            format!("unresolved: cell integral {integral:.4} vs Monte Carlo {mc:.4} ± {mc_se:.4}"),
-            "skipped (lobe finer than the integration grid)".into(),
-            true,
-        );
+        chi2_skipped = true;
     } else {
         let p = if dof > 0 {
             gamma_q(dof as f64 / 2.0, chi2 / 2.0)
@@ -420,6 +423,11 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
         "<= 1e-3 (of max(f, 1e-3 f_max))".into(),
         worst <= 1e-3,
     );
+    if chi2_skipped {
+        for r in rows.iter_mut().filter(|r| r.test == "chi2") {
+            r.skipped = true;
+        }
+    }
     rows
 }
 
