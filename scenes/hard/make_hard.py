@@ -48,31 +48,6 @@ def cube_obj(path):
         for a, b, c, d in quads:
             f.write("f %d %d %d\nf %d %d %d\n" % (a + 1, b + 1, c + 1, a + 1, c + 1, d + 1))
 
-def coarse_sphere(path, rings=6, segments=8):
-    verts, faces = [(0, 1, 0)], []
-    for i in range(1, rings):
-        t = math.pi * i / rings
-        for j in range(segments):
-            p = 2 * math.pi * j / segments
-            verts.append((math.sin(t) * math.cos(p), math.cos(t), math.sin(t) * math.sin(p)))
-    verts.append((0, -1, 0))
-    ring = lambda i, j: 2 + (i - 1) * segments + j % segments
-    for j in range(segments):
-        faces.append((1, ring(1, j + 1), ring(1, j)))
-        faces.append((len(verts), ring(rings - 1, j), ring(rings - 1, j + 1)))
-    for i in range(1, rings - 1):
-        for j in range(segments):
-            a, b, c, d = ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i + 1, j)
-            faces += [(a, b, c), (a, c, d)]
-    with open(path, "w") as f:
-        f.write("# unit sphere, %d triangles, smooth vertex normals (= positions)\n" % len(faces))
-        for p in verts:
-            f.write("v %.6f %.6f %.6f\n" % p)
-        for p in verts:
-            f.write("vn %.6f %.6f %.6f\n" % p)
-        for a, b, c in faces:
-            f.write("f %d//%d %d//%d %d//%d\n" % (a, a, b, b, c, c))
-
 def sphere_mesh(rings, segments, radius):
     """Positions, unit normals and 0-based triangle indices of a UV sphere."""
     verts = [(0, 1, 0)]
@@ -93,6 +68,18 @@ def sphere_mesh(rings, segments, radius):
             idx += [a, b, c, a, c, d]
     pos = [tuple(radius * x for x in v) for v in verts]
     return pos, verts, idx
+
+def coarse_sphere(path, rings=6, segments=8):
+    verts, _, idx = sphere_mesh(rings, segments, 1.0)
+    faces = [tuple(i + 1 for i in idx[k:k + 3]) for k in range(0, len(idx), 3)]
+    with open(path, "w") as f:
+        f.write("# unit sphere, %d triangles, smooth vertex normals (= positions)\n" % len(faces))
+        for p in verts:
+            f.write("v %.6f %.6f %.6f\n" % p)
+        for p in verts:
+            f.write("vn %.6f %.6f %.6f\n" % p)
+        for a, b, c in faces:
+            f.write("f %d//%d %d//%d %d//%d\n" % (a, a, b, b, c, c))
 
 def plastic_in_emitter(path, base=0.7, roughness=0.67):
     """glTF's own opaque plastic on a smooth-normal sphere inside an emitting
