@@ -24,6 +24,14 @@ impl Rendered {
     fn all(&self, c: usize) -> (f64, f64) {
         self.region(0, 0, self.film.width, self.film.height, c)
     }
+    /// Pixels that received any light at all.
+    fn lit_pixels(&self) -> usize {
+        self.film
+            .pixels
+            .iter()
+            .filter(|p| p.mean().iter().any(|&v| v != 0.0))
+            .count()
+    }
     /// Sum of the per-pixel sample variances of channel `c`.
     fn total_variance(&self, c: usize) -> f64 {
         self.film.pixels.iter().map(|p| p.variance()[c]).sum()
@@ -380,12 +388,7 @@ fn veach_mis_agrees_in_the_mean_and_wins_in_variance() {
 #[test]
 fn a_light_inside_a_closed_mesh_leaks_nothing() {
     let r = render_scene(&hard("light-in-box.scn"), "path", "diffuse", 16, &[]);
-    let lit = r
-        .film
-        .pixels
-        .iter()
-        .filter(|p| p.mean().iter().any(|&v| v != 0.0))
-        .count();
+    let lit = r.lit_pixels();
     assert_eq!(lit, 0, "{lit} pixels received leaked light");
     assert_eq!(r.dropped, 0);
 }
@@ -589,12 +592,7 @@ fn a_light_inside_a_smooth_plastic_mesh_leaks_nothing() {
             16,
             &[&set],
         );
-        let lit = r
-            .film
-            .pixels
-            .iter()
-            .filter(|p| p.mean().iter().any(|&v| v != 0.0))
-            .count();
+        let lit = r.lit_pixels();
         assert_eq!(lit, 0, "{fresnel}: {lit} pixels received leaked light");
         assert_eq!(r.dropped, 0);
     }
