@@ -3,8 +3,9 @@
 use crate::pipeline::Pipeline;
 use crate::pipeline::run::{self, Observer, RunOptions, Stage};
 use crate::plugin;
-use crate::render::film::{Film, sci};
+use crate::render::film::Film;
 use crate::render::{Control, PassStats};
+use crate::report::{fmt_duration, fmt_rate, sci};
 use clap::{Parser, Subcommand};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -240,34 +241,6 @@ impl<W: Write> LogObserver<W> {
             out,
             last_print: None,
         }
-    }
-}
-
-/// `1h02m03s`, `4m05s`, `6.7s`.
-pub fn fmt_duration(d: Duration) -> String {
-    let s = d.as_secs_f64();
-    if s < 60.0 {
-        format!("{s:.1}s")
-    } else if s < 3600.0 {
-        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
-    } else {
-        format!(
-            "{}h{:02}m{:02}s",
-            (s / 3600.0) as u64,
-            ((s % 3600.0) / 60.0) as u64,
-            (s % 60.0) as u64
-        )
-    }
-}
-
-/// `12.3M`, `456.7k`, `89`.
-pub fn fmt_rate(x: f64) -> String {
-    if x >= 1e6 {
-        format!("{:.2}M", x / 1e6)
-    } else if x >= 1e3 {
-        format!("{:.1}k", x / 1e3)
-    } else {
-        format!("{x:.0}")
     }
 }
 

@@ -21,5 +21,6 @@ pub mod image;
 pub mod pipeline;
 pub mod plugin;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod tui;

@@ -676,7 +676,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
                 format!(
                     "; {}; brightest pixel {} at ({x}, {y})",
                     c.summary(),
-                    crate::render::film::sci(v)
+                    crate::report::sci(v)
                 )
             })
         ),

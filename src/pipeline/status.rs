@@ -6,8 +6,7 @@
 use crate::image::export::{self, ExportError};
 use crate::image::tonemap::ToneMap;
 use crate::render::PassStats;
-use crate::render::film::{Census, Film};
-use crate::tui::app::downsample;
+use crate::render::film::{Census, Film, downsample};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};

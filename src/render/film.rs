@@ -2,6 +2,7 @@
 //! variance and standard error come for free to tests, reports and previews;
 //! and the firefly census of the samples added to it.
 
+use crate::report::sci;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use snell_plugin::Rgb;
@@ -69,19 +70,6 @@ impl Census {
             if self.fireflies == 1 { "y" } else { "ies" },
             FIREFLY_FACTOR
         )
-    }
-}
-
-/// A number to 3 significant digits, in scientific notation outside [0.01, 1e4).
-pub fn sci(x: f64) -> String {
-    let a = x.abs();
-    if x == 0.0 {
-        "0".into()
-    } else if (0.01..1e4).contains(&a) {
-        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
-        format!("{x:.decimals$}")
-    } else {
-        format!("{x:.2e}")
     }
 }
 
@@ -307,19 +295,59 @@ impl Film {
     }
 }
 
+/// A downsampled copy of the film's mean, for the preview.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PreviewImage {
+    /// width in pixels
+    pub width: u32,
+    /// height in pixels
+    pub height: u32,
+    /// linear RGB, row-major from the top
+    pub rgb: Vec<[f32; 3]>,
+}
+
+/// Box-filters the film's mean down to at most `max` pixels a side.
+pub fn downsample(film: &Film, max: u32) -> PreviewImage {
+    downsample_with(film, max, |p| p.mean())
+}
+
+/// The per-pixel standard error of the mean, box-filtered like [`downsample`]:
+/// where the image is still noisy.
+pub fn downsample_std_error(film: &Film, max: u32) -> PreviewImage {
+    downsample_with(film, max, |p| {
+        let n = p.n.max(1) as f64;
+        p.variance().map(|v| (v / n).sqrt())
+    })
+}
+
+fn downsample_with(film: &Film, max: u32, value: impl Fn(&Pixel) -> [f64; 3]) -> PreviewImage {
+    let f = film.width.max(film.height).div_ceil(max).max(1);
+    let (w, h) = (film.width.div_ceil(f), film.height.div_ceil(f));
+    let mut rgb = vec![[0.0f32; 3]; (w * h) as usize];
+    let mut n = vec![0u32; (w * h) as usize];
+    for y in 0..film.height {
+        for x in 0..film.width {
+            let i = ((y / f) * w + x / f) as usize;
+            let m = value(&film.pixels[(y * film.width + x) as usize]);
+            for c in 0..3 {
+                rgb[i][c] += m[c] as f32;
+            }
+            n[i] += 1;
+        }
+    }
+    for (p, k) in rgb.iter_mut().zip(n) {
+        *p = p.map(|v| v / k.max(1) as f32);
+    }
+    PreviewImage {
+        width: w,
+        height: h,
+        rgb,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn sci_keeps_three_significant_digits() {
-        assert_eq!(sci(0.0), "0");
-        assert_eq!(sci(46.143), "46.1");
-        assert_eq!(sci(1.0), "1.00");
-        assert_eq!(sci(0.0123), "0.0123");
-        assert_eq!(sci(999.4), "999");
-        assert_eq!(sci(1.3e8), "1.30e8");
-    }
 
     #[test]
     fn the_census_finds_the_firefly_and_its_pixel() {

@@ -7,6 +7,7 @@ use super::{Dashboard, PreviewImage};
 use crate::pipeline::Pipeline;
 use crate::pipeline::run::{self, Observer, RunError, RunOptions, RunReport, Stage};
 use crate::render::film::Film;
+use crate::render::film::{downsample, downsample_std_error};
 use crate::render::{Control, PassStats};
 use ratatui::crossterm::event::{self, Event as TermEvent, KeyCode, KeyEventKind, KeyModifiers};
 use std::sync::Arc;
@@ -30,49 +31,6 @@ pub enum Event {
 const PREVIEW_MAX: u32 = 320;
 /// Fastest preview refresh.
 const PREVIEW_EVERY: Duration = Duration::from_millis(250);
-
-/// Box-filters the film's mean down to at most `max` pixels a side.
-pub fn downsample(film: &Film, max: u32) -> PreviewImage {
-    downsample_with(film, max, |p| p.mean())
-}
-
-/// The per-pixel standard error of the mean, box-filtered like [`downsample`]:
-/// where the image is still noisy.
-pub fn downsample_std_error(film: &Film, max: u32) -> PreviewImage {
-    downsample_with(film, max, |p| {
-        let n = p.n.max(1) as f64;
-        p.variance().map(|v| (v / n).sqrt())
-    })
-}
-
-fn downsample_with(
-    film: &Film,
-    max: u32,
-    value: impl Fn(&crate::render::film::Pixel) -> [f64; 3],
-) -> PreviewImage {
-    let f = film.width.max(film.height).div_ceil(max).max(1);
-    let (w, h) = (film.width.div_ceil(f), film.height.div_ceil(f));
-    let mut rgb = vec![[0.0f32; 3]; (w * h) as usize];
-    let mut n = vec![0u32; (w * h) as usize];
-    for y in 0..film.height {
-        for x in 0..film.width {
-            let i = ((y / f) * w + x / f) as usize;
-            let m = value(&film.pixels[(y * film.width + x) as usize]);
-            for c in 0..3 {
-                rgb[i][c] += m[c] as f32;
-            }
-            n[i] += 1;
-        }
-    }
-    for (p, k) in rgb.iter_mut().zip(n) {
-        *p = p.map(|v| v / k.max(1) as f32);
-    }
-    PreviewImage {
-        width: w,
-        height: h,
-        rgb,
-    }
-}
 
 /// Sends the run's progress to the UI thread.
 struct ChannelObserver {

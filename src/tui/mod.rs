@@ -11,7 +11,8 @@ pub mod watch;
 
 use crate::image::tonemap::{Operator, ToneMap};
 use crate::pipeline::run::Stage;
-use crate::render::film::{Census, sci};
+use crate::render::film::Census;
+use crate::report::{fmt_duration, fmt_rate, sci};
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
@@ -30,16 +31,7 @@ pub enum StageState {
     Done(Duration, String),
 }
 
-/// A downsampled copy of the film's mean, for the preview.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct PreviewImage {
-    /// width in pixels
-    pub width: u32,
-    /// height in pixels
-    pub height: u32,
-    /// linear RGB, row-major from the top
-    pub rgb: Vec<[f32; 3]>,
-}
+pub use crate::render::film::PreviewImage;
 
 /// Everything the dashboard shows.
 #[derive(Debug)]
@@ -371,11 +363,9 @@ fn draw_stages(frame: &mut Frame, area: Rect, d: &Dashboard) {
             let (mark, color, rest) = match st {
                 StageState::Waiting => ("·", Color::DarkGray, String::new()),
                 StageState::Running => ("▶", Color::Yellow, "running".to_string()),
-                StageState::Done(t, detail) => (
-                    "✓",
-                    Color::Green,
-                    format!("{}  {detail}", crate::cli::fmt_duration(*t)),
-                ),
+                StageState::Done(t, detail) => {
+                    ("✓", Color::Green, format!("{}  {detail}", fmt_duration(*t)))
+                }
             };
             Line::from(vec![
                 Span::styled(format!(" {mark} "), Style::default().fg(color)),
@@ -398,7 +388,6 @@ fn draw_stages(frame: &mut Frame, area: Rect, d: &Dashboard) {
 }
 
 fn draw_progress(frame: &mut Frame, area: Rect, d: &Dashboard) {
-    use crate::cli::{fmt_duration, fmt_rate};
     let block = Block::default().borders(Borders::ALL).title(" render ");
     let inner = block.inner(area);
     frame.render_widget(block, area);

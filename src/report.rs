@@ -1,0 +1,70 @@
+//! How figures read in logs, the dashboard and reports: durations, rates
+//! and numbers of any size, in one place for every room that prints them.
+
+use std::time::Duration;
+
+/// `1h02m03s`, `4m05s`, `6.7s`.
+pub fn fmt_duration(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 60.0 {
+        format!("{s:.1}s")
+    } else if s < 3600.0 {
+        format!("{}m{:02}s", (s / 60.0) as u64, (s % 60.0) as u64)
+    } else {
+        format!(
+            "{}h{:02}m{:02}s",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64,
+            (s % 60.0) as u64
+        )
+    }
+}
+
+/// `12.3M`, `456.7k`, `89`.
+pub fn fmt_rate(x: f64) -> String {
+    if x >= 1e6 {
+        format!("{:.2}M", x / 1e6)
+    } else if x >= 1e3 {
+        format!("{:.1}k", x / 1e3)
+    } else {
+        format!("{x:.0}")
+    }
+}
+
+/// A number to 3 significant digits, in scientific notation outside [0.01, 1e4).
+pub fn sci(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 {
+        "0".into()
+    } else if (0.01..1e4).contains(&a) {
+        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sci_keeps_three_significant_digits() {
+        assert_eq!(sci(0.0), "0");
+        assert_eq!(sci(46.143), "46.1");
+        assert_eq!(sci(1.0), "1.00");
+        assert_eq!(sci(0.0123), "0.0123");
+        assert_eq!(sci(999.4), "999");
+        assert_eq!(sci(1.3e8), "1.30e8");
+    }
+
+    #[test]
+    fn durations_and_rates_read_short() {
+        assert_eq!(fmt_duration(Duration::from_secs_f64(6.72)), "6.7s");
+        assert_eq!(fmt_duration(Duration::from_secs(245)), "4m05s");
+        assert_eq!(fmt_duration(Duration::from_secs(3723)), "1h02m03s");
+        assert_eq!(fmt_rate(1.234e7), "12.34M");
+        assert_eq!(fmt_rate(4567.0), "4.6k");
+        assert_eq!(fmt_rate(89.0), "89");
+    }
+}
