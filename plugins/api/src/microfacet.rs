@@ -1031,6 +1031,48 @@ mod tests {
         assert_eq!(lobe_probabilities(0.0, 0.0, 0.0), [1.0, 0.0, 0.0]);
     }
 
+    /// An opaque material has no inside: seen from behind it reflects as
+    /// from the front, f(wo, wi) = f(wo', wi') with both mirrored through
+    /// the surface. (Read as the inside of a dielectric, total internal
+    /// reflection made Kd 0.96 + Ks 0.04 reflect 1.40 at cos −0.2.)
+    #[test]
+    fn opaque_materials_are_the_same_from_behind() {
+        let flip = |v: V3| V3::new(v.x, v.y, -v.z);
+        for fresnel in [Fresnel::Schlick, Fresnel::Dielectric] {
+            let mut m = material(
+                Ggx { a: 0.4 },
+                0.96,
+                0.04,
+                0.0,
+                1.5,
+                fresnel,
+                Sampling::Vndf,
+            );
+            m.p = lobe_probabilities(Rgb::splat(0.96).norm(), Rgb::splat(0.04).norm(), 0.0);
+            for (wo, wi) in [
+                (V3::new(0.98, 0.0, 0.2), V3::new(-0.9, 0.1, 0.42)),
+                (V3::new(0.3, 0.4, 0.866), V3::new(-0.5, -0.2, 0.843)),
+                (V3::new(0.6, 0.0, 0.8), V3::new(0.0, 0.995, 0.1)),
+            ] {
+                let (wo, wi) = (wo.normalize(), wi.normalize());
+                let front = Microfacet::eval(&m, wo, wi);
+                let back = Microfacet::eval(&m, flip(wo), flip(wi));
+                assert!(
+                    (front.g - back.g).abs() <= 1e-6 * front.g,
+                    "{fresnel:?}: {front:?} vs {back:?}"
+                );
+                let (pf, pb) = (
+                    Microfacet::pdf(&m, wo, wi),
+                    Microfacet::pdf(&m, flip(wo), flip(wi)),
+                );
+                assert!(
+                    (pf - pb).abs() <= 1e-6 * pf,
+                    "{fresnel:?}: pdf {pf} vs {pb}"
+                );
+            }
+        }
+    }
+
     /// The battery's rare-lobe test catches the defect that exact lobe
     /// probabilities fix: a transmission lobe whose probability is the
     /// rounding residue `1 − p_d − p_s` of an opaque material, evaluated at
