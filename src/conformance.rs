@@ -68,8 +68,8 @@ fn mat(kd: f32, ks: f32, alpha: f32, kt: f32, ior: f32) -> MaterialParams {
 
 /// The default parameter sets, hard cases included: diffuse, plastic,
 /// glass, rough glass, glass with ior < 1 (total internal reflection from
-/// outside), and glTF's opaque plastic. The seed adds Kd/π to the specular terms unweighted, so a
-/// set with both is not bounded by albedo 1.
+/// outside), and glTF's opaque plastic. The seed adds Kd/π to the specular
+/// terms unweighted, so a set with both is not bounded by albedo 1.
 pub fn default_sets() -> Vec<ParamSet> {
     let s = |name: &str, material, energy_conserving| ParamSet {
         name: name.into(),
@@ -239,11 +239,6 @@ pub fn weight_profile(
             1.0f32, 0.9, 0.75, 0.6, 0.45, 0.3, 0.2, 0.12, 0.07, 0.04, 0.02, 0.01, 0.003, 0.001,
         ] {
             let wo = V3::new((1.0 - c * c).sqrt(), 0.0, side * c);
-            let (eo, ei) = if side > 0.0 {
-                (1.0, m.ior)
-            } else {
-                (m.ior, 1.0)
-            };
             let (mut sum, mut inner) = (0.0f64, 0usize);
             for k in 0..n * n * n {
                 let i = [k % n, k / n % n, k / (n * n)];
@@ -253,12 +248,7 @@ pub fn weight_profile(
                 let midpoint = i.iter().all(|&i| i > 0 && i < n - 1);
                 inner += midpoint as usize;
                 let Some(smp) = s.sample(wo, u) else { continue };
-                let flux = if smp.wi.z * wo.z < 0.0 {
-                    (ei / eo) * (ei / eo)
-                } else {
-                    1.0
-                };
-                let w = smp.weight.max_channel() * flux;
+                let w = smp.weight.max_channel() * conformance::flux_factor(wo, smp.wi, m.ior);
                 if !w.is_finite() {
                     return Err(format!("a sample at wo {wo:?}, u {u:?} has weight {w}"));
                 }

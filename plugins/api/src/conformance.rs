@@ -127,6 +127,18 @@ fn finite_nonneg(c: Rgb) -> bool {
     c.is_finite() && c.r >= 0.0 && c.g >= 0.0 && c.b >= 0.0
 }
 
+/// The factor that turns a sample's weight from radiance into flux:
+/// radiance across an interface scales by (η_o/η_i)², energy is conserved in
+/// flux, so a transmitted weight counts (η_i/η_o)² (1 for a reflection);
+/// `ior` is the index inside (below +Z).
+pub fn flux_factor(wo: V3, wi: V3, ior: f32) -> f32 {
+    if wi.z * wo.z >= 0.0 {
+        return 1.0;
+    }
+    let (eo, ei) = if wo.z > 0.0 { (1.0, ior) } else { (ior, 1.0) };
+    (ei / eo) * (ei / eo)
+}
+
 /// Runs every test for one parameter set and direction; `label` names them.
 pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
     let mut rows = Vec::new();
@@ -221,18 +233,7 @@ pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
             bad_samples += 1;
             continue;
         }
-        // Radiance across an interface scales by (η_o/η_i)²; energy is
-        // conserved in flux, so transmitted weights count (η_i/η_o)² here.
-        let flux = if smp.wi.z * wo.z < 0.0 {
-            let (eo, ei) = if wo.z > 0.0 {
-                (1.0, cfg.ior as f64)
-            } else {
-                (cfg.ior as f64, 1.0)
-            };
-            (ei / eo) * (ei / eo)
-        } else {
-            1.0
-        };
+        let flux = flux_factor(wo, smp.wi, cfg.ior) as f64;
         bulk_max = bulk_max.max(smp.weight.max_channel());
         match kinds.iter_mut().find(|(l, _)| *l == smp.lobe.0) {
             Some((_, n)) => *n += 1,
