@@ -172,21 +172,14 @@ impl Film {
     pub fn add_pass(&mut self, samples: &[Rgb], pass: u32, totals: &mut Totals) -> Census {
         let image_mean = totals.mean();
         let w = self.width.max(1) as usize;
-        #[derive(Clone, Copy)]
-        struct Acc {
-            largest: f32,
-            at: usize,
-            fireflies: u64,
-            grown: f64,
-            n: u64,
-        }
-        let zero = Acc {
-            largest: 0.0,
-            at: 0,
-            fireflies: 0,
-            grown: 0.0,
-            n: 0,
-        };
+        // The pass's census so far, with the growth of the totals.
+        let zero = (
+            Census {
+                pass,
+                ..Census::default()
+            },
+            Totals::default(),
+        );
         // Chunks with a plain loop inside: rayon's per-item fold closure is
         // not inlined and cost more than the census itself.
         let acc = self
@@ -195,7 +188,9 @@ impl Film {
             .zip(samples.par_chunks(CHUNK))
             .enumerate()
             .map(|(k, (pixels, samples))| {
-                let mut a = zero;
+                let (mut a, mut grown) = zero;
+                // (the largest sample's index, turned into (x, y) once per chunk)
+                let mut at = 0;
                 for (j, (p, l)) in pixels.iter_mut().zip(samples).enumerate() {
                     if !l.is_finite() {
                         continue;
@@ -214,35 +209,33 @@ impl Film {
                         a.fireflies += 1;
                     }
                     if v > a.largest {
-                        (a.largest, a.at) = (v, k * CHUNK + j);
+                        (a.largest, at) = (v, k * CHUNK + j);
                     }
                     p.add(*l);
-                    a.grown += p.largest_sum() - before;
-                    a.n += 1;
+                    grown.sum += p.largest_sum() - before;
+                    grown.samples += 1;
                 }
-                a
+                a.at = ((at % w) as u32, (at / w) as u32);
+                (a, grown)
             })
             .reduce(
                 || zero,
-                |a, b| {
-                    let top = if b.largest > a.largest { b } else { a };
-                    Acc {
-                        largest: top.largest,
-                        at: top.at,
-                        fireflies: a.fireflies + b.fireflies,
-                        grown: a.grown + b.grown,
-                        n: a.n + b.n,
-                    }
+                |(a, ga), (b, gb)| {
+                    (
+                        a.merge(b),
+                        Totals {
+                            samples: ga.samples + gb.samples,
+                            sum: ga.sum + gb.sum,
+                        },
+                    )
                 },
             );
-        totals.samples += acc.n;
-        totals.sum += acc.grown;
+        let (census, grown) = acc;
+        totals.samples += grown.samples;
+        totals.sum += grown.sum;
         Census {
-            largest: acc.largest,
-            at: ((acc.at % w) as u32, (acc.at / w) as u32),
-            pass,
-            fireflies: acc.fireflies,
             image_mean: totals.mean(),
+            ..census
         }
     }
 
