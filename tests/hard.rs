@@ -503,13 +503,6 @@ fn rays_at_mesh_vertices_and_edges_never_escape() {
 /// (Kd 0.7, Ks 0.04, Kt 0, alpha as given) with `fresnel`.
 fn plastic_profile(brdf: &str, fresnel: &str, alpha: f32) -> snell::conformance::WeightProfile {
     use snell_plugin::{MaterialParams, Rgb};
-    let plugin = snell::plugin::find(
-        brdf,
-        snell::plugin::Kind::Brdf,
-        &snell::plugin::search_dirs(&[]),
-        false,
-    )
-    .unwrap();
     let mut options = toml::Table::new();
     options.insert("fresnel".into(), fresnel.into());
     let m = MaterialParams {
@@ -520,8 +513,7 @@ fn plastic_profile(brdf: &str, fresnel: &str, alpha: f32) -> snell::conformance:
         ior: 1.5,
         attenuation: Rgb::WHITE,
     };
-    let options = snell::plugin::OwnedParams::from_table(&options).unwrap();
-    snell::conformance::weight_profile(&plugin, &m, &options).unwrap()
+    brdf_profile(brdf, &m, &options)
 }
 
 /// No sample above (3/2) W Le (one vertex on a convex opaque object; see
@@ -530,7 +522,7 @@ fn plastic_profile(brdf: &str, fresnel: &str, alpha: f32) -> snell::conformance:
 #[track_caller]
 fn assert_no_sample_outshines(what: &str, r: &Rendered, p: snell::conformance::WeightProfile) {
     assert_eq!(r.dropped, 0, "{what}: NaN/Inf samples");
-    let bound = (1.5 * 1.25 * p.largest_weight as f64).max(1.0);
+    let bound = sample_bound(p.largest_weight as f64, 1).max(1.0);
     assert!(
         (r.census.largest as f64) <= bound,
         "{what}: {} above the bound {bound}",

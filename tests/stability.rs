@@ -27,17 +27,10 @@
 
 mod common;
 use common::*;
-use snell::conformance::weight_profile;
-use snell::plugin::{self, Kind, OwnedParams};
 use snell_plugin::{MaterialParams, Rgb};
 
 /// Segments a path may have in the sweep (bounds the vertices in the sum).
 const MAX_DEPTH: u32 = 6;
-/// Russian roulette's largest continuation factor, 1/0.95.
-const R: f64 = 1.0 / 0.95;
-/// The probe sees 16³ uniforms per direction; the render's few hundred
-/// samples per material may land between them: allow them this much more.
-const PROBE_MARGIN: f64 = 1.25;
 
 /// The largest weight a sample may have against the material's largest
 /// albedo. Shipped materials reach ~210 (Beckmann's seed sampling of rough
@@ -66,22 +59,8 @@ const TRIPLES: &[(f32, f32, f32)] = &[
 const ROUGHNESS: &[f64] = &[0.0, 0.02, 0.1, 0.3, 0.6, 1.0];
 const IOR: &[f32] = &[1.0, 1.5, 2.4];
 
-/// The bound on any one sample for a material of largest weight `w`.
-fn sample_bound(w: f64, transmissive: bool) -> f64 {
-    let w = w * PROBE_MARGIN;
-    let vertices = if transmissive { MAX_DEPTH - 1 } else { 1 };
-    let (mut b, mut s) = (1.0f64, 0.0f64);
-    for k in 0..vertices {
-        let next = w * if k >= 1 { (b * R).max(1.0) } else { 1.0 };
-        s += b * w / 2.0 + next;
-        b = next;
-    }
-    s
-}
-
 fn sweep(brdf: &str, fresnels: &[&str], roughnesses: &[f64]) {
     let dir = tempdir();
-    let plugin = plugin::find(brdf, Kind::Brdf, &plugin::search_dirs(&[]), false).unwrap();
     let mut worst = (0.0f64, String::new());
     let mut heaviest = (0.0f64, String::new());
     let mut runs = 0;
@@ -102,12 +81,10 @@ fn sweep(brdf: &str, fresnels: &[&str], roughnesses: &[f64]) {
                         ior,
                         attenuation: Rgb::WHITE,
                     };
-                    let owned = OwnedParams::from_table(&options).unwrap();
                     let what = format!(
                         "{brdf} fresnel {fresnel:?} roughness {roughness} kd {kd} ks {ks} kt {kt} ior {ior}"
                     );
-                    let profile = weight_profile(&plugin, &m, &owned)
-                        .unwrap_or_else(|e| panic!("{what}: {e}"));
+                    let profile = brdf_profile(brdf, &m, &options);
                     let scene = format!(
                         "screen 8 8\ncamera 0 0 3 0.4\nlight 1 1 1\nsphere 0 0 0 10\nbrdf {kd} {kd} {kd} {ks} {ks} {ks} 0 {kt} {kt} {kt} {ior}\nsphere 0 0 0 1\n"
                     );
@@ -132,7 +109,8 @@ fn sweep(brdf: &str, fresnels: &[&str], roughnesses: &[f64]) {
                     if heft > heaviest.0 {
                         heaviest = (heft, what.clone());
                     }
-                    let sum = sample_bound(profile.largest_weight as f64, kt > 0.0);
+                    let vertices = if kt > 0.0 { MAX_DEPTH - 1 } else { 1 };
+                    let sum = sample_bound(profile.largest_weight as f64, vertices);
                     // A camera ray that misses the sphere sees Le itself.
                     let bound = sum.max(1.0);
                     assert_eq!(dropped, 0, "{what}: NaN/Inf samples");

@@ -136,3 +136,41 @@ pub fn run_headless(p: &Path, out: &Path, extra: &[&str]) -> std::process::Outpu
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
+
+/// The probe of `conformance::weight_profile` sees 16³ uniforms per
+/// direction; a render's samples may land between them: allow this much more.
+pub const PROBE_MARGIN: f64 = 1.25;
+/// Russian roulette's largest continuation factor, 1/0.95.
+const RR_FACTOR: f64 = 1.0 / 0.95;
+
+/// The bound on one sample of a path with at most `vertices` scattering
+/// vertices, each of largest sample weight `w`, in a closed emitter of
+/// Le = 1 (derived in tests/stability.rs; (3/2) w for one vertex).
+pub fn sample_bound(w: f64, vertices: u32) -> f64 {
+    let w = w * PROBE_MARGIN;
+    let (mut b, mut s) = (1.0f64, 0.0f64);
+    for k in 0..vertices {
+        let next = w * if k >= 1 {
+            (b * RR_FACTOR).max(1.0)
+        } else {
+            1.0
+        };
+        s += b * w / 2.0 + next;
+        b = next;
+    }
+    s
+}
+
+/// The largest sample weight and albedo of BRDF plugin `brdf` for material
+/// `m` with plugin `options`.
+pub fn brdf_profile(
+    brdf: &str,
+    m: &snell_plugin::MaterialParams,
+    options: &toml::Table,
+) -> snell::conformance::WeightProfile {
+    use snell::plugin::{self, Kind, OwnedParams};
+    let plugin = plugin::find(brdf, Kind::Brdf, &plugin::search_dirs(&[]), false).unwrap();
+    let owned = OwnedParams::from_table(options).unwrap();
+    snell::conformance::weight_profile(&plugin, m, &owned)
+        .unwrap_or_else(|e| panic!("{brdf} {m:?} {options}: {e}"))
+}
