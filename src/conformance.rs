@@ -266,6 +266,35 @@ pub fn weight_profile(
     })
 }
 
+/// Directional albedo `∫ f |cos θi| dωi` per channel for the outgoing
+/// direction at `cos_o` (radiance form), estimated from the plugin's own
+/// samples at the midpoints of an `n³` grid of uniforms: what a convex
+/// object of this material returns of a uniform environment.
+pub fn directional_albedo(
+    plugin: &Plugin,
+    m: &MaterialParams,
+    options: &OwnedParams,
+    cos_o: f32,
+    n: usize,
+) -> Result<[f64; 3], String> {
+    let inst = instance(plugin, m, options)?;
+    let s = ViaAbi(handle(&inst));
+    let wo = V3::new((1.0 - cos_o * cos_o).max(0.0).sqrt(), 0.0, cos_o);
+    let mut sum = [0.0f64; 3];
+    for k in 0..n * n * n {
+        let u = [k % n, k / n % n, k / (n * n)].map(|i| (i as f32 + 0.5) / n as f32);
+        if let Some(smp) = s.sample(wo, u) {
+            for (acc, w) in sum
+                .iter_mut()
+                .zip([smp.weight.r, smp.weight.g, smp.weight.b])
+            {
+                *acc += w as f64;
+            }
+        }
+    }
+    Ok(sum.map(|x| x / (n * n * n) as f64))
+}
+
 /// The report as an aligned table.
 pub fn table(rows: &[Row]) -> String {
     let w = |f: &dyn Fn(&Row) -> usize| rows.iter().map(f).max().unwrap_or(0);

@@ -1,6 +1,7 @@
 //! Pipeline files: the TOML schema, `--set` overrides, validation with
 //! errors that name file, line and key, and the stage runner.
 
+pub mod environment;
 pub mod merge;
 pub mod overrides;
 pub mod run;
@@ -49,6 +50,7 @@ struct File {
     render: RenderSection,
     #[serde(default)]
     materials: MaterialsSection,
+    environment: Option<EnvironmentSection>,
     #[serde(default)]
     tonemap: TonemapSection,
     #[serde(default)]
@@ -150,6 +152,15 @@ impl Default for MaterialsSection {
     }
 }
 
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct EnvironmentSection {
+    color: Option<Spanned<Vec<f32>>>,
+    map: Option<Spanned<String>>,
+    scale: Option<Spanned<f32>>,
+    rotation: Option<Spanned<f32>>,
+}
+
 #[derive(Deserialize, Debug, Default)]
 #[serde(deny_unknown_fields)]
 struct TonemapSection {
@@ -249,6 +260,26 @@ impl Export {
     }
 }
 
+/// Where an environment's radiance comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EnvironmentSource {
+    /// the same linear RGB radiance from every direction
+    Color([f32; 3]),
+    /// an equirectangular EXR or Radiance HDR file
+    Map(PathBuf),
+}
+
+/// The `[environment]` section: light from every direction nothing blocks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvironmentSpec {
+    /// uniform colour or map
+    pub source: EnvironmentSource,
+    /// multiplies the radiance
+    pub scale: f32,
+    /// degrees about +Y
+    pub rotation: f32,
+}
+
 /// A checked pipeline with every path resolved.
 #[derive(Clone, Debug)]
 pub struct Pipeline {
@@ -270,6 +301,8 @@ pub struct Pipeline {
     pub integrator: PluginChoice,
     /// the BRDF for the scene's materials
     pub brdf: PluginChoice,
+    /// the environment light, if any
+    pub environment: Option<EnvironmentSpec>,
     /// passes (samples per pixel)
     pub passes: u32,
     /// image size overrides
@@ -391,6 +424,66 @@ pub fn clean(path: &Path) -> PathBuf {
     } else {
         out.iter().collect()
     }
+}
+
+/// Checks `[environment]`: exactly one of `color` and `map`, finite
+/// non-negative numbers.
+fn check_environment(
+    e: &EnvironmentSection,
+    loc: &Locator,
+) -> Result<EnvironmentSpec, PipelineError> {
+    let source = match (&e.color, &e.map) {
+        (Some(c), None) => {
+            let v = c.get_ref();
+            if v.len() != 3 || v.iter().any(|x| !(*x >= 0.0 && x.is_finite())) {
+                return Err(loc.error(
+                    Some(c.span()),
+                    "environment.color must be three finite numbers >= 0 (linear RGB radiance)",
+                ));
+            }
+            EnvironmentSource::Color([v[0], v[1], v[2]])
+        }
+        (None, Some(m)) => EnvironmentSource::Map(loc.path(m)),
+        (Some(c), Some(_)) => {
+            return Err(loc.error(
+                Some(c.span()),
+                "[environment] takes `color` or `map`, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(loc.error(
+                None,
+                "[environment] needs `color = [r, g, b]` or `map = \"FILE.exr\"`",
+            ));
+        }
+    };
+    let scale = e.scale.as_ref().map_or(Ok(1.0), |s| {
+        let x = *s.get_ref();
+        if x >= 0.0 && x.is_finite() {
+            Ok(x)
+        } else {
+            Err(loc.error(
+                Some(s.span()),
+                format!("environment.scale must be a finite number >= 0, got {x}"),
+            ))
+        }
+    })?;
+    let rotation = e.rotation.as_ref().map_or(Ok(0.0), |r| {
+        let x = *r.get_ref();
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(loc.error(
+                Some(r.span()),
+                "environment.rotation must be a finite number of degrees",
+            ))
+        }
+    })?;
+    Ok(EnvironmentSpec {
+        source,
+        scale,
+        rotation,
+    })
 }
 
 impl Pipeline {
@@ -599,6 +692,10 @@ impl Pipeline {
                 }
             }
         };
+        let environment = match &f.environment {
+            None => None,
+            Some(e) => Some(check_environment(e, loc)?),
+        };
         Ok(Pipeline {
             file: loc.file.to_path_buf(),
             output_dir,
@@ -609,6 +706,7 @@ impl Pipeline {
             bvh: f.bvh.quality,
             integrator: choice(&f.render.integrator, &f.render.params, "render.params"),
             brdf: choice(&f.materials.brdf, &f.materials.params, "materials.params"),
+            environment,
             passes,
             size: (
                 f.render.width.map(|w| *w.get_ref()),

@@ -290,6 +290,13 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         p.integrator.spec, p.integrator.params, p.brdf.spec, p.brdf.params, p.bvh, p.sampler
     );
     h.update(text.as_bytes());
+    // Only when present, so renders without one keep their hashes.
+    if let Some(env) = &p.environment {
+        h.update(format!("|{env:?}").as_bytes());
+        if let super::EnvironmentSource::Map(path) = &env.source {
+            h.update(&std::fs::read(path).unwrap_or_default());
+        }
+    }
     h.digest()
 }
 
@@ -382,11 +389,15 @@ pub fn prepare(
     } else {
         None
     };
-    let world = World::build(&scene, brdf.as_ref().map(|(b, o)| (b, o)), p.bvh)
+    let mut world = World::build(&scene, brdf.as_ref().map(|(b, o)| (b, o)), p.bvh)
         .map_err(|e| plugin_error(&p.brdf, e))?;
+    if let Some(spec) = &p.environment {
+        let env = super::environment::load(spec).map_err(RunError::Input)?;
+        world.set_environment(env);
+    }
     let summary = world.summary();
     if world.lights.is_empty() {
-        obs.warning("the scene has no lights: the image will be black");
+        obs.warning("the scene has no lights and no [environment]: the image will be black");
     }
     let s = world.accel.stats;
     obs.stage_done(

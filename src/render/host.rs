@@ -1,11 +1,11 @@
 //! The host side of the integrator callbacks: tracing and light queries
 //! against the [`World`], exposed as `extern "C"` functions.
 
-use super::lights::Sampled;
+use super::lights::{ENVIRONMENT, Sampled};
 use super::world::World;
 use crate::geometry::{Prim, RayPre, offset_at, sphere};
 use glam::Vec3;
-use snell_plugin::abi::{HitC, HostApi, LightSampleC, TraceCost, U3};
+use snell_plugin::abi::{EnvironmentC, HitC, HostApi, LightSampleC, TraceCost, U3};
 use snell_plugin::{Ray, Rgb, V3};
 use std::cell::{Cell, RefCell};
 use std::ffi::c_void;
@@ -108,7 +108,12 @@ extern "C" fn sample_light(
     if !(s.dist > 0.0) || !(s.pdf > 0.0) || !s.pdf.is_finite() {
         return 0;
     }
-    let (wi, tmax) = (s.wi, shadow_tmax(w, hit, &s));
+    let tmax = if s.light_prim == ENVIRONMENT {
+        f32::INFINITY
+    } else {
+        shadow_tmax(w, hit, &s)
+    };
+    let wi = s.wi;
     // SAFETY: `out` is valid for writing (ABI contract).
     unsafe {
         *out = LightSampleC {
@@ -135,6 +140,22 @@ extern "C" fn light_pdf(
     }
     w.lights
         .pdf(&w.accel, on.light, vec(from.p), vec(on.p), vec(on.ng))
+}
+
+extern "C" fn environment(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> u32 {
+    let w = world(ctx);
+    if w.lights.environment().is_none() {
+        return 0;
+    }
+    let (le, pdf) = w.lights.environment_le(vec(d));
+    // SAFETY: `out` is valid for writing (ABI contract).
+    unsafe {
+        *out = EnvironmentC {
+            le: Rgb::new(le.x, le.y, le.z),
+            pdf,
+        }
+    };
+    1
 }
 
 /// Length of the shadow ray towards the light point `s`: it must stop
@@ -225,5 +246,6 @@ pub fn host_api(world: &World) -> HostApi {
         sample_light,
         light_pdf,
         trace_cost,
+        environment,
     }
 }

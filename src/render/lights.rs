@@ -1,7 +1,10 @@
 //! Area lights: every emitting primitive, chosen in proportion to its power,
 //! sampled by area — except spheres seen from outside, which are sampled
 //! uniformly over the cone they subtend (no samples wasted on the far side).
+//! An environment, if any, is one more light, chosen by the power it sends
+//! into the scene's bounding sphere.
 
+use super::environment::Environment;
 use crate::accel::Accel;
 use crate::geometry::{Prim, sphere};
 use glam::Vec3;
@@ -24,7 +27,12 @@ pub struct Lights {
     pub lights: Vec<Light>,
     pmf: Vec<f32>,
     cdf: Vec<f32>,
+    /// the environment and the probability of choosing it
+    environment: Option<(Environment, f32)>,
 }
+
+/// The primitive index [`Sampled::light_prim`] holds for an environment sample.
+pub const ENVIRONMENT: u32 = u32::MAX;
 
 /// A light point sampled from a shading point.
 #[derive(Clone, Copy, Debug)]
@@ -39,7 +47,7 @@ pub struct Sampled {
     pub le: Vec3,
     /// solid-angle pdf including light selection
     pub pdf: f32,
-    /// the light's primitive (BVH order)
+    /// the light's primitive (BVH order), or [`ENVIRONMENT`]
     pub light_prim: u32,
     /// true if the point is by construction the first surface of the light
     /// along its direction (a sphere's cone sample), false for area samples,
@@ -73,7 +81,53 @@ impl Lights {
                 acc as f32
             })
             .collect();
-        Lights { lights, pmf, cdf }
+        Lights {
+            lights,
+            pmf,
+            cdf,
+            environment: None,
+        }
+    }
+
+    /// Adds an environment to the lights of a scene whose bounding sphere has radius `r`.
+    pub fn with_environment(mut self, env: Environment, r: f32) -> Lights {
+        let area: f64 = self
+            .lights
+            .iter()
+            .map(|l| (luminance(l.le).max(0.0) * l.area) as f64)
+            .sum();
+        let e = env.selection_weight(r) as f64;
+        let p = if self.lights.is_empty() {
+            1.0
+        } else if e + area > 0.0 && (e + area).is_finite() {
+            // Neither may starve: each keeps at least 10% of the samples.
+            (e / (e + area)).clamp(0.1, 0.9) as f32
+        } else {
+            0.5
+        };
+        self.environment = Some((env, p));
+        self
+    }
+
+    /// The environment, if the scene has one.
+    pub fn environment(&self) -> Option<&Environment> {
+        self.environment.as_ref().map(|(e, _)| e)
+    }
+
+    /// Radiance seen looking along `d` into the environment, and the
+    /// solid-angle pdf that [`Lights::sample`] picks `d` (black and 0 without one).
+    #[inline]
+    pub fn environment_le(&self, d: Vec3) -> (Vec3, f32) {
+        match &self.environment {
+            Some((env, p)) => (env.le(d), p * env.pdf(d)),
+            None => (Vec3::ZERO, 0.0),
+        }
+    }
+
+    /// Probability of choosing among the area lights (1 without an environment).
+    #[inline]
+    fn area_share(&self) -> f32 {
+        self.environment.as_ref().map_or(1.0, |(_, p)| 1.0 - p)
     }
 
     /// Bytes held: the lights and their selection tables.
@@ -82,11 +136,12 @@ impl Lights {
         size_of_val(self.lights.as_slice())
             + size_of_val(self.pmf.as_slice())
             + size_of_val(self.cdf.as_slice())
+            + self.environment.as_ref().map_or(0, |(e, _)| e.bytes())
     }
 
-    /// True if the scene has no lights.
+    /// True if the scene has no lights and no environment.
     pub fn is_empty(&self) -> bool {
-        self.lights.is_empty()
+        self.lights.is_empty() && self.environment.is_none()
     }
 
     /// Picks a light with `u`, returning it, its probability and `u` rescaled to `[0, 1)`.
@@ -112,10 +167,29 @@ impl Lights {
 
     /// Samples a light point as seen from `p`.
     pub fn sample(&self, accel: &Accel, p: Vec3, u: [f32; 3]) -> Option<Sampled> {
+        let mut u2 = u[2];
+        let mut share = 1.0;
+        if let Some((env, p_env)) = &self.environment {
+            if u2 < *p_env || self.lights.is_empty() {
+                let (wi, le, pdf) = env.sample(u[0], u[1])?;
+                return Some(Sampled {
+                    p: p + wi * f32::MAX.sqrt(),
+                    wi,
+                    dist: f32::INFINITY,
+                    le,
+                    pdf: p_env * pdf,
+                    light_prim: ENVIRONMENT,
+                    front: true,
+                });
+            }
+            share = 1.0 - p_env;
+            u2 = ((u2 - p_env) / share).clamp(0.0, 0.999_999_94);
+        }
         if self.lights.is_empty() {
             return None;
         }
-        let (i, sel, u3) = self.pick(u[2]);
+        let (i, sel, u3) = self.pick(u2);
+        let sel = sel * share;
         let light = &self.lights[i];
         let prim = &accel.prims[light.prim as usize];
         if let Prim::Sphere { center, radius } = *prim {
@@ -165,7 +239,7 @@ impl Lights {
         let Some(l) = self.lights.get(light as usize) else {
             return 0.0;
         };
-        let sel = self.pmf[light as usize];
+        let sel = self.pmf[light as usize] * self.area_share();
         if let Prim::Sphere { center, radius } = accel.prims[l.prim as usize] {
             let dist2 = (center - p).length_squared();
             if dist2 > radius * radius * 1.0001 {

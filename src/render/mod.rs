@@ -3,6 +3,8 @@
 
 pub mod camera;
 pub mod checkpoint;
+pub mod distribution;
+pub mod environment;
 pub mod film;
 pub mod host;
 pub mod lights;

@@ -74,6 +74,8 @@ pub struct WorldSummary {
     pub absorbing: usize,
     /// lights by shape: spheres, boxes, cylinders, triangles
     pub light_shapes: [usize; 4],
+    /// lit by an environment
+    pub environment: bool,
 }
 
 impl WorldSummary {
@@ -95,12 +97,15 @@ impl WorldSummary {
         } else {
             format!("{} absorbing media", self.absorbing)
         });
-        let kinds: Vec<String> = ["sphere", "box", "cylinder", "triangle"]
+        let mut kinds: Vec<String> = ["sphere", "box", "cylinder", "triangle"]
             .iter()
             .zip(self.light_shapes)
             .filter(|(_, n)| *n > 0)
             .map(|(k, n)| format!("{n} {k}"))
             .collect();
+        if self.environment {
+            kinds.push("environment".into());
+        }
         f.push(if kinds.is_empty() {
             "no lights".into()
         } else {
@@ -214,6 +219,12 @@ impl World {
         })
     }
 
+    /// Lights the scene with `env` besides its own lights.
+    pub fn set_environment(&mut self, env: super::environment::Environment) {
+        let lights = std::mem::take(&mut self.lights);
+        self.lights = lights.with_environment(env, 0.5 * self.extent);
+    }
+
     /// Bytes held by geometry, BVH and shading data (not the BRDF instances).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
@@ -255,6 +266,7 @@ impl World {
                 .filter(|s| s.bsdf.lobes & Lobes::TRANSMISSION != 0 && s.attenuation != Rgb::WHITE)
                 .count(),
             light_shapes,
+            environment: self.lights.environment().is_some(),
         }
     }
 

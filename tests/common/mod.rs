@@ -174,3 +174,32 @@ pub fn brdf_profile(
     snell::conformance::weight_profile(&plugin, m, &owned)
         .unwrap_or_else(|e| panic!("{brdf} {m:?} {options}: {e}"))
 }
+
+/// Asserts two renders of the same scene agree in every `cell × cell`
+/// block: differences within `z` combined standard errors per channel, the
+/// errors floored at 1e-3 of the image mean (a cell one estimator never
+/// reached has an estimated error of 0). Returns the largest z seen.
+pub fn assert_films_agree(a: &Film, b: &Film, cell: u32, z: f64, what: &str) -> f64 {
+    let mut worst = 0.0f64;
+    let floor = 1e-3
+        * (0..3)
+            .map(|c| a.region_mean(0, 0, a.width, a.height, c).0)
+            .sum::<f64>()
+        / 3.0;
+    for y0 in (0..a.height).step_by(cell as usize) {
+        for x0 in (0..a.width).step_by(cell as usize) {
+            let (x1, y1) = ((x0 + cell).min(a.width), (y0 + cell).min(a.height));
+            for c in 0..3 {
+                let (ma, sa) = a.region_mean(x0, y0, x1, y1, c);
+                let (mb, sb) = b.region_mean(x0, y0, x1, y1, c);
+                let d = (ma - mb).abs() / (sa * sa + sb * sb + floor * floor).sqrt().max(1e-12);
+                worst = worst.max(d);
+                assert!(
+                    d < z,
+                    "{what}: cell at ({x0}, {y0}) channel {c}: {ma:.4} ± {sa:.4} vs {mb:.4} ± {sb:.4}"
+                );
+            }
+        }
+    }
+    worst
+}

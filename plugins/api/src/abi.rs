@@ -19,8 +19,10 @@ use std::ffi::c_void;
 pub const ABI_MAJOR: u32 = 1;
 /// Minor version: additions that keep older plugins working. A host
 /// refuses plugins built for a newer minor version (v1.1 added
-/// [`HostApi::trace_cost`]; v1.2 appended the Sobol fields to [`SamplerC`]).
-pub const ABI_MINOR: u32 = 2;
+/// [`HostApi::trace_cost`]; v1.2 appended the Sobol fields to [`SamplerC`];
+/// v1.3 added [`HostApi::environment`] and environment light samples, whose
+/// `tmax` is infinite).
+pub const ABI_MINOR: u32 = 3;
 /// First field of every header: "SNELLPLG" in little-endian bytes.
 pub const MAGIC: u64 = u64::from_le_bytes(*b"SNELLPLG");
 /// Name of the exported entry function (NUL-terminated for `dlsym`).
@@ -305,8 +307,20 @@ pub struct LightSampleC {
     pub le: Rgb,
     /// solid-angle pdf, including the choice of light
     pub pdf: f32,
-    /// distance for the shadow ray (already shortened by the light's offset)
+    /// distance for the shadow ray (already shortened by the light's
+    /// offset; infinite for the environment)
     pub tmax: f32,
+}
+
+/// What a ray that escapes the scene sees (ABI v1.3).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EnvironmentC {
+    /// radiance arriving from the escape direction
+    pub le: Rgb,
+    /// solid-angle pdf that `sample_light` picks that direction, including
+    /// the choice of the environment among the lights
+    pub pdf: f32,
 }
 
 /// Callbacks the host offers an integrator, valid for one `li` call.
@@ -326,6 +340,9 @@ pub struct HostApi {
         extern "C" fn(ctx: *const c_void, from: *const HitC, on_light: *const HitC, wi: V3) -> f32,
     /// work of a closest-hit query for `ray` (ABI v1.1): fills `out`, returns 1 on a hit
     pub trace_cost: extern "C" fn(ctx: *const c_void, ray: *const Ray, out: *mut TraceCost) -> u32,
+    /// (v1.3) what a ray escaping along the unit direction `d` sees: fills
+    /// `out` and returns 1, or returns 0 if the scene has no environment
+    pub environment: extern "C" fn(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> u32,
 }
 
 /// The work one closest-hit query did in the BVH.

@@ -1,6 +1,6 @@
 //! The integrator's view of the host: tracing, lights, and the BRDF at a hit.
 
-use crate::abi::{HitC, HostApi, LightSampleC, TraceCost, U3};
+use crate::abi::{EnvironmentC, HitC, HostApi, LightSampleC, TraceCost, U3};
 use crate::brdf::{BrdfHandle, BrdfSample, Lobes};
 use crate::math::{Frame, Ray, Rgb, V3};
 
@@ -87,6 +87,15 @@ impl<'a> Host<'a> {
             pdf: out.pdf,
             tmax: out.tmax,
         })
+    }
+
+    /// What a ray escaping the scene along `d` sees: the environment's
+    /// radiance and the solid-angle pdf that [`Host::sample_light`] picks
+    /// `d`; `None` if the scene has no environment.
+    #[inline]
+    pub fn environment(&self, d: V3) -> Option<(Rgb, f32)> {
+        let mut out = EnvironmentC::default();
+        ((self.api.environment)(self.api.ctx, d, &mut out) != 0).then_some((out.le, out.pdf))
     }
 
     /// Solid-angle pdf that [`Host::sample_light`] from `from` would pick the

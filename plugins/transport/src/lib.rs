@@ -10,6 +10,10 @@
 //! (`exp(t ln Kt)` for the seed's materials), computed with `powf`, so a zero
 //! channel gives 0 and `t = 0` gives 1, never NaN. Paths that never transmit
 //! only test an empty `Option` per hit.
+//!
+//! A path that escapes the scene sees the environment, if the host has one
+//! (ABI v1.3), MIS-weighted against the light sample that could have chosen
+//! the same direction.
 
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -221,7 +225,25 @@ impl PathTracer {
         // Product of η² over the refractions so far (for throughput roulette).
         let mut eta2 = 1.0f32;
         let sample_lights = self.strategy != Strategy::Bsdf;
-        while let Some(hit) = host.trace(&ray) {
+        loop {
+            let Some(hit) = host.trace(&ray) else {
+                // Escaped: the environment, weighed against the light
+                // sample that could have found the same direction.
+                if let Some((le, q)) = host.environment(ray.d) {
+                    let w = match prev {
+                        None | Some((_, _, true)) => 1.0,
+                        Some((_, pdf, false)) => self
+                            .strategy
+                            .bsdf_weight(pdf, if sample_lights { q } else { 0.0 }),
+                    };
+                    // An open mesh may let a path escape from inside a medium.
+                    let tr = medium.map_or(Rgb::WHITE, |a| beer(a, f32::INFINITY));
+                    if w > 0.0 {
+                        l += beta * tr * le * w;
+                    }
+                }
+                break;
+            };
             let hit = hit.facing(-ray.d);
             if let Some(a) = medium {
                 beta *= beer(a, hit.c.t);
