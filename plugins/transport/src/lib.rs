@@ -9,7 +9,9 @@
 //! until the path leaves it is attenuated by `attenuation^t` per channel
 //! (`exp(t ln Kt)` for the seed's materials), computed with `powf`, so a zero
 //! channel gives 0 and `t = 0` gives 1, never NaN. Paths that never transmit
-//! only test an empty `Option` per hit.
+//! only test an empty `Option` per hit. A shadow ray is attenuated by the
+//! medium it travels through, which is the path's own unless it crosses
+//! the surface (see [`shadow_medium`]).
 //!
 //! A path that escapes the scene sees the environment, if the host has one
 //! (ABI v1.3), MIS-weighted against the light sample that could have chosen
@@ -115,6 +117,27 @@ impl Strategy {
 #[inline]
 fn agrees_with_face(hit: &Hit, wi: snell_plugin::V3, wi_world: snell_plugin::V3) -> bool {
     (wi.z > 0.0) == (wi_world.dot(hit.c.ng) > 0.0)
+}
+
+/// The medium a shadow ray from `hit` along `wi` travels through, given
+/// the medium `arrived` on the side of `wo` the path came from: the same
+/// one if `wi` leaves by that side; across the surface, the object's inside
+/// if `wi` enters it, air if it leaves it (media are not nested).
+#[inline]
+fn shadow_medium(
+    hit: &Hit,
+    arrived: Option<Rgb>,
+    wo: snell_plugin::V3,
+    wi: snell_plugin::V3,
+) -> Option<Rgb> {
+    let (o, i) = (wo.dot(hit.c.ng), wi.dot(hit.c.ng));
+    if (o > 0.0) == (i > 0.0) {
+        arrived
+    } else if i < 0.0 {
+        Some(hit.attenuation())
+    } else {
+        None
+    }
 }
 
 /// Transmittance `a^t` per channel over a distance `t` inside a medium.
@@ -297,7 +320,8 @@ impl PathTracer {
                 };
                 if !f.is_black() && !host.occluded(hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
                     let w = self.strategy.light_weight(ls.pdf, bsdf.pdf(wo, wi) * q_rr);
-                    let tr = medium.map_or(Rgb::WHITE, |a| beer(a, ls.tmax));
+                    let tr = shadow_medium(&hit, medium, -ray.d, ls.wi)
+                        .map_or(Rgb::WHITE, |a| beer(a, ls.tmax));
                     l += beta * tr * f * ls.le * (wi.z.abs() * w / ls.pdf);
                 }
             }
