@@ -51,6 +51,7 @@ struct File {
     #[serde(default)]
     materials: MaterialsSection,
     environment: Option<EnvironmentSection>,
+    camera: Option<CameraSection>,
     #[serde(default)]
     tonemap: TonemapSection,
     #[serde(default)]
@@ -159,6 +160,15 @@ struct EnvironmentSection {
     map: Option<Spanned<String>>,
     scale: Option<Spanned<f32>>,
     rotation: Option<Spanned<f32>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct CameraSection {
+    from: Option<Spanned<Vec<f32>>>,
+    to: Option<Spanned<Vec<f32>>>,
+    up: Option<Spanned<Vec<f32>>>,
+    fov: Option<Spanned<f32>>,
 }
 
 #[derive(Deserialize, Debug, Default)]
@@ -280,6 +290,20 @@ pub struct EnvironmentSpec {
     pub rotation: f32,
 }
 
+/// The `[camera]` section: overrides of the scene's camera (or of the
+/// framing camera of a file without one).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraSpec {
+    /// eye position (default: the scene camera's)
+    pub from: Option<[f32; 3]>,
+    /// point looked at (default: the centre of the scene's bounds)
+    pub to: Option<[f32; 3]>,
+    /// the direction that is up in the picture
+    pub up: [f32; 3],
+    /// vertical field of view, degrees (default: the scene camera's)
+    pub fov: Option<f32>,
+}
+
 /// A checked pipeline with every path resolved.
 #[derive(Clone, Debug)]
 pub struct Pipeline {
@@ -303,6 +327,8 @@ pub struct Pipeline {
     pub brdf: PluginChoice,
     /// the environment light, if any
     pub environment: Option<EnvironmentSpec>,
+    /// camera overrides, if any
+    pub camera: Option<CameraSpec>,
     /// passes (samples per pixel)
     pub passes: u32,
     /// image size overrides
@@ -483,6 +509,47 @@ fn check_environment(
         source,
         scale,
         rotation,
+    })
+}
+
+/// Checks `[camera]`: points of three finite numbers, a field of view in (0°, 180°).
+fn check_camera(c: &CameraSection, loc: &Locator) -> Result<CameraSpec, PipelineError> {
+    let point = |v: &Option<Spanned<Vec<f32>>>, key: &str| match v {
+        None => Ok(None),
+        Some(v) => {
+            let x = v.get_ref();
+            if x.len() == 3 && x.iter().all(|c| c.is_finite()) {
+                Ok(Some([x[0], x[1], x[2]]))
+            } else {
+                Err(loc.error(
+                    Some(v.span()),
+                    format!("camera.{key} must be three finite numbers [x, y, z]"),
+                ))
+            }
+        }
+    };
+    let up = point(&c.up, "up")?.unwrap_or([0.0, 1.0, 0.0]);
+    if up == [0.0; 3] {
+        return Err(loc.error(c.up.as_ref().map(|u| u.span()), "camera.up must not be zero"));
+    }
+    let fov = match &c.fov {
+        None => None,
+        Some(f) => {
+            let x = *f.get_ref();
+            if !(x > 0.0 && x < 180.0) {
+                return Err(loc.error(
+                    Some(f.span()),
+                    format!("camera.fov must be a vertical field of view in (0, 180) degrees, got {x}"),
+                ));
+            }
+            Some(x)
+        }
+    };
+    Ok(CameraSpec {
+        from: point(&c.from, "from")?,
+        to: point(&c.to, "to")?,
+        up,
+        fov,
     })
 }
 
@@ -696,6 +763,10 @@ impl Pipeline {
             None => None,
             Some(e) => Some(check_environment(e, loc)?),
         };
+        let camera = match &f.camera {
+            None => None,
+            Some(c) => Some(check_camera(c, loc)?),
+        };
         Ok(Pipeline {
             file: loc.file.to_path_buf(),
             output_dir,
@@ -707,6 +778,7 @@ impl Pipeline {
             integrator: choice(&f.render.integrator, &f.render.params, "render.params"),
             brdf: choice(&f.materials.brdf, &f.materials.params, "materials.params"),
             environment,
+            camera,
             passes,
             size: (
                 f.render.width.map(|w| *w.get_ref()),

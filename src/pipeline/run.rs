@@ -290,7 +290,10 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         p.integrator.spec, p.integrator.params, p.brdf.spec, p.brdf.params, p.bvh, p.sampler
     );
     h.update(text.as_bytes());
-    // Only when present, so renders without one keep their hashes.
+    // Only when present, so renders without them keep their hashes.
+    if let Some(c) = &p.camera {
+        h.update(format!("|{c:?}").as_bytes());
+    }
     if let Some(env) = &p.environment {
         h.update(format!("|{env:?}").as_bytes());
         if let super::EnvironmentSource::Map(path) = &env.source {
@@ -298,6 +301,34 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         }
     }
     h.digest()
+}
+
+/// The camera `[camera]` makes of the scene's `cam`: `from` and `to` (the
+/// bounds' centre by default) rebuild its orientation, `fov` its field.
+fn override_camera(
+    scene: &Scene,
+    cam: crate::scene::Camera,
+    spec: &super::CameraSpec,
+) -> Result<crate::scene::Camera, RunError> {
+    use glam::Vec3;
+    let ry = spec.fov.map_or(cam.ry, |f| (0.5 * f).to_radians().tan());
+    if spec.from.is_none() && spec.to.is_none() {
+        return Ok(crate::scene::Camera { ry, ..cam });
+    }
+    let from = spec.from.map_or(cam.eye, Vec3::from_array);
+    let to = spec.to.map_or_else(
+        || {
+            let (lo, hi) = scene.bounds();
+            (lo + hi) * 0.5
+        },
+        Vec3::from_array,
+    );
+    crate::scene::Camera::look_at(from, to, Vec3::from_array(spec.up), ry).ok_or_else(|| {
+        RunError::Input(format!(
+            "[camera]: from {from} and to {to} must differ, and up {:?} must not point along the view",
+            spec.up
+        ))
+    })
 }
 
 fn plugin_params(choice: &PluginChoice) -> Result<OwnedParams, RunError> {
@@ -347,6 +378,10 @@ pub fn prepare(
     let cam = scene
         .camera
         .unwrap_or_else(|| scene.framing_camera(width as f32 / height as f32));
+    let cam = match &p.camera {
+        None => cam,
+        Some(spec) => override_camera(&scene, cam, spec)?,
+    };
     scene.recenter(cam.eye);
     let cam = crate::scene::Camera {
         eye: glam::Vec3::ZERO,
@@ -392,6 +427,15 @@ pub fn prepare(
     let mut world = World::build(&scene, brdf.as_ref().map(|(b, o)| (b, o)), p.bvh)
         .map_err(|e| plugin_error(&p.brdf, e))?;
     if let Some(spec) = &p.environment {
+        // Before v1.3 an integrator cannot see the environment it would
+        // be handed light samples of: its MIS weights would be wrong.
+        if integrator_plugin.abi < (1, 3) {
+            let (major, minor) = integrator_plugin.abi;
+            return Err(RunError::Plugin(format!(
+                "integrator `{}` was built for plugin ABI v{major}.{minor}, which has no environment light (v1.3): rebuild it, or remove [environment]",
+                integrator_plugin.name
+            )));
+        }
         let env = super::environment::load(spec).map_err(RunError::Input)?;
         world.set_environment(env);
     }

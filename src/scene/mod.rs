@@ -258,7 +258,10 @@ impl Scene {
         }
     }
 
-    /// A camera that frames the scene's bounds from +Z (for files without one).
+    /// A camera for files without one: a three-quarter view from the front
+    /// right and above (35° round from +Z towards +X, 25° up), 45° vertical
+    /// field of view, looking at the bounds' centre from as close as keeps
+    /// their bounding sphere in the picture.
     pub fn framing_camera(&self, aspect: f32) -> Camera {
         let (lo, hi) = self.bounds();
         let center = (lo + hi) * 0.5;
@@ -266,11 +269,27 @@ impl Scene {
         let ry = (22.5f32).to_radians().tan();
         let rx = ry * aspect;
         let dist = radius / ry.min(rx).atan().sin();
-        Camera {
-            eye: center + Vec3::new(0.0, 0.0, dist),
-            rotation: Quat::IDENTITY,
+        let (az, el) = (35f32.to_radians(), 25f32.to_radians());
+        let dir = Vec3::new(az.sin() * el.cos(), el.sin(), az.cos() * el.cos());
+        Camera::look_at(center + dir * dist, center, Vec3::Y, ry)
+            .expect("a framing direction 25° above the horizon is never parallel to +Y")
+    }
+}
+
+impl Camera {
+    /// A camera at `from` looking at `to`, `up` as near its +Y as can be,
+    /// `ry` the tangent of half the vertical field of view; `None` if `to`
+    /// is `from` or `up` is parallel to the view direction.
+    pub fn look_at(from: Vec3, to: Vec3, up: Vec3, ry: f32) -> Option<Camera> {
+        let forward = (to - from).try_normalize()?;
+        let x = forward.cross(up).try_normalize()?;
+        let y = x.cross(forward);
+        let rotation = Quat::from_mat3(&glam::Mat3::from_cols(x, y, -forward)).normalize();
+        Some(Camera {
+            eye: from,
+            rotation,
             ry,
-        }
+        })
     }
 }
 
