@@ -31,7 +31,8 @@ fn sky(d: Vec3, sun: Vec3) -> Vec3 {
     let up = d.y.max(0.0).sqrt();
     let air = horizon.lerp(zenith, up);
     let angle = d.dot(sun).clamp(-1.0, 1.0).acos();
-    let glow = Vec3::new(1.0, 0.85, 0.6) * (0.8 * (-angle / 0.12).exp() + 0.15 * (-angle / 0.6).exp());
+    let glow =
+        Vec3::new(1.0, 0.85, 0.6) * (0.8 * (-angle / 0.12).exp() + 0.15 * (-angle / 0.6).exp());
     // The ground meets the sky over a few degrees, not at a step.
     let l = ground.lerp(air + glow, smoothstep(-0.04, 0.02, d.y));
     let disc = 1.0 - smoothstep(SUN_RADIUS * 0.8, SUN_RADIUS, angle);
@@ -39,7 +40,9 @@ fn sky(d: Vec3, sun: Vec3) -> Vec3 {
 }
 
 fn main() {
-    let path = std::env::args().nth(1).unwrap_or_else(|| "scenes/sky.exr".into());
+    let path = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "scenes/sky.exr".into());
     let (w, h) = (512usize, 256usize);
     let (el, az) = (SUN_ELEVATION.to_radians(), SUN_AZIMUTH.to_radians());
     let sun = Vec3::new(-az.sin() * el.cos(), el.sin(), az.cos() * el.cos());
@@ -51,7 +54,11 @@ fn main() {
             let u = (x as f32 + ((k % 4) as f32 + 0.5) / 4.0) / w as f32;
             let v = (y as f32 + ((k / 4) as f32 + 0.5) / 4.0) / h as f32;
             let (theta, phi) = (PI * v, 2.0 * PI * u);
-            let d = Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos());
+            let d = Vec3::new(
+                theta.sin() * phi.sin(),
+                theta.cos(),
+                -theta.sin() * phi.cos(),
+            );
             sum += sky(d, sun);
         }
         sum / 16.0
@@ -60,7 +67,12 @@ fn main() {
         let c = texel(p.x(), p.y());
         (f16::from_f32(c.x), f16::from_f32(c.y), f16::from_f32(c.z))
     });
-    let layer = Layer::new((w, h), LayerAttributes::named("sky"), Encoding::SMALL_LOSSLESS, channels);
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::named("sky"),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
     Image::from_layer(layer)
         .write()
         .to_file(&path)

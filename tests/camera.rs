@@ -38,8 +38,14 @@ fn bad_cameras_name_the_key() {
     };
     fails(&["camera.fov=180"], "camera.fov");
     fails(&["camera.from=[1, 2]"], "camera.from must be three");
-    fails(&["camera.from=[5, 0, 0]", "camera.to=[5, 0, 0]"], "must differ");
-    fails(&["camera.from=[0, 0, 0]", "camera.to=[0, 4, 0]"], "must not point along");
+    fails(
+        &["camera.from=[5, 0, 0]", "camera.to=[5, 0, 0]"],
+        "must differ",
+    );
+    fails(
+        &["camera.from=[0, 0, 0]", "camera.to=[0, 4, 0]"],
+        "must not point along",
+    );
 }
 
 #[test]
@@ -56,6 +62,10 @@ fn files_without_a_camera_are_seen_from_the_front_right_above() {
     let film = render_film(&p, &[]);
     for c in 0..3 {
         let (m, _) = film.region_mean(0, 0, 32, 32, c);
-        assert!(m > 0.02, "channel {c} (the face towards {}) is not seen: {m}", ["+X", "+Y", "+Z"][c]);
+        assert!(
+            m > 0.02,
+            "channel {c} (the face towards {}) is not seen: {m}",
+            ["+X", "+Y", "+Z"][c]
+        );
     }
 }

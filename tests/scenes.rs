@@ -55,7 +55,10 @@ fn every_command_parses() {
     ));
     assert_eq!(
         s.surfaces[s.shapes[3].surface as usize],
-        Surface::Light(Vec3::splat(5.0))
+        Surface::Light {
+            le: Vec3::splat(5.0),
+            two_sided: true
+        }
     );
 }
 
@@ -167,7 +170,10 @@ fn obj_with_mtl_and_placement() {
     );
     assert_eq!(
         s.surfaces[s.shapes[2].surface as usize],
-        Surface::Light(Vec3::splat(4.0))
+        Surface::Light {
+            le: Vec3::splat(4.0),
+            two_sided: false
+        }
     );
     assert!(matches!(
         s.shapes[0].geometry,
@@ -298,11 +304,14 @@ fn gltf_hierarchy_camera_and_materials() {
     assert!((m.alpha - 30.0).abs() < 1e-3);
     assert_eq!(
         s.surfaces[s.shapes[1].surface as usize],
-        Surface::Light(Vec3::splat(5.0))
+        Surface::Light {
+            le: Vec3::splat(5.0),
+            two_sided: false
+        }
     );
     // emissive with a base colour: emits and reflects
     match s.surfaces[s.shapes[2].surface as usize] {
-        Surface::Emissive { le, material } => {
+        Surface::Emissive { le, material, .. } => {
             assert_eq!((le, material.kd.g), (Vec3::ONE, 0.5));
         }
         other => panic!("{other:?}"),

@@ -52,6 +52,7 @@ struct File {
     materials: MaterialsSection,
     environment: Option<EnvironmentSection>,
     camera: Option<CameraSection>,
+    light: Option<LightSection>,
     #[serde(default)]
     tonemap: TonemapSection,
     #[serde(default)]
@@ -160,6 +161,12 @@ struct EnvironmentSection {
     map: Option<Spanned<String>>,
     scale: Option<Spanned<f32>>,
     rotation: Option<Spanned<f32>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct LightSection {
+    two_sided: Option<bool>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -329,6 +336,9 @@ pub struct Pipeline {
     pub environment: Option<EnvironmentSpec>,
     /// camera overrides, if any
     pub camera: Option<CameraSpec>,
+    /// `light.two_sided`: every emitter emits from both sides (`true`) or
+    /// the front only, whatever its format says
+    pub two_sided_lights: Option<bool>,
     /// passes (samples per pixel)
     pub passes: u32,
     /// image size overrides
@@ -530,7 +540,10 @@ fn check_camera(c: &CameraSection, loc: &Locator) -> Result<CameraSpec, Pipeline
     };
     let up = point(&c.up, "up")?.unwrap_or([0.0, 1.0, 0.0]);
     if up == [0.0; 3] {
-        return Err(loc.error(c.up.as_ref().map(|u| u.span()), "camera.up must not be zero"));
+        return Err(loc.error(
+            c.up.as_ref().map(|u| u.span()),
+            "camera.up must not be zero",
+        ));
     }
     let fov = match &c.fov {
         None => None,
@@ -539,7 +552,9 @@ fn check_camera(c: &CameraSection, loc: &Locator) -> Result<CameraSpec, Pipeline
             if !(x > 0.0 && x < 180.0) {
                 return Err(loc.error(
                     Some(f.span()),
-                    format!("camera.fov must be a vertical field of view in (0, 180) degrees, got {x}"),
+                    format!(
+                        "camera.fov must be a vertical field of view in (0, 180) degrees, got {x}"
+                    ),
                 ));
             }
             Some(x)
@@ -779,6 +794,7 @@ impl Pipeline {
             brdf: choice(&f.materials.brdf, &f.materials.params, "materials.params"),
             environment,
             camera,
+            two_sided_lights: f.light.as_ref().and_then(|l| l.two_sided),
             passes,
             size: (
                 f.render.width.map(|w| *w.get_ref()),

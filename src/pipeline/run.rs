@@ -264,8 +264,22 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     for s in &scene.surfaces {
         match s {
             Surface::Brdf(m) => f(&[4.0, m.alpha, m.ior]),
-            Surface::Light(le) => f(&[5.0, le.x, le.y, le.z]),
-            Surface::Emissive { le, material: m } => f(&[6.0, le.x, le.y, le.z, m.alpha, m.ior]),
+            Surface::Light { le, two_sided } => {
+                f(&[5.0, le.x, le.y, le.z]);
+                if !two_sided {
+                    f(&[7.0]);
+                }
+            }
+            Surface::Emissive {
+                le,
+                material: m,
+                two_sided,
+            } => {
+                f(&[6.0, le.x, le.y, le.z, m.alpha, m.ior]);
+                if !two_sided {
+                    f(&[7.0]);
+                }
+            }
         }
         if let Some(m) = s.material() {
             for k in [m.kd, m.ks, m.kt, m.attenuation] {
@@ -351,6 +365,11 @@ pub fn prepare(
 ) -> Result<Prepared, RunError> {
     let t = Instant::now();
     let mut scene = Scene::load(&p.scene)?;
+    if let Some(both) = p.two_sided_lights {
+        for s in &mut scene.surfaces {
+            *s = s.with_sides(both);
+        }
+    }
     // Of the scene as the file has it (before recentering), as `snell merge` sees it.
     let config_hash = config_hash(&scene, p);
     for w in &scene.warnings {

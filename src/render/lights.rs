@@ -14,8 +14,10 @@ use glam::Vec3;
 pub struct Light {
     /// primitive index in BVH order
     pub prim: u32,
-    /// emitted radiance (both sides)
+    /// emitted radiance
     pub le: Vec3,
+    /// emits from both sides, or only along its outward normal
+    pub two_sided: bool,
     /// surface area
     pub area: f32,
 }
@@ -221,6 +223,10 @@ impl Lights {
         let dist = dist2.sqrt();
         let cos_l = point.n.dot(d).abs() / dist;
         if !(cos_l > 0.0) || !(dist2 > 0.0) {
+            return None;
+        }
+        // The back of a one-sided emitter sends nothing.
+        if !light.two_sided && point.n.dot(d) > 0.0 {
             return None;
         }
         Some(Sampled {

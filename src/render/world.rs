@@ -30,6 +30,8 @@ pub struct SurfaceRt {
     pub le: Rgb,
     /// Beer's-law transmittance per unit distance inside
     pub attenuation: Rgb,
+    /// emits from both sides, not only the front
+    pub two_sided: bool,
 }
 
 /// Everything the render callbacks read; immutable during a render.
@@ -152,6 +154,7 @@ impl World {
                         bsdf,
                         le,
                         attenuation: m.attenuation,
+                        two_sided: s.two_sided(),
                     }
                 }
                 None => SurfaceRt {
@@ -162,6 +165,7 @@ impl World {
                     },
                     le,
                     attenuation: Rgb::WHITE,
+                    two_sided: s.two_sided(),
                 },
             });
         }
@@ -204,6 +208,7 @@ impl World {
                 lights.push(Light {
                     prim: i as u32,
                     le,
+                    two_sided: scene.surfaces[a.surface as usize].two_sided(),
                     area: accel.prims[i].area(&accel.cylinders),
                 });
             }
@@ -290,13 +295,19 @@ impl World {
             ng
         };
         let surface = &self.surfaces[attr.surface as usize];
+        // A one-sided emitter is dark from behind (a ray along its normal).
+        let le = if surface.two_sided || d.dot(ng) < 0.0 {
+            surface.le
+        } else {
+            Rgb::BLACK
+        };
         HitC {
             t: h.t,
             p: v3(p),
             ng: v3(ng),
             ns: v3(ns),
             offset: offset_at(p, self.extent),
-            le: surface.le,
+            le,
             attenuation: surface.attenuation,
             light: attr.light,
             prim,

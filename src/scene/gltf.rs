@@ -220,7 +220,10 @@ pub fn material(m: &gltf::Material) -> Surface {
     let emits = e.max_element() > 0.0 && e.is_finite();
     let pbr = m.pbr_metallic_roughness();
     if emits && pbr.base_color_factor()[..3].iter().all(|&c| !(c > 0.0)) {
-        return Surface::Light(e);
+        return Surface::Light {
+            le: e,
+            two_sided: m.double_sided(),
+        };
     }
     let [r, g, b, _] = pbr.base_color_factor();
     let base = Vec3::new(r, g, b).clamp(Vec3::ZERO, Vec3::ONE);
@@ -259,7 +262,11 @@ pub fn material(m: &gltf::Material) -> Surface {
         attenuation: c(attenuation),
     };
     if emits {
-        Surface::Emissive { le: e, material }
+        Surface::Emissive {
+            le: e,
+            material,
+            two_sided: m.double_sided(),
+        }
     } else {
         Surface::Brdf(material)
     }

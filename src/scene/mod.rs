@@ -27,15 +27,23 @@ pub struct Camera {
 pub enum Surface {
     /// Reflects (and transmits) through the pipeline's BRDF plugin.
     Brdf(MaterialParams),
-    /// Emits this radiance from both sides; does not reflect (as in the seed).
-    Light(Vec3),
-    /// Emits `le` from both sides and reflects through the BRDF plugin
-    /// (a glTF material with both an emissive and a base colour).
+    /// Emits radiance `le`; does not reflect (as in the seed).
+    Light {
+        /// emitted radiance
+        le: Vec3,
+        /// emits from both sides (the seed's lights), or only from the front
+        /// (the side the outward normal points to)
+        two_sided: bool,
+    },
+    /// Emits `le` and reflects through the BRDF plugin (a glTF material
+    /// with both an emissive and a base colour).
     Emissive {
         /// emitted radiance
         le: Vec3,
         /// the reflecting material
         material: MaterialParams,
+        /// emits from both sides, or only from the front
+        two_sided: bool,
     },
 }
 
@@ -44,14 +52,36 @@ impl Surface {
     pub fn emission(&self) -> Option<Vec3> {
         match *self {
             Surface::Brdf(_) => None,
-            Surface::Light(le) | Surface::Emissive { le, .. } => Some(le),
+            Surface::Light { le, .. } | Surface::Emissive { le, .. } => Some(le),
+        }
+    }
+    /// True if the surface emits from both sides.
+    pub fn two_sided(&self) -> bool {
+        match *self {
+            Surface::Brdf(_) => false,
+            Surface::Light { two_sided, .. } | Surface::Emissive { two_sided, .. } => two_sided,
+        }
+    }
+    /// The same surface emitting from both sides (`true`) or the front only.
+    pub fn with_sides(self, both: bool) -> Surface {
+        match self {
+            Surface::Brdf(m) => Surface::Brdf(m),
+            Surface::Light { le, .. } => Surface::Light {
+                le,
+                two_sided: both,
+            },
+            Surface::Emissive { le, material, .. } => Surface::Emissive {
+                le,
+                material,
+                two_sided: both,
+            },
         }
     }
     /// The material the BRDF plugin is built for, if the surface reflects.
     pub fn material(&self) -> Option<&MaterialParams> {
         match self {
             Surface::Brdf(m) | Surface::Emissive { material: m, .. } => Some(m),
-            Surface::Light(_) => None,
+            Surface::Light { .. } => None,
         }
     }
 }

@@ -177,7 +177,11 @@ fn rgb(v: Option<[f32; 3]>, default: Rgb) -> Rgb {
 fn surface_of(m: &tobj::Material) -> Surface {
     let ke = rgb(m.emissive, Rgb::BLACK);
     if ke.max_channel() > 0.0 {
-        return Surface::Light(Vec3::new(ke.r, ke.g, ke.b));
+        // One-sided along the face normal, as OBJ renderers emit `Ke`.
+        return Surface::Light {
+            le: Vec3::new(ke.r, ke.g, ke.b),
+            two_sided: false,
+        };
     }
     let kt = m
         .unknown_param

@@ -110,7 +110,10 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                 if le.min_element() < 0.0 {
                     return Err(at(format!("`light`: radiance must be >= 0, got {le}")));
                 }
-                current = Some(scene.add_surface(Surface::Light(le)));
+                current = Some(scene.add_surface(Surface::Light {
+                    le,
+                    two_sided: true,
+                }));
             }
             "sphere" | "box" | "cylinder" => {
                 let geometry = match cmd {
