@@ -19,7 +19,9 @@ def furnace(path, le=1.0, rho=0.5):
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.1, -0.2, 0.3]}],
         "cameras": [{"type": "perspective", "perspective": {"yfov": 1.2, "znear": 0.01}}],
+        # Seen from inside: glTF emits from the front face only unless doubleSided.
         "materials": [{
+            "doubleSided": True,
             "emissiveFactor": [le, le, le],
             "pbrMetallicRoughness": {"baseColorFactor": [rho, rho, rho, 1], "metallicFactor": 0, "roughnessFactor": 1},
         }],
@@ -113,7 +115,7 @@ def plastic_in_emitter(path, base=0.7, roughness=0.67):
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.7, "aspectRatio": 1.0, "znear": 0.01}}],
         "materials": [
             {"name": "plastic", "pbrMetallicRoughness": {"baseColorFactor": [base, base, base, 1], "metallicFactor": 0, "roughnessFactor": roughness}},
-            {"name": "emitter", "emissiveFactor": [1, 1, 1], "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}},
+            {"name": "emitter", "doubleSided": True, "emissiveFactor": [1, 1, 1], "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}},
         ],
         "meshes": meshes,
         "buffers": [{"byteLength": len(buf), "uri": "data:application/octet-stream;base64," + base64.b64encode(buf).decode()}],

@@ -433,10 +433,14 @@ impl<D: Distribution> Microfacet<D> {
     }
 
     /// Whether the reflection term is in `f`: the reflection lobe, or the
-    /// interface of a transmissive dielectric.
+    /// interface of a transmissive material, which reflects the F its
+    /// transmission loses (in both Fresnel modes: the seed's Schlick form
+    /// scaled transmission by 1 − F and reflected F nowhere, so Ks = 0
+    /// glass lost F at every crossing and everything beyond the critical
+    /// angle — its flux albedo from inside at cos −0.6 was 0.14, not 0.88).
     #[inline]
     fn has_reflection(&self) -> bool {
-        self.p[1] > 0.0 || (self.fresnel == Fresnel::Dielectric && self.p[2] > 0.0)
+        self.p[1] > 0.0 || self.p[2] > 0.0
     }
 
     /// Fresnel reflectance at micro-normal `m` seen from `wo` (RGB for Schlick).
@@ -470,19 +474,18 @@ impl<D: Distribution> Microfacet<D> {
         }
     }
 
-    /// Probability that the transmission lobe reflects at `m` (TIR, or Fresnel in dielectric mode).
+    /// Probability that the transmission lobe reflects at `m`: its Fresnel
+    /// reflectance (the mean of Schlick's RGB; 1 beyond the critical angle).
     #[inline]
     fn q_reflect(&self, wo: V3, m: V3) -> f32 {
-        let (eo, ei) = self.etas(wo);
         match self.fresnel {
-            Fresnel::Dielectric => fresnel_dielectric(wo.dot(m).abs(), ei / eo),
+            Fresnel::Dielectric => {
+                let (eo, ei) = self.etas(wo);
+                fresnel_dielectric(wo.dot(m).abs(), ei / eo)
+            }
             Fresnel::Schlick => {
-                let c = wo.dot(m);
-                if 1.0 - (eo / ei) * (eo / ei) * (1.0 - c * c) < 0.0 {
-                    1.0
-                } else {
-                    0.0
-                }
+                let f = self.f_term(wo, m);
+                ((f.r + f.g + f.b) / 3.0).clamp(0.0, 1.0)
             }
         }
     }
@@ -822,6 +825,44 @@ mod tests {
             sampling,
             p: [kd / s, ks / s, kt / s],
             smooth: false,
+        }
+    }
+
+    /// Flux albedo from `wo` by the material's own samples (64³ midpoints).
+    fn flux_albedo<D: Distribution>(m: &Microfacet<D>, wo: V3) -> f64 {
+        let n = 64;
+        let mut sum = 0.0f64;
+        for k in 0..n * n * n {
+            let u = [k % n, k / n % n, k / (n * n)].map(|i| (i as f32 + 0.5) / n as f32);
+            if let Some(s) = m.sample(wo, u) {
+                sum += (s.weight.r * conformance::flux_factor(wo, s.wi, m.ior)) as f64;
+            }
+        }
+        sum / (n * n * n) as f64
+    }
+
+    #[test]
+    fn schlick_glass_reflects_what_it_does_not_transmit() {
+        // Ks = 0 glass (GGX a = 0.2): the seed's Schlick form reflected no
+        // F and nothing past the critical angle, so from inside at cos −0.5
+        // its flux albedo was 0.078; reflecting them, it loses only what
+        // single scattering loses, as exact Fresnel does.
+        let c = 0.5f32;
+        for wo in [
+            V3::new((1.0 - c * c).sqrt(), 0.0, -c),
+            V3::new((1.0 - c * c).sqrt(), 0.0, c),
+        ] {
+            let [schlick, dielectric] = [Fresnel::Schlick, Fresnel::Dielectric].map(|f| {
+                flux_albedo(
+                    &material(Ggx { a: 0.2 }, 0.0, 0.0, 1.0, 1.5, f, Sampling::Vndf),
+                    wo,
+                )
+            });
+            assert!(schlick > 0.85 && schlick <= 1.0, "wo {wo:?}: {schlick}");
+            assert!(
+                (schlick - dielectric).abs() < 0.03,
+                "wo {wo:?}: {schlick} vs {dielectric}"
+            );
         }
     }
 
