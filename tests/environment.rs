@@ -304,3 +304,61 @@ fn bad_environments_name_the_key_or_the_file() {
     let e = run("map = \"nan.exr\"");
     assert!(e.contains("pixel (5, 0) is not finite"), "{e}");
 }
+
+#[test]
+fn a_glass_sphere_in_a_white_furnace_returns_the_sky() {
+    // Uniform sky L = 1 and nothing else: a closed glass sphere neither
+    // makes nor absorbs light, so every pixel is 1 — exactly for smooth
+    // glass, less the micro-facet single-scattering loss for rough glass
+    // (each crossing or reflection at GGX a = 0.2 drops the light that
+    // would scatter again between facets: 1% near the normal to 19% for
+    // total internal reflection at cos −0.2; 16% over the whole sphere,
+    // stated in docs/pipeline.md).
+    let dir = tempdir();
+    for (alpha, smooth) in [("1e9", true), ("48", false)] {
+        let scene = format!("{SPHERE}brdf 0 0 0  0 0 0  {alpha}  1 1 1  1.5\nsphere 0 0 0 1\n");
+        for fresnel in ["schlick", "dielectric"] {
+            let p = env_pipeline(dir.path(), &scene, 128, "ggx", "color = [1, 1, 1]");
+            let p = write(
+                dir.path(),
+                "p.toml",
+                &(std::fs::read_to_string(&p).unwrap()
+                    + &format!("[materials.params]\nfresnel = \"{fresnel}\"\n")),
+            );
+            let (prep, film) = render_prepared(&p, &[]);
+            let px = sphere_pixels(&prep, |_, _| Vec3::ONE);
+            let what = format!("glass alpha {alpha}, {fresnel}");
+            // Paths through glass are heavy-tailed (samples up to ~4): a
+            // pixel's own error estimate is not to be trusted,
+            // so pixels are held loosely and their mean tightly (128 passes).
+            let (mut sum, mut var) = (0.0, 0.0);
+            for &(x, y, _) in &px {
+                let (m, se) = film.region_mean(x, y, x + 1, y + 1, 1);
+                // Rough glass at the silhouette loses more: grazing
+                // interactions lose the most to single scattering.
+                let low = if smooth { 0.85 } else { 0.5 };
+                assert!(m < 1.15 && m > low, "{what}: pixel ({x}, {y}): {m} ± {se}");
+                sum += m;
+                var += se * se;
+            }
+            let k = px.len() as f64;
+            let (mean, se) = (sum / k, var.sqrt() / k);
+            eprintln!("{what}: the sphere returns {mean:.4} ± {se:.4} of the sky");
+            if smooth {
+                assert!(
+                    (mean - 1.0).abs() <= 4.0 * se + 1e-4,
+                    "{what}: {mean} ± {se}"
+                );
+            } else {
+                assert!(mean <= 1.0 + 4.0 * se, "{what}: {mean} ± {se} makes light");
+                // Measured: 0.839 (Schlick, F0 = 0) and 0.84 (exact Fresnel),
+                // two or more interactions that each keep 0.81–0.99 (the
+                // flux albedos of `snell brdf ggx check` for this glass).
+                assert!(
+                    mean > 0.8,
+                    "{what}: {mean} ± {se} loses more than single scattering"
+                );
+            }
+        }
+    }
+}
