@@ -143,6 +143,17 @@ struct MaterialsSection {
     #[serde(default = "default_brdf")]
     brdf: Spanned<String>,
     params: Option<Spanned<BTreeMap<String, toml::Value>>>,
+    #[serde(default)]
+    assign: Vec<AssignSection>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct AssignSection {
+    #[serde(rename = "match")]
+    pattern: Spanned<String>,
+    brdf: Option<String>,
+    params: Option<BTreeMap<String, toml::Value>>,
 }
 
 impl Default for MaterialsSection {
@@ -150,6 +161,7 @@ impl Default for MaterialsSection {
         MaterialsSection {
             brdf: default_brdf(),
             params: None,
+            assign: Vec::new(),
         }
     }
 }
@@ -252,6 +264,71 @@ pub struct PluginChoice {
     pub params_at: String,
 }
 
+/// `[[materials.assign]]`: materials whose name matches a glob get this
+/// plugin (or the default one) with these options over the plugin's own.
+#[derive(Clone, Debug)]
+pub struct Assign {
+    /// the glob, as written
+    pub pattern: String,
+    /// the compiled glob
+    pub glob: glob::Pattern,
+    /// plugin name or path (`None`: `materials.brdf`)
+    pub brdf: Option<String>,
+    /// options over `[materials.params.PLUGIN]`
+    pub params: BTreeMap<String, toml::Value>,
+    /// where it is, for messages (`file:line [materials.assign]`)
+    pub at: String,
+}
+
+/// Which BRDF plugin each material gets, and its options.
+#[derive(Clone, Debug, Default)]
+pub struct MaterialRules {
+    /// `[materials.params.PLUGIN]` tables, by plugin name: options that
+    /// apply wherever that plugin is used (ignored where it is not)
+    pub per_plugin: BTreeMap<String, (BTreeMap<String, toml::Value>, String)>,
+    /// the assignments, first match wins
+    pub assign: Vec<Assign>,
+}
+
+impl Pipeline {
+    /// The plugin and options for the material named `name`: the first
+    /// `[[materials.assign]]` whose glob matches, else `materials.brdf`.
+    pub fn brdf_for(&self, name: &str) -> (PluginChoice, Option<usize>) {
+        let rule = self
+            .materials
+            .assign
+            .iter()
+            .position(|a| a.glob.matches(name));
+        let a = rule.map(|i| &self.materials.assign[i]);
+        let spec = a
+            .and_then(|a| a.brdf.clone())
+            .unwrap_or_else(|| self.brdf.spec.clone());
+        let mut params = BTreeMap::new();
+        let mut at = self.brdf.params_at.clone();
+        if spec == self.brdf.spec {
+            // Flat `[materials.params]` keys and its own table (already in `brdf`).
+            params.extend(self.brdf.params.clone());
+        } else if let Some((p, where_)) = self.materials.per_plugin.get(&spec) {
+            params.extend(p.clone());
+            at = where_.clone();
+        }
+        if let Some(a) = a {
+            params.extend(a.params.clone());
+            if !a.params.is_empty() {
+                at = a.at.clone();
+            }
+        }
+        (
+            PluginChoice {
+                spec,
+                params,
+                params_at: at,
+            },
+            rule,
+        )
+    }
+}
+
 /// One output file.
 #[derive(Clone, Debug)]
 pub struct Export {
@@ -330,8 +407,11 @@ pub struct Pipeline {
     pub bvh: Quality,
     /// the integrator
     pub integrator: PluginChoice,
-    /// the BRDF for the scene's materials
+    /// the default BRDF for the scene's materials (`materials.brdf`, its
+    /// flat options and its `[materials.params.NAME]` table)
     pub brdf: PluginChoice,
+    /// per-plugin options and per-material assignments
+    pub materials: MaterialRules,
     /// the environment light, if any
     pub environment: Option<EnvironmentSpec>,
     /// camera overrides, if any
@@ -520,6 +600,60 @@ fn check_environment(
         scale,
         rotation,
     })
+}
+
+/// Splits `[materials.params]` into the default plugin's flat options and
+/// per-plugin tables, and compiles the `[[materials.assign]]` globs.
+fn check_materials(
+    m: &MaterialsSection,
+    loc: &Locator,
+    choice: &dyn Fn(
+        &Spanned<String>,
+        &Option<Spanned<BTreeMap<String, toml::Value>>>,
+        &str,
+    ) -> PluginChoice,
+) -> Result<(PluginChoice, MaterialRules), PipelineError> {
+    let mut brdf = choice(&m.brdf, &m.params, "materials.params");
+    let mut rules = MaterialRules::default();
+    let flat: BTreeMap<String, toml::Value> = std::mem::take(&mut brdf.params)
+        .into_iter()
+        .filter_map(|(k, v)| match v {
+            toml::Value::Table(t) => {
+                let at = format!(
+                    "{} [materials.params.{k}]",
+                    brdf.params_at.split(" [").next().unwrap_or("")
+                );
+                rules.per_plugin.insert(k, (t.into_iter().collect(), at));
+                None
+            }
+            v => Some((k, v)),
+        })
+        .collect();
+    brdf.params = flat;
+    if let Some((own, _)) = rules.per_plugin.get(&brdf.spec) {
+        for (k, v) in own {
+            brdf.params.entry(k.clone()).or_insert_with(|| v.clone());
+        }
+    }
+    for a in &m.assign {
+        let glob = glob::Pattern::new(a.pattern.get_ref()).map_err(|e| {
+            loc.error(
+                Some(a.pattern.span()),
+                format!(
+                    "materials.assign: `match = \"{}\"` is not a glob: {e}",
+                    a.pattern.get_ref()
+                ),
+            )
+        })?;
+        rules.assign.push(Assign {
+            pattern: a.pattern.get_ref().clone(),
+            glob,
+            brdf: a.brdf.clone(),
+            params: a.params.clone().unwrap_or_default(),
+            at: loc.at(a.pattern.span(), "materials.assign"),
+        });
+    }
+    Ok((brdf, rules))
 }
 
 /// Checks `[camera]`: points of three finite numbers, a field of view in (0°, 180°).
@@ -774,6 +908,7 @@ impl Pipeline {
                 }
             }
         };
+        let (brdf, materials) = check_materials(&f.materials, loc, &choice)?;
         let environment = match &f.environment {
             None => None,
             Some(e) => Some(check_environment(e, loc)?),
@@ -791,7 +926,8 @@ impl Pipeline {
             scene: loc.path(&f.load.scene),
             bvh: f.bvh.quality,
             integrator: choice(&f.render.integrator, &f.render.params, "render.params"),
-            brdf: choice(&f.materials.brdf, &f.materials.params, "materials.params"),
+            brdf,
+            materials,
             environment,
             camera,
             two_sided_lights: f.light.as_ref().and_then(|l| l.two_sided),

@@ -6,11 +6,11 @@
 use super::status;
 use super::{Pipeline, PluginChoice};
 use crate::image::export::{self, Format};
-use crate::plugin::{self, IntegratorInstance, Kind, OwnedParams, PluginError};
+use crate::plugin::{self, IntegratorInstance, Kind, OwnedParams, Plugin, PluginError};
 use crate::render::camera::PixelCamera;
 use crate::render::checkpoint;
 use crate::render::film::Film;
-use crate::render::world::{self, World, WorldSummary};
+use crate::render::world::{World, WorldSummary};
 use crate::render::{self, Control, Job, PassStats, Shard};
 use crate::scene::{Scene, SceneError};
 use std::io::Write;
@@ -305,6 +305,16 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     );
     h.update(text.as_bytes());
     // Only when present, so renders without them keep their hashes.
+    let m = &p.materials;
+    if !m.assign.is_empty() || !m.per_plugin.is_empty() {
+        let assign: Vec<_> = m
+            .assign
+            .iter()
+            .map(|a| (&a.pattern, &a.brdf, &a.params))
+            .collect();
+        let per: Vec<_> = m.per_plugin.iter().map(|(k, (v, _))| (k, v)).collect();
+        h.update(format!("|{assign:?}|{per:?}|{:?}", scene.names).as_bytes());
+    }
     if let Some(c) = &p.camera {
         h.update(format!("|{c:?}").as_bytes());
     }
@@ -315,6 +325,61 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         }
     }
     h.digest()
+}
+
+/// The scene's material names, for messages (at most 12).
+fn material_names(scene: &Scene) -> String {
+    let names: Vec<&str> = scene
+        .surfaces
+        .iter()
+        .zip(&scene.names)
+        .filter(|(s, _)| s.material().is_some())
+        .map(|(_, n)| n.as_str())
+        .collect();
+    let mut out = names
+        .iter()
+        .take(12)
+        .copied()
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > 12 {
+        out += &format!(", … ({} in all)", names.len());
+    }
+    out
+}
+
+/// `; materials: ggx (glass, metal), diffuse (3)` when more than one
+/// plugin or option set is in use (nothing for the common single plugin).
+fn assigned_plugins(
+    scene: &Scene,
+    per_surface: &[Option<usize>],
+    loaded: &[(PluginChoice, Plugin, OwnedParams)],
+) -> String {
+    if loaded.len() < 2 {
+        return String::new();
+    }
+    let parts: Vec<String> = loaded
+        .iter()
+        .enumerate()
+        .map(|(k, (c, b, _))| {
+            let names: Vec<&str> = (0..per_surface.len())
+                .filter(|&i| per_surface[i] == Some(k))
+                .map(|i| scene.names[i].as_str())
+                .collect();
+            let opts = if c.params.is_empty() {
+                String::new()
+            } else {
+                let kv: Vec<String> = c.params.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                format!(" {{{}}}", kv.join(", "))
+            };
+            if names.len() <= 4 {
+                format!("{}{opts} ({})", b.name, names.join(", "))
+            } else {
+                format!("{}{opts} ({} materials)", b.name, names.len())
+            }
+        })
+        .collect();
+    format!("; materials: {}", parts.join(", "))
 }
 
 /// The camera `[camera]` makes of the scene's `cam`: `from` and `to` (the
@@ -434,17 +499,61 @@ pub fn prepare(
         "integrator {} {}",
         integrator_plugin.name, integrator_plugin.version
     )];
-    // Model only what the scene needs: no BRDF plugin for a scene of emitters.
-    let brdf = if world::needs_brdf(&scene) {
-        let b = plugin::find(&p.brdf.spec, Kind::Brdf, &dirs, opts.allow_plugin_path)
-            .map_err(|e| plugin_error(&p.brdf, e))?;
-        plugins.push(format!("brdf {} {}", b.name, b.version));
-        Some((b, plugin_params(&p.brdf)?))
-    } else {
-        None
-    };
-    let mut world = World::build(&scene, brdf.as_ref().map(|(b, o)| (b, o)), p.bvh)
-        .map_err(|e| plugin_error(&p.brdf, e))?;
+    // Model only what the scene needs: no BRDF plugin for a scene of
+    // emitters, and each plugin loaded once however many materials use it.
+    let mut loaded: Vec<(PluginChoice, Plugin, OwnedParams)> = Vec::new();
+    let mut per_surface: Vec<Option<usize>> = vec![None; scene.surfaces.len()];
+    let mut rule_used = vec![false; p.materials.assign.len()];
+    for (i, s) in scene.surfaces.iter().enumerate() {
+        if s.material().is_none() {
+            continue;
+        }
+        let (choice, rule) = p.brdf_for(&scene.names[i]);
+        if let Some(r) = rule {
+            rule_used[r] = true;
+        }
+        let k = match loaded
+            .iter()
+            .position(|(c, _, _)| c.spec == choice.spec && c.params == choice.params)
+        {
+            Some(k) => k,
+            None => {
+                let b = plugin::find(&choice.spec, Kind::Brdf, &dirs, opts.allow_plugin_path)
+                    .map_err(|e| plugin_error(&choice, e))?;
+                let params = plugin_params(&choice)?;
+                let line = format!("brdf {} {}", b.name, b.version);
+                if !plugins.contains(&line) {
+                    plugins.push(line);
+                }
+                loaded.push((choice, b, params));
+                loaded.len() - 1
+            }
+        };
+        per_surface[i] = Some(k);
+    }
+    for (a, used) in p.materials.assign.iter().zip(&rule_used) {
+        if !used {
+            obs.warning(&format!(
+                "{}: `match = \"{}\"` matches no material of the scene (its materials: {})",
+                a.at,
+                a.pattern,
+                material_names(&scene)
+            ));
+        }
+    }
+    let mut world = World::build(
+        &scene,
+        &|i| per_surface[i].map(|k| (&loaded[k].1, &loaded[k].2)),
+        p.bvh,
+    )
+    .map_err(|(i, e)| {
+        let choice = &loaded[per_surface[i].expect("only materials have plugins")].0;
+        match plugin_error(choice, e) {
+            RunError::Plugin(m) => RunError::Plugin(format!("material `{}`: {m}", scene.names[i])),
+            other => other,
+        }
+    })?;
+    let assigned = assigned_plugins(&scene, &per_surface, &loaded);
     if let Some(spec) = &p.environment {
         // Before v1.3 an integrator cannot see the environment it would
         // be handed light samples of: its MIS weights would be wrong.
@@ -467,7 +576,7 @@ pub fn prepare(
         Stage::Bvh,
         t.elapsed(),
         &format!(
-            "{} primitives ({} triangles, {} analytic, {} lights), {} nodes, built in {:.1} ms, {} node test; {}",
+            "{} primitives ({} triangles, {} analytic, {} lights), {} nodes, built in {:.1} ms, {} node test; {}{}",
             s.primitives,
             summary.triangles,
             summary.analytic,
@@ -475,7 +584,8 @@ pub fn prepare(
             s.nodes,
             s.time.as_secs_f64() * 1e3,
             world.accel.simd().name(),
-            summary.features()
+            summary.features(),
+            assigned
         ),
     );
     Ok(Prepared {

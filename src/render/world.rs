@@ -121,29 +121,26 @@ fn v3(v: Vec3) -> V3 {
     V3::new(v.x, v.y, v.z)
 }
 
-/// True if any surface of the scene needs a BRDF plugin.
-pub fn needs_brdf(scene: &Scene) -> bool {
-    scene.surfaces.iter().any(|s| s.material().is_some())
-}
-
 impl World {
-    /// Builds the world: BRDF instances for each material, the BVH, the lights.
-    pub fn build(
+    /// Builds the world: BRDF instances for each material (with the plugin
+    /// and options `brdf` gives for surface index `i`), the BVH, the lights.
+    /// An error names the surface it came from.
+    pub fn build<'p>(
         scene: &Scene,
-        brdf: Option<(&Plugin, &OwnedParams)>,
+        brdf: &dyn Fn(usize) -> Option<(&'p Plugin, &'p OwnedParams)>,
         quality: Quality,
-    ) -> Result<World, PluginError> {
+    ) -> Result<World, (usize, PluginError)> {
         let mut brdfs = Vec::new();
         let mut surfaces = Vec::with_capacity(scene.surfaces.len());
-        for s in &scene.surfaces {
+        for (i, s) in scene.surfaces.iter().enumerate() {
             let le = s.emission().unwrap_or(Vec3::ZERO);
             let le = Rgb::new(le.x, le.y, le.z);
             surfaces.push(match s.material() {
                 Some(m) => {
-                    let (plugin, params) = brdf.expect(
+                    let (plugin, params) = brdf(i).expect(
                         "World::build: the scene has materials but no BRDF plugin was given",
                     );
-                    let inst = plugin.create_brdf(m, params)?;
+                    let inst = plugin.create_brdf(m, params).map_err(|e| (i, e))?;
                     let bsdf = BsdfRef {
                         table: inst.table,
                         inst: inst.inst,

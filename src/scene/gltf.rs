@@ -202,13 +202,16 @@ impl Ctx<'_> {
                 if let Some(s) = self.materials[i] {
                     return s;
                 }
-                let s = scene.add_surface(material(m));
+                let name = m
+                    .name()
+                    .map_or_else(|| format!("material{i}"), str::to_string);
+                let s = scene.add_surface(material(m), &name);
                 self.materials[i] = Some(s);
                 s
             }
             None => *self
                 .default_surface
-                .get_or_insert_with(|| scene.add_surface(material(m))),
+                .get_or_insert_with(|| scene.add_surface(material(m), "default")),
         }
     }
 }

@@ -139,6 +139,10 @@ pub struct Scene {
     pub camera: Option<Camera>,
     /// materials and emitters
     pub surfaces: Vec<Surface>,
+    /// the name of each surface, for `[[materials.assign]]`: the glTF
+    /// material's name, the MTL `newmtl`, a `.scn` `brdf` line's trailing
+    /// `# name` or its number
+    pub names: Vec<String>,
     /// primitives
     pub shapes: Vec<Shape>,
     /// harmless problems that were skipped (degenerate triangles, …)
@@ -224,12 +228,16 @@ impl Scene {
         Ok(scene)
     }
 
-    /// Adds a surface and returns its index.
-    pub fn add_surface(&mut self, s: Surface) -> u32 {
-        if let Some(i) = self.surfaces.iter().position(|x| *x == s) {
+    /// Adds a surface named `name` and returns its index (an equal surface
+    /// of the same name is shared).
+    pub fn add_surface(&mut self, s: Surface, name: &str) -> u32 {
+        if let Some(i) =
+            (0..self.surfaces.len()).find(|&i| self.surfaces[i] == s && self.names[i] == name)
+        {
             return i as u32;
         }
         self.surfaces.push(s);
+        self.names.push(name.to_string());
         (self.surfaces.len() - 1) as u32
     }
 

@@ -37,7 +37,7 @@ pub fn load(
         (Some(_), _) => Vec::new(),
         (None, Ok(ms)) => ms
             .iter()
-            .map(|m| scene.add_surface(surface_of(m)))
+            .map(|m| scene.add_surface(surface_of(m), &m.name))
             .collect(),
         (None, Err(e)) => {
             scene.warnings.push(format!(
@@ -49,7 +49,7 @@ pub fn load(
     };
     let fallback = match surface {
         Some(s) => s,
-        None => scene.add_surface(Surface::Brdf(DEFAULT_MATERIAL)),
+        None => scene.add_surface(Surface::Brdf(DEFAULT_MATERIAL), "default"),
     };
     let mut skipped = 0;
     let flip = placement.scale.signum();

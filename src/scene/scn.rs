@@ -20,7 +20,12 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
     let mut current: Option<u32> = None;
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
-        let content = raw.split('#').next().unwrap_or("");
+        let (content, comment) = raw.split_once('#').unwrap_or((raw, ""));
+        // A material's name: its trailing comment, else its number.
+        let name = match comment.trim() {
+            "" => scene.surfaces.len().to_string(),
+            n => n.to_string(),
+        };
         let mut words = content.split_whitespace();
         let Some(cmd) = words.next() else { continue };
         let args: Vec<&str> = words.collect();
@@ -102,7 +107,7 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                     ior,
                     attenuation: kt,
                 };
-                current = Some(scene.add_surface(Surface::Brdf(m)));
+                current = Some(scene.add_surface(Surface::Brdf(m), &name));
             }
             "light" => {
                 a.arity(&[3])?;
@@ -110,10 +115,13 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                 if le.min_element() < 0.0 {
                     return Err(at(format!("`light`: radiance must be >= 0, got {le}")));
                 }
-                current = Some(scene.add_surface(Surface::Light {
-                    le,
-                    two_sided: true,
-                }));
+                current = Some(scene.add_surface(
+                    Surface::Light {
+                        le,
+                        two_sided: true,
+                    },
+                    &name,
+                ));
             }
             "sphere" | "box" | "cylinder" => {
                 let geometry = match cmd {
