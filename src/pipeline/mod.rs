@@ -607,13 +607,8 @@ fn check_environment(
 fn check_materials(
     m: &MaterialsSection,
     loc: &Locator,
-    choice: &dyn Fn(
-        &Spanned<String>,
-        &Option<Spanned<BTreeMap<String, toml::Value>>>,
-        &str,
-    ) -> PluginChoice,
+    mut brdf: PluginChoice,
 ) -> Result<(PluginChoice, MaterialRules), PipelineError> {
-    let mut brdf = choice(&m.brdf, &m.params, "materials.params");
     let mut rules = MaterialRules::default();
     let flat: BTreeMap<String, toml::Value> = std::mem::take(&mut brdf.params)
         .into_iter()
@@ -908,7 +903,11 @@ impl Pipeline {
                 }
             }
         };
-        let (brdf, materials) = check_materials(&f.materials, loc, &choice)?;
+        let (brdf, materials) = check_materials(
+            &f.materials,
+            loc,
+            choice(&f.materials.brdf, &f.materials.params, "materials.params"),
+        )?;
         let environment = match &f.environment {
             None => None,
             Some(e) => Some(check_environment(e, loc)?),
