@@ -350,9 +350,15 @@ pub fn main() -> i32 {
                     for f in &report.files {
                         say!("wrote {}", f.display());
                     }
+                    // With no file written, the earlier results stand (see the warning).
+                    let held = if report.files.is_empty() {
+                        "nothing of this run was written"
+                    } else {
+                        "the files above hold those passes"
+                    };
                     if report.stopped {
                         esay!(
-                            "stopped after pass {} of {}: the files above hold those passes; continue with --resume",
+                            "stopped after pass {} of {}: {held}; continue with --resume",
                             report.passes,
                             p.passes
                         );
@@ -361,7 +367,7 @@ pub fn main() -> i32 {
                     if let Some(e) = report.failure {
                         esay!("error: {e}");
                         esay!(
-                            "the files above hold the {} passes completed before the failure",
+                            "{} passes completed before the failure: {held}",
                             report.passes
                         );
                         return 1;

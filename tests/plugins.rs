@@ -137,8 +137,53 @@ fn a_panicking_plugin_stops_the_render_cleanly() {
         "{e}"
     );
     assert!(e.contains("0 passes completed"), "{e}");
-    // the partial (empty) image is still written
-    assert!(dir.path().join("out/image.exr").is_file());
+    // Nothing was rendered, so nothing is written (no black image).
+    assert!(!dir.path().join("out/image.exr").exists());
+    assert!(!dir.path().join("out/checkpoint.snellck").exists());
+}
+
+#[test]
+fn a_failed_run_does_not_replace_earlier_results() {
+    let dir = tempdir();
+    let good = scene_and_pipeline(dir.path(), "", "diffuse");
+    let out = dir.path().join("out");
+    assert!(
+        snell()
+            .arg("run")
+            .arg(&good)
+            .arg("--headless")
+            .status()
+            .unwrap()
+            .success()
+    );
+    let read = |f: &str| std::fs::read(out.join(f)).unwrap();
+    let (image, ck) = (read("image.exr"), read("checkpoint.snellck"));
+    // The same output directory, a BRDF that panics in the first pass.
+    let bad = scene_and_pipeline(dir.path(), "", "test-panicky");
+    let o = snell()
+        .arg("run")
+        .arg(&bad)
+        .arg("--headless")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stdout) + String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("kept the earlier results") && e.contains("(4 passes)"),
+        "{e}"
+    );
+    assert!(e.contains("nothing of this run was written"), "{e}");
+    assert_eq!(read("image.exr"), image);
+    assert_eq!(read("checkpoint.snellck"), ck);
+    // So the earlier render can still be extended (its pipeline written back).
+    let good = scene_and_pipeline(dir.path(), "", "diffuse");
+    let o = snell()
+        .arg("run")
+        .arg(&good)
+        .args(["--headless", "--resume", "--set", "render.passes=6"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]

@@ -694,6 +694,14 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     } else {
         (Film::new(prep.width, prep.height), 0)
     };
+    // What an earlier run left here: a run that does not resume it, and then
+    // fails or is stopped with fewer passes, must not replace it.
+    let earlier = if opts.resume {
+        None
+    } else {
+        checkpoint::passes_in(&ck_path).filter(|&n| n > 0)
+    };
+    let below_earlier = |done: u32| earlier.is_some_and(|n| done < n);
     let meta = |passes_done| checkpoint::Meta {
         passes_done,
         shard,
@@ -762,7 +770,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         let by_passes = p.checkpoint_every > 0 && s.pass.is_multiple_of(p.checkpoint_every);
         let by_time = p.checkpoint_seconds > 0.0
             && last_checkpoint.elapsed().as_secs_f64() >= p.checkpoint_seconds;
-        if (by_passes || by_time || stop) && s.pass < s.passes {
+        if (by_passes || by_time || stop) && s.pass < s.passes && !below_earlier(s.pass) {
             // Copy the film (a few ms) and encode and write it on a thread of
             // its own, so the render does not wait for the disk; one write
             // at a time, in pass order.
@@ -831,8 +839,22 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     if let Some(e) = snapshot_error {
         return Err(e.into());
     }
-    // The final film too: a finished render can be extended with more passes.
-    checkpoint::save(&ck_path, &film, &meta(passes))?;
+    // A failed or stopped run keeps better earlier results, and a run with
+    // no pass done has nothing to write.
+    let unfinished = failure.is_some() || stopped;
+    let keep = passes == 0 || (unfinished && below_earlier(passes));
+    if keep {
+        obs.warning(&match earlier {
+            Some(n) if passes < n => format!(
+                "kept the earlier results in {} ({n} passes): this run ended after {passes}, so nothing of it is written",
+                out_dir.display()
+            ),
+            _ => format!("no pass completed: nothing written to {}", out_dir.display()),
+        });
+    } else {
+        // The final film too: a finished render can be extended with more passes.
+        checkpoint::save(&ck_path, &film, &meta(passes))?;
+    }
     status.stage = if failure.is_some() {
         "failed"
     } else if stopped {
@@ -882,7 +904,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     for e in p
         .exports
         .iter()
-        .filter(|e| e.at_passes.is_empty() && shard == Shard::WHOLE)
+        .filter(|e| e.at_passes.is_empty() && shard == Shard::WHOLE && !keep)
     {
         let path = out_dir.join(&e.path);
         write(e.format, &path, &film, &rgb, p)?;
@@ -893,7 +915,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         t.elapsed(),
         &format!("{} files", files.len()),
     );
-    files.push(ck_path);
+    if !keep {
+        files.push(ck_path);
+    }
     Ok(RunReport {
         passes,
         files,

@@ -48,6 +48,19 @@ pub enum CheckpointError {
     Mismatch(String, &'static str),
 }
 
+/// Passes held by the checkpoint at `path`, read from its header alone
+/// (`None` if there is none, or it is not a checkpoint of this format).
+pub fn passes_in(path: &Path) -> Option<u32> {
+    use std::io::Read;
+    let mut header = [0u8; HEADER];
+    std::fs::File::open(path)
+        .ok()?
+        .read_exact(&mut header)
+        .ok()?;
+    let u32_at = |o: usize| u32::from_le_bytes(header[o..o + 4].try_into().unwrap());
+    (&header[..8] == MAGIC && u32_at(8) == VERSION).then(|| u32_at(20))
+}
+
 /// Serialises film and metadata.
 pub fn encode(film: &Film, meta: &Meta) -> Vec<u8> {
     let mut b = Vec::with_capacity(HEADER + film.pixels.len() * PIXEL + 8);
