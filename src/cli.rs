@@ -400,6 +400,10 @@ pub fn main() -> i32 {
                 shard: crate::render::Shard::WHOLE,
                 aov_previews: false,
             };
+            if let Err(e) = run::check_outputs(&p, &p.output_dir, false) {
+                esay!("error: {e}");
+                return e.exit_code();
+            }
             let mut obs = LogObserver::new(std::io::stdout().lock());
             match run::prepare(&p, &opts, &mut obs) {
                 Ok(prep) => {

@@ -355,3 +355,58 @@ fn wide_and_baseline_node_tests_render_the_same_bits() {
         assert!(base == wide, "{pipeline}: the node tests disagree");
     }
 }
+
+#[test]
+fn unwritable_outputs_are_refused_before_rendering() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempdir();
+    let p = scene_pipeline(dir.path(), "s.scn", &room_scene(8, 8), 2, 8, 8, "diffuse");
+    let refused = |out: &std::path::Path, want: &str| {
+        let o = run_headless(&p, out, &[]);
+        let (so, se) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert_eq!(o.status.code(), Some(2), "{so}{se}");
+        assert!(se.contains(want) && !so.contains("pass 1/"), "{so}{se}");
+    };
+    // `--out` naming a file, or a directory below one.
+    let file = write(dir.path(), "a-file", "x");
+    refused(&file, "exists and is not a directory");
+    refused(&file.join("sub"), "cannot be created");
+    // A read-only export (root may write it, but the user said not to).
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let image = write(&out, "image.exr", "old");
+    std::fs::set_permissions(&image, std::fs::Permissions::from_mode(0o444)).unwrap();
+    refused(&out, "image.exr is read-only");
+    assert_eq!(std::fs::read_to_string(&image).unwrap(), "old");
+    // `snell validate` says the same, without creating anything.
+    let p2 = write(
+        dir.path(),
+        "v.toml",
+        &std::fs::read_to_string(&p)
+            .unwrap()
+            .replace("output_dir = \"out\"", "output_dir = \"a-file/sub\""),
+    );
+    let o = snell().arg("validate").arg(&p2).output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
+    // The same export twice is an error naming the line.
+    let p3 = write(
+        dir.path(),
+        "d.toml",
+        &(std::fs::read_to_string(&p).unwrap() + "[[export]]\npath = \"image.exr\"\n"),
+    );
+    let o = snell().arg("validate").arg(&p3).output().unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.code() == Some(2) && e.contains("exported twice") && e.contains("d.toml:"),
+        "{e}"
+    );
+}

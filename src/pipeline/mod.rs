@@ -835,6 +835,12 @@ impl Pipeline {
                     v
                 }
             };
+            if exports.iter().any(|x: &Export| x.path == path) {
+                return Err(err(
+                    e.path.span(),
+                    format!("export.path `{}` is exported twice", e.path.get_ref()),
+                ));
+            }
             exports.push(Export {
                 path,
                 format,

@@ -422,6 +422,69 @@ fn plugin_error(choice: &PluginChoice, e: PluginError) -> RunError {
     }
 }
 
+/// Checks that the render's files can be written into `out_dir` (created
+/// if `create`, else its nearest existing ancestor is checked): a
+/// directory, writable, and no export or checkpoint in it a directory or
+/// read-only.
+pub fn check_outputs(
+    p: &Pipeline,
+    out_dir: &std::path::Path,
+    create: bool,
+) -> Result<(), RunError> {
+    let fail =
+        |what: String| RunError::Input(format!("output directory {}: {what}", out_dir.display()));
+    if out_dir.exists() && !out_dir.is_dir() {
+        return Err(fail(
+            "exists and is not a directory (use another --out)".into(),
+        ));
+    }
+    if create {
+        std::fs::create_dir_all(out_dir).map_err(|e| fail(format!("cannot be created: {e}")))?;
+    }
+    let existing = out_dir
+        .ancestors()
+        .find(|a| a.as_os_str().is_empty() || a.exists())
+        .map(|a| {
+            if a.as_os_str().is_empty() {
+                std::path::Path::new(".")
+            } else {
+                a
+            }
+        })
+        .unwrap_or(std::path::Path::new("."));
+    if !existing.is_dir() {
+        return Err(fail(format!("{} is not a directory", existing.display())));
+    }
+    // Permissions say little (root ignores them, a read-only mount does
+    // not show in them): try to write.
+    let probe = existing.join(format!(".snell-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe))
+        .map_err(|e| fail(format!("cannot be written ({}): {e}", existing.display())))?;
+    let files = p
+        .exports
+        .iter()
+        .map(|e| out_dir.join(&e.path))
+        .chain([out_dir.join(CHECKPOINT_FILE)]);
+    for f in files {
+        if let Ok(m) = std::fs::metadata(&f) {
+            if m.is_dir() {
+                return Err(fail(format!(
+                    "{} is a directory, not a file it can replace",
+                    f.display()
+                )));
+            }
+            if m.permissions().readonly() {
+                return Err(fail(format!(
+                    "{} is read-only: make it writable, or use another --out",
+                    f.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Loads the scene and plugins and builds the world (everything but rendering).
 pub fn prepare(
     p: &Pipeline,
@@ -667,6 +730,9 @@ fn write(
 
 /// Runs the whole pipeline.
 pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<RunReport, RunError> {
+    // Before anything is loaded or rendered: a render must not be lost to
+    // an output directory that cannot take it.
+    check_outputs(p, opts.out.as_deref().unwrap_or(&p.output_dir), true)?;
     let prep = prepare(p, opts, obs)?;
     if opts.aov_previews {
         let films = aov_previews(p, &prep, obs);
