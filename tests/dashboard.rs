@@ -70,6 +70,19 @@ fn dashboard_pauses_stops_and_restores_the_terminal() {
     tmux(&["send-keys", "-t", &session, "p"]);
     let screen = wait_for(&session, "(paused)", 10);
     assert!(screen.contains("(paused)"), "{screen}");
+    // Esc closes the help and does not stop the render.
+    tmux(&["send-keys", "-t", &session, "?"]);
+    let screen = wait_for(&session, "Esc closes it", 10);
+    assert!(screen.contains("Esc closes it"), "{screen}");
+    tmux(&["send-keys", "-t", &session, "Escape"]);
+    std::thread::sleep(Duration::from_millis(800));
+    let screen = tmux(&["capture-pane", "-p", "-t", &session]);
+    assert!(
+        !screen.contains("Esc closes it")
+            && !screen.contains("EXIT=")
+            && !screen.contains("stopping"),
+        "{screen}"
+    );
     tmux(&["send-keys", "-t", &session, "q"]);
     let screen = wait_for(&session, "EXIT=", 30);
     tmux(&["kill-session", "-t", &session]);

@@ -168,7 +168,9 @@ pub fn run(
                             && k.modifiers.contains(KeyModifiers::CONTROL);
                         match k.code {
                             _ if ctrl_c && d.stopping => std::process::exit(130),
-                            _ if ctrl_c || matches!(k.code, KeyCode::Char('q') | KeyCode::Esc) => {
+                            // Esc only closes the help: a reflex key must not end a render.
+                            KeyCode::Esc => d.help = false,
+                            _ if ctrl_c || k.code == KeyCode::Char('q') => {
                                 stop.store(true, Ordering::Relaxed);
                                 paused.store(false, Ordering::Relaxed);
                                 d.stopping = true;

@@ -335,7 +335,7 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
                 Line::from("t   cycle preview operator (linear, reinhard, aces)"),
                 Line::from("s   write every export now, as name-passNNNN"),
                 Line::from("v   preview channel: beauty / standard error / albedo / normals"),
-                Line::from("?   this help"),
+                Line::from("?   this help (Esc closes it)"),
                 Line::from("Ctrl-C works as q; a second one quits at once."),
             ])
             .block(Block::default().borders(Borders::ALL).title(" keys ")),
