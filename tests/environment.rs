@@ -10,33 +10,10 @@ mod common;
 
 use common::*;
 use glam::Vec3;
-use snell::pipeline::Pipeline;
-use snell::pipeline::run::{self, Prepared, RunOptions};
+use snell::pipeline::run::Prepared;
 use snell::render::film::Film;
-use snell::render::{self, Control, Job};
 use snell::scene::Geometry;
 use std::path::Path;
-
-/// Prepares and renders the pipeline at `path`.
-fn render_prepared(path: &Path, sets: &[&str]) -> (Prepared, Film) {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let p = Pipeline::load(path, &sets).unwrap_or_else(|e| panic!("{e}"));
-    let prep =
-        run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap_or_else(|e| panic!("{e}"));
-    let mut film = Film::new(prep.width, prep.height);
-    let job = Job {
-        world: &prep.world,
-        camera: prep.camera,
-        integrator: &prep.integrator,
-        seed: p.seed,
-        sampler: p.sampler,
-        passes: p.passes,
-        shard: snell::render::Shard::WHOLE,
-    };
-    render::render(&job, &mut film, 0, &mut |_, _| Control::Continue)
-        .unwrap_or_else(|e| panic!("{e}"));
-    (prep, film)
-}
 
 /// A unit sphere of `brdf_line` seen from +Z, 40 × 40 pixels.
 const SPHERE: &str = "screen 40 40\ncamera 0 0 4 0.32\n";
@@ -119,7 +96,7 @@ fn a_diffuse_sphere_under_a_uniform_sky_is_rho_times_l() {
     let dir = tempdir();
     let scene = format!("{SPHERE}brdf 0.6 0.4 0.2  0 0 0  0\nsphere 0 0 0 1\n");
     let p = env_pipeline(dir.path(), &scene, 64, "diffuse", "color = [1.5, 1.0, 0.5]");
-    let (prep, film) = render_prepared(&p, &[]);
+    let (prep, film, ..) = render_prepared(&p, &[]);
     let l = Vec3::new(1.5, 1.0, 0.5);
     let px = sphere_pixels(&prep, |_, _| l * Vec3::new(0.6, 0.4, 0.2));
     assert_pixels(&film, &px, 0.0, "uniform sky");
@@ -161,7 +138,7 @@ fn a_diffuse_sphere_under_linear_skies_matches_the_closed_form() {
     ] {
         let env = format!("map = \"{map}\"\nrotation = {rot}\nscale = 2");
         let p = env_pipeline(dir.path(), &scene, 64, "diffuse", &env);
-        let (prep, film) = render_prepared(&p, &[]);
+        let (prep, film, ..) = render_prepared(&p, &[]);
         let px = sphere_pixels(&prep, |n, _| {
             Vec3::splat(2.0 * 0.5 * (1.0 + 2.0 / 3.0 * a.dot(n)))
         });
@@ -189,7 +166,7 @@ fn a_rough_metal_sphere_under_a_uniform_sky_returns_its_albedo() {
         "p.toml",
         &(std::fs::read_to_string(&p).unwrap() + "[materials.params]\nfresnel = \"schlick\"\n"),
     );
-    let (prep, film) = render_prepared(&p, &[]);
+    let (prep, film, ..) = render_prepared(&p, &[]);
     // E(μ) tabulated from the plugin's own samples, interpolated.
     let ggx = plugin::find("ggx", Kind::Brdf, &plugin::search_dirs(&[]), false).unwrap();
     let mut opts = toml::Table::new();
@@ -254,8 +231,8 @@ fn light_sampling_and_bsdf_sampling_agree_under_a_sun() {
             "p.toml",
             &(std::fs::read_to_string(&p).unwrap() + extra),
         );
-        let (_, mis) = render_prepared(&p, &[]);
-        let (_, bsdf) = render_prepared(&p, &["render.integrator=\"bsdf\""]);
+        let (_, mis, ..) = render_prepared(&p, &[]);
+        let (_, bsdf, ..) = render_prepared(&p, &["render.integrator=\"bsdf\""]);
         // 5 × 5-pixel cells: differences within 5 combined standard errors.
         let worst = assert_films_agree(&mis, &bsdf, 5, 5.0, brdf);
         // MIS must also be the less noisy of the two where the sun is seen.
@@ -325,7 +302,7 @@ fn a_glass_sphere_in_a_white_furnace_returns_the_sky() {
                 &(std::fs::read_to_string(&p).unwrap()
                     + &format!("[materials.params]\nfresnel = \"{fresnel}\"\n")),
             );
-            let (prep, film) = render_prepared(&p, &[]);
+            let (prep, film, ..) = render_prepared(&p, &[]);
             let px = sphere_pixels(&prep, |_, _| Vec3::ONE);
             let what = format!("glass alpha {alpha}, {fresnel}");
             // Paths through glass are heavy-tailed (samples up to ~4): a

@@ -71,6 +71,12 @@ pub fn render_counted(path: &Path, sets: &[&str]) -> (Film, u64) {
 
 /// [`render_counted`], also returning the run's firefly census.
 pub fn render_census(path: &Path, sets: &[&str]) -> (Film, u64, Census) {
+    let (_, film, dropped, census) = render_prepared(path, sets);
+    (film, dropped, census)
+}
+
+/// [`render_census`], also returning the prepared scene (camera, shapes).
+pub fn render_prepared(path: &Path, sets: &[&str]) -> (run::Prepared, Film, u64, Census) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let p = Pipeline::load(path, &sets).unwrap_or_else(|e| panic!("{e}"));
     let prep =
@@ -92,7 +98,7 @@ pub fn render_census(path: &Path, sets: &[&str]) -> (Film, u64, Census) {
         Control::Continue
     })
     .unwrap_or_else(|e| panic!("{e}"));
-    (film, dropped, census)
+    (prep, film, dropped, census)
 }
 
 /// The `snell` binary built for these tests.
