@@ -233,6 +233,26 @@ impl PathTracer {
         Ok(self)
     }
 
+    /// Weight of emission (a light or the environment) found by the BRDF
+    /// sample that left `prev` (its vertex, pdf, and whether the lobe was a
+    /// delta), against `q(vertex)`, the pdf a light sample from that vertex
+    /// would have had for the same point. Camera rays and delta lobes have
+    /// no competing strategy: weight 1.
+    #[inline]
+    fn found_weight(&self, prev: &Option<(Hit, f32, bool)>, q: impl FnOnce(&Hit) -> f32) -> f32 {
+        match prev {
+            None | Some((_, _, true)) => 1.0,
+            Some((from, pdf, false)) => {
+                let q = if self.strategy != Strategy::Bsdf {
+                    q(from)
+                } else {
+                    0.0
+                };
+                self.strategy.bsdf_weight(*pdf, q)
+            }
+        }
+    }
+
     /// Radiance arriving at the camera along `camera_ray`.
     pub fn li(&self, host: &Host, camera_ray: Ray, s: &mut Sampler) -> Rgb {
         let mut l = Rgb::BLACK;
@@ -253,12 +273,7 @@ impl PathTracer {
                 // Escaped: the environment, weighed against the light
                 // sample that could have found the same direction.
                 if let Some((le, q)) = host.environment(ray.d) {
-                    let w = match prev {
-                        None | Some((_, _, true)) => 1.0,
-                        Some((_, pdf, false)) => self
-                            .strategy
-                            .bsdf_weight(pdf, if sample_lights { q } else { 0.0 }),
-                    };
+                    let w = self.found_weight(&prev, |_| q);
                     // An open mesh may let a path escape from inside a medium.
                     let tr = medium.map_or(Rgb::WHITE, |a| beer(a, f32::INFINITY));
                     if w > 0.0 {
@@ -272,18 +287,7 @@ impl PathTracer {
                 beta *= beer(a, hit.c.t);
             }
             if hit.is_light() {
-                let w = match prev {
-                    // Nothing else could have found this light.
-                    None | Some((_, _, true)) => 1.0,
-                    Some((ref from, pdf, false)) => {
-                        let q = if sample_lights {
-                            host.light_pdf(from, &hit, ray.d)
-                        } else {
-                            0.0
-                        };
-                        self.strategy.bsdf_weight(pdf, q)
-                    }
-                };
+                let w = self.found_weight(&prev, |from| host.light_pdf(from, &hit, ray.d));
                 if w > 0.0 {
                     l += beta * hit.le() * w;
                 }
