@@ -610,14 +610,12 @@ fn check_materials(
     mut brdf: PluginChoice,
 ) -> Result<(PluginChoice, MaterialRules), PipelineError> {
     let mut rules = MaterialRules::default();
+    let table_span = m.params.as_ref().map_or(m.brdf.span(), |p| p.span());
     let flat: BTreeMap<String, toml::Value> = std::mem::take(&mut brdf.params)
         .into_iter()
         .filter_map(|(k, v)| match v {
             toml::Value::Table(t) => {
-                let at = format!(
-                    "{} [materials.params.{k}]",
-                    brdf.params_at.split(" [").next().unwrap_or("")
-                );
+                let at = loc.at(table_span.clone(), &format!("materials.params.{k}"));
                 rules.per_plugin.insert(k, (t.into_iter().collect(), at));
                 None
             }

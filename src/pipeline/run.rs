@@ -441,16 +441,10 @@ pub fn check_outputs(
     if create {
         std::fs::create_dir_all(out_dir).map_err(|e| fail(format!("cannot be created: {e}")))?;
     }
+    // A relative path's ancestors end in "", which never exists: then ".".
     let existing = out_dir
         .ancestors()
-        .find(|a| a.as_os_str().is_empty() || a.exists())
-        .map(|a| {
-            if a.as_os_str().is_empty() {
-                std::path::Path::new(".")
-            } else {
-                a
-            }
-        })
+        .find(|a| a.exists())
         .unwrap_or(std::path::Path::new("."));
     if !existing.is_dir() {
         return Err(fail(format!("{} is not a directory", existing.display())));
