@@ -24,6 +24,7 @@ const SHIPPED: &[&str] = &[
     "snell-phong",
     "snell-ggx",
     "snell-beckmann",
+    "snell-gltf-pbr",
 ];
 /// Test fixtures, kept in a directory only the tests put on the search path.
 const FIXTURES: &[&str] = &[

@@ -21,8 +21,9 @@ pub const ABI_MAJOR: u32 = 1;
 /// refuses plugins built for a newer minor version (v1.1 added
 /// [`HostApi::trace_cost`]; v1.2 appended the Sobol fields to [`SamplerC`];
 /// v1.3 added [`HostApi::environment`] and environment light samples, whose
-/// `tmax` is infinite).
-pub const ABI_MINOR: u32 = 3;
+/// `tmax` is infinite; v1.4 let a BRDF table end in a [`BrdfTableGltf`]:
+/// glTF's own material model and per-hit texture values).
+pub const ABI_MINOR: u32 = 4;
 /// First field of every header: "SNELLPLG" in little-endian bytes.
 pub const MAGIC: u64 = u64::from_le_bytes(*b"SNELLPLG");
 /// Name of the exported entry function (NUL-terminated for `dlsym`).
@@ -257,6 +258,84 @@ pub struct BrdfTable {
     pub pdf: extern "C" fn(inst: *const c_void, wo: V3, wi: V3, out: *mut f32) -> Status,
     /// samples `wi` given `wo`
     pub sample: extern "C" fn(inst: *const c_void, wo: V3, u: U3, out: *mut BrdfSampleC) -> Status,
+}
+
+/// glTF 2.0's metallic-roughness material as the file gives it (v1.4), with
+/// the extensions snell reads: `KHR_materials_transmission`, `_ior`,
+/// `_specular`, `_volume` (`thin` when it is absent or its thickness is 0).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GltfMaterialC {
+    /// `baseColorFactor` (linear RGB)
+    pub base_color: Rgb,
+    /// `metallicFactor`
+    pub metallic: f32,
+    /// `roughnessFactor` (GGX `a = roughness²`)
+    pub roughness: f32,
+    /// `KHR_materials_ior` (1.5 when absent)
+    pub ior: f32,
+    /// `KHR_materials_transmission` `transmissionFactor`
+    pub transmission: f32,
+    /// `KHR_materials_specular` `specularFactor` (1 when absent)
+    pub specular: f32,
+    /// `KHR_materials_specular` `specularColorFactor` (white when absent)
+    pub specular_color: Rgb,
+    /// 1: thin-walled (transmission passes straight through, no refraction)
+    pub thin: u32,
+}
+
+/// The textures' values at one hit (v1.4), linear, each 1 where the
+/// material has no such texture: the BRDF multiplies them into the
+/// material's factors, as glTF defines.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexelC {
+    /// `baseColorTexture` RGB (sRGB decoded)
+    pub base_color: Rgb,
+    /// `metallicRoughnessTexture` blue channel
+    pub metallic: f32,
+    /// `metallicRoughnessTexture` green channel
+    pub roughness: f32,
+    /// `KHR_materials_transmission` `transmissionTexture` red channel
+    pub transmission: f32,
+}
+
+impl TexelC {
+    /// No texture: every factor unchanged.
+    pub const ONE: TexelC = TexelC {
+        base_color: Rgb::WHITE,
+        metallic: 1.0,
+        roughness: 1.0,
+        transmission: 1.0,
+    };
+}
+
+/// A BRDF table that also speaks glTF (v1.4): the plugin's header points to
+/// one of these (its first field is the v1 table, so older hosts read that)
+/// and gives its size as `table_size`.
+#[repr(C)]
+pub struct BrdfTableGltf {
+    /// the v1 table
+    pub base: BrdfTable,
+    /// builds an instance for a glTF material: `material` is the seed's
+    /// mapping of it, `gltf` the file's own model
+    pub create_gltf: extern "C" fn(
+        material: *const MaterialParams,
+        gltf: *const GltfMaterialC,
+        options: ParamList,
+        err: ErrorSink,
+        out: *mut *mut c_void,
+    ) -> Status,
+    /// writes into `out` (`instance_size` bytes, aligned to
+    /// `instance_align`) the instance `inst` with the texture values `texel`
+    /// applied: plain data, never destroyed, owned by the host, which calls
+    /// this at every textured hit and keeps the result for the next 63 `trace`
+    /// calls of that thread
+    pub bind: extern "C" fn(inst: *const c_void, texel: *const TexelC, out: *mut c_void) -> Status,
+    /// bytes a bound instance takes
+    pub instance_size: u32,
+    /// alignment of a bound instance
+    pub instance_align: u32,
 }
 
 /// A BRDF instance at a hit: its table and its instance pointer.

@@ -1,7 +1,8 @@
 //! The safe side of a BRDF plugin: the [`Brdf`] trait and its C shims.
 
 use crate::abi::{
-    self, BrdfSampleC, BrdfTable, ErrorSink, ParamList, STATUS_OK, STATUS_PANIC, Status, U3,
+    self, BrdfSampleC, BrdfTable, BrdfTableGltf, ErrorSink, ParamList, STATUS_OK, STATUS_PANIC,
+    Status, U3,
 };
 use crate::math::{Rgb, V3};
 use crate::params::Params;
@@ -70,6 +71,68 @@ pub trait Brdf: Send + Sync + Sized + 'static {
     fn pdf(&self, wo: V3, wi: V3) -> f32;
     /// Samples `wi` from three uniforms; `None` if no direction is produced.
     fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample>;
+}
+
+/// A BRDF that also takes glTF's own material model and per-hit texture
+/// values (ABI v1.4); exported with [`crate::export_gltf_brdf!`]. Its
+/// instances are plain data (`Copy`): the host keeps textured copies of them
+/// in its own memory, one per hit, never destroyed.
+pub trait GltfBrdf: Brdf + Copy {
+    /// Builds the BRDF of a glTF material (`material` is the seed's mapping
+    /// of it, for reference); read every option from `options`.
+    fn create_gltf(
+        material: &MaterialParams,
+        gltf: &GltfMaterial,
+        options: &mut Params,
+    ) -> Result<Self, String>;
+    /// This material at a hit whose textures read `texel`.
+    fn bind(&self, texel: &Texel) -> Self;
+}
+
+pub use crate::abi::{GltfMaterialC as GltfMaterial, TexelC as Texel};
+
+extern "C" fn create_gltf_shim<T: GltfBrdf>(
+    material: *const MaterialParams,
+    gltf: *const GltfMaterial,
+    options: ParamList,
+    err: ErrorSink,
+    out: *mut *mut c_void,
+) -> Status {
+    crate::shim::create(err, out, || {
+        // SAFETY: the host passes valid materials and options for this call.
+        let mut params = unsafe { Params::from_abi(options) };
+        let (material, gltf) = unsafe { (&*material, &*gltf) };
+        let b = T::create_gltf(material, gltf, &mut params)?;
+        params.finish(T::OPTIONS)?;
+        Ok::<T, String>(b)
+    })
+}
+
+extern "C" fn bind_shim<T: GltfBrdf>(
+    p: *const c_void,
+    texel: *const Texel,
+    out: *mut c_void,
+) -> Status {
+    guard(|| {
+        // SAFETY: `texel` is valid for the call and `out` holds
+        // `size_of::<T>()` bytes aligned for `T` (host contract).
+        unsafe {
+            let b = inst::<T>(p).bind(&*texel);
+            std::ptr::write(out as *mut T, b);
+        }
+        STATUS_OK
+    })
+}
+
+/// The C function table for a glTF-speaking `T` (used by [`crate::export_gltf_brdf!`]).
+pub const fn table_gltf<T: GltfBrdf>() -> BrdfTableGltf {
+    BrdfTableGltf {
+        base: table::<T>(),
+        create_gltf: create_gltf_shim::<T>,
+        bind: bind_shim::<T>,
+        instance_size: std::mem::size_of::<T>() as u32,
+        instance_align: std::mem::align_of::<T>() as u32,
+    }
 }
 
 /// Runs `f`, turning a panic into [`STATUS_PANIC`].
@@ -169,6 +232,37 @@ pub const fn header<T: Brdf>(
         t,
         std::mem::size_of::<BrdfTable>(),
     )
+}
+
+/// The header for a glTF-speaking `T`'s table (used by [`crate::export_gltf_brdf!`]).
+pub const fn header_gltf<T: GltfBrdf>(
+    table: &'static BrdfTableGltf,
+    version: &'static str,
+) -> abi::StaticHeader {
+    let t = table as *const BrdfTableGltf as *const c_void;
+    abi::StaticHeader::new(
+        abi::KIND_BRDF,
+        T::NAME,
+        version,
+        T::DESCRIPTION,
+        t,
+        std::mem::size_of::<BrdfTableGltf>(),
+    )
+}
+
+/// Exports a [`GltfBrdf`] implementation as this library's plugin.
+#[macro_export]
+macro_rules! export_gltf_brdf {
+    ($t:ty) => {
+        static SNELL_BRDF_TABLE: $crate::abi::BrdfTableGltf = $crate::brdf::table_gltf::<$t>();
+        static SNELL_HEADER: $crate::abi::StaticHeader =
+            $crate::brdf::header_gltf::<$t>(&SNELL_BRDF_TABLE, env!("CARGO_PKG_VERSION"));
+        /// The plugin's entry point (ABI v1).
+        #[unsafe(no_mangle)]
+        pub extern "C" fn snell_plugin_entry_v1() -> *const $crate::abi::PluginHeader {
+            &SNELL_HEADER.0
+        }
+    };
 }
 
 /// Exports a [`Brdf`] implementation as this library's plugin.
