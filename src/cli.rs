@@ -57,6 +57,9 @@ enum Command {
         /// continue from the checkpoint in the output directory
         #[arg(long)]
         resume: bool,
+        /// start over, replacing a checkpoint that holds passes this run would lose
+        #[arg(long, conflicts_with = "resume")]
+        fresh: bool,
         /// how the dashboard draws the image
         #[arg(long, value_enum, default_value = "auto")]
         preview: crate::tui::preview::PreviewMode,
@@ -305,6 +308,7 @@ pub fn main() -> i32 {
             threads,
             allow_plugin_path,
             resume,
+            fresh,
             preview,
             display_server,
             shard,
@@ -325,6 +329,8 @@ pub fn main() -> i32 {
                 out,
                 allow_plugin_path,
                 resume,
+                fresh,
+                command: command_line(),
                 display_server,
                 shard,
                 aov_previews: false,
@@ -393,12 +399,8 @@ pub fn main() -> i32 {
                 return 2;
             };
             let opts = RunOptions {
-                out: None,
                 allow_plugin_path,
-                resume: false,
-                display_server: None,
-                shard: crate::render::Shard::WHOLE,
-                aov_previews: false,
+                ..RunOptions::default()
             };
             if let Err(e) = run::check_outputs(&p, &p.output_dir, false) {
                 esay!("error: {e}");
@@ -455,8 +457,9 @@ pub fn main() -> i32 {
                             name: "given".into(),
                             material: m,
                             energy_conserving: m.kd.max_channel() == 0.0,
+                            gltf: None,
                         }],
-                        None => crate::conformance::default_sets(),
+                        None => crate::conformance::sets_for(&p),
                     };
                     crate::conformance::check(&p, &sets, &options, samples.max(1000)).map(|rows| {
                         let failed = rows.iter().filter(|r| !r.pass).count();
@@ -781,6 +784,26 @@ fn install_stop_handler() {
 }
 
 /// The shard from `--shard I/N` or `--shard-from-env VAR --shards N`.
+/// The command as the user typed it, each argument shell-quoted where it
+/// needs to be, for messages that say what to run next.
+fn command_line() -> String {
+    std::env::args()
+        .enumerate()
+        .map(|(i, a)| {
+            let a = if i == 0 { "snell".to_string() } else { a };
+            if !a.is_empty()
+                && a.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c))
+            {
+                a
+            } else {
+                format!("'{}'", a.replace('\'', "'\\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 fn parse_shard(
     shard: Option<String>,
     from_env: Option<String>,

@@ -3,7 +3,7 @@
 //! queries that print JSON.
 
 use crate::plugin::{BrdfInstance, OwnedParams, Plugin};
-use snell_plugin::abi::{MaterialParams, U3};
+use snell_plugin::abi::{GltfMaterialC, MaterialParams, U3};
 use snell_plugin::brdf::{BrdfHandle, BrdfSample, Lobes};
 use snell_plugin::conformance::{self, Config, Row, Subject};
 use snell_plugin::{Rgb, V3};
@@ -52,6 +52,8 @@ pub struct ParamSet {
     pub material: MaterialParams,
     /// whether the albedo bound applies
     pub energy_conserving: bool,
+    /// glTF's model of the material, for plugins with a glTF entry
+    pub gltf: Option<GltfMaterialC>,
 }
 
 fn mat(kd: f32, ks: f32, alpha: f32, kt: f32, ior: f32) -> MaterialParams {
@@ -75,6 +77,7 @@ pub fn default_sets() -> Vec<ParamSet> {
         name: name.into(),
         material,
         energy_conserving,
+        gltf: None,
     };
     vec![
         s("diffuse kd 0.8", mat(0.8, 0.0, 0.0, 0.0, 1.5), true),
@@ -102,6 +105,88 @@ pub fn default_sets() -> Vec<ParamSet> {
             false,
         ),
     ]
+}
+
+/// glTF materials for plugins with a glTF entry (ABI v1.4): plastic,
+/// metals, rough volumes, a thin wall, a coloured half-strength specular;
+/// glTF's model conserves energy in all. (Smooth ones are delta lobes
+/// alone, which the chi-square test cannot see; the plugin's own tests
+/// hold them.)
+pub fn gltf_sets() -> Vec<ParamSet> {
+    let g =
+        |name: &str, base: f32, metallic: f32, roughness: f32, tr: f32, ior: f32, thin: bool| {
+            ParamSet {
+                name: format!("gltf {name}"),
+                material: mat(base, 0.04, 8.0, 0.0, ior),
+                energy_conserving: true,
+                gltf: Some(GltfMaterialC {
+                    base_color: Rgb::splat(base),
+                    metallic,
+                    roughness,
+                    ior,
+                    transmission: tr,
+                    specular: 1.0,
+                    specular_color: Rgb::WHITE,
+                    thin: thin as u32,
+                }),
+            }
+        };
+    let mut coloured = g(
+        "specular 0.5 tinted, base 0.6 rough 0.5",
+        0.6,
+        0.0,
+        0.5,
+        0.0,
+        1.5,
+        false,
+    );
+    if let Some(m) = &mut coloured.gltf {
+        m.specular = 0.5;
+        m.specular_color = Rgb::new(1.0, 0.5, 0.25);
+    }
+    vec![
+        g("plastic base 0.7 rough 0.5", 0.7, 0.0, 0.5, 0.0, 1.5, false),
+        g("metal base 0.9 rough 0.3", 0.9, 1.0, 0.3, 0.0, 1.5, false),
+        g(
+            "half metal base 0.6 rough 0.8",
+            0.6,
+            0.5,
+            0.8,
+            0.0,
+            1.5,
+            false,
+        ),
+        g(
+            "rough glass volume rough 0.3 ior 1.5",
+            1.0,
+            0.0,
+            0.3,
+            1.0,
+            1.5,
+            false,
+        ),
+        g(
+            "half-transmissive rough 0.6 ior 2.4",
+            0.7,
+            0.0,
+            0.6,
+            0.5,
+            2.4,
+            false,
+        ),
+        g("thin rough wall rough 0.4", 0.9, 0.0, 0.4, 1.0, 1.5, true),
+        coloured,
+    ]
+}
+
+/// The battery's sets for `plugin`: [`default_sets`], and [`gltf_sets`]
+/// where the plugin takes glTF's model.
+pub fn sets_for(plugin: &Plugin) -> Vec<ParamSet> {
+    let mut sets = default_sets();
+    if plugin.gltf_table().is_some() {
+        sets.extend(gltf_sets());
+    }
+    sets
 }
 
 fn parse_rgb(key: &str, v: &str) -> Result<Rgb, String> {
@@ -167,6 +252,22 @@ fn instance(
     plugin.create_brdf(m, options).map_err(|e| e.to_string())
 }
 
+/// The instance a parameter set describes (glTF's entry where it has one).
+fn set_instance(
+    plugin: &Plugin,
+    set: &ParamSet,
+    options: &OwnedParams,
+) -> Result<BrdfInstance, String> {
+    match set
+        .gltf
+        .as_ref()
+        .and_then(|g| plugin.create_brdf_gltf(&set.material, g, options))
+    {
+        Some(r) => r.map_err(|e| e.to_string()),
+        None => instance(plugin, &set.material, options),
+    }
+}
+
 fn handle(i: &BrdfInstance) -> BrdfHandle {
     BrdfHandle {
         table: i.table,
@@ -184,12 +285,18 @@ pub fn check(
     let wos = conformance::wo_grid();
     let mut rows = Vec::new();
     for set in sets {
-        let inst = instance(plugin, &set.material, options)?;
+        let inst = set_instance(plugin, set, options)?;
         let subject = ViaAbi(handle(&inst));
+        // A thin wall does not bend light: its flux needs no (η_i/η_o)².
+        let ior = match set.gltf {
+            Some(g) if g.thin != 0 => 1.0,
+            Some(g) => g.ior,
+            None => set.material.ior,
+        };
         let cfg = Config {
             samples,
             chi2_tests: sets.len() * wos.len(),
-            ior: set.material.ior,
+            ior,
             energy_conserving: set.energy_conserving,
         };
         for (label, wo) in &wos {

@@ -25,7 +25,11 @@ fn failures(out: &str) -> Vec<&str> {
 
 #[test]
 fn every_shipped_brdf_passes_the_battery() {
-    let mut runs: Vec<Vec<&str>> = vec![vec!["diffuse"], vec!["ggx", "--param", "sampling=seed"]];
+    let mut runs: Vec<Vec<&str>> = vec![
+        vec!["diffuse"],
+        vec!["ggx", "--param", "sampling=seed"],
+        vec!["gltf-pbr"],
+    ];
     for plugin in ["ggx", "phong", "beckmann"] {
         for fresnel in ["fresnel=schlick", "fresnel=dielectric"] {
             runs.push(vec![plugin, "--param", fresnel]);

@@ -150,3 +150,57 @@ fn foreign_damaged_or_missing_checkpoints_are_refused() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read checkpoint"));
 }
+
+#[test]
+fn a_forgotten_resume_is_refused_with_the_commands_to_resume_or_start_over() {
+    let dir = tempdir();
+    let p = setup(dir.path());
+    let out = dir.path().join("out");
+    let ck = out.join("checkpoint.snellck");
+    // Three of the pipeline's six passes, as a stopped render leaves them.
+    assert!(
+        run_headless(&p, &out, &["--set", "render.passes=3"])
+            .status
+            .success()
+    );
+    let held = std::fs::read(&ck).unwrap();
+    let o = run_headless(&p, &out, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("holds 3 of this render's 6 passes"), "{err}");
+    assert!(
+        err.contains(" --resume`") && err.contains(" --fresh`"),
+        "{err}"
+    );
+    assert!(
+        err.contains(&p.display().to_string()),
+        "the exact command: {err}"
+    );
+    assert_eq!(
+        std::fs::read(&ck).unwrap(),
+        held,
+        "the refused run touched the checkpoint"
+    );
+    // --fresh starts over; a finished render may then be made again.
+    assert!(run_headless(&p, &out, &["--fresh"]).status.success());
+    let o = run_headless(&p, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A shorter run would replace six passes with two: refused, no --resume offered.
+    let o = run_headless(&p, &out, &["--set", "render.passes=2"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("holds 6 passes, more than this run's 2") && !err.contains("--resume"),
+        "{err}"
+    );
+    assert!(
+        snell()
+            .args(["run", "--resume", "--fresh"])
+            .arg(&p)
+            .output()
+            .unwrap()
+            .status
+            .code()
+            == Some(2)
+    );
+}

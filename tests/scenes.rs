@@ -188,7 +188,7 @@ fn obj_with_mtl_and_placement() {
     );
     let s = Scene::load(&dir.path().join("m.scn")).unwrap();
     assert!(s.surfaces.len() == 1 && s.shapes.iter().all(|sh| sh.surface == 0));
-    let Geometry::Triangle { p, n } = s.shapes[0].geometry else {
+    let Geometry::Triangle { p, n, .. } = s.shapes[0].geometry else {
         panic!()
     };
     // (1, 0, 0) rotated 90 degrees about z is (0, 1, 0), scaled by 2, moved by 10 in x
@@ -397,7 +397,7 @@ fn obj_without_normals_gets_smooth_normals_within_the_crease() {
         write(dir.path(), name, text);
         let s = Scene::load(&dir.path().join(name)).unwrap();
         for shape in &s.shapes {
-            let Geometry::Triangle { p, n } = &shape.geometry else {
+            let Geometry::Triangle { p, n, .. } = &shape.geometry else {
                 panic!("{name}: not a triangle")
             };
             let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize();

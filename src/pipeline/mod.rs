@@ -288,21 +288,32 @@ pub struct MaterialRules {
     pub per_plugin: BTreeMap<String, (BTreeMap<String, toml::Value>, String)>,
     /// the assignments, first match wins
     pub assign: Vec<Assign>,
+    /// `materials.brdf` was written (in the file or by `--set`): it then
+    /// binds glTF materials too, which otherwise get [`GLTF_BRDF`]
+    pub brdf_written: bool,
 }
+
+/// The plugin glTF materials get unless the pipeline names another.
+pub const GLTF_BRDF: &str = "gltf-pbr";
 
 impl Pipeline {
     /// The plugin and options for the material named `name`: the first
-    /// `[[materials.assign]]` whose glob matches, else `materials.brdf`.
-    pub fn brdf_for(&self, name: &str) -> (PluginChoice, Option<usize>) {
+    /// `[[materials.assign]]` whose glob matches, else `materials.brdf`
+    /// (for a glTF material, `gltf` true, [`GLTF_BRDF`] unless
+    /// `materials.brdf` was written).
+    pub fn brdf_for(&self, name: &str, gltf: bool) -> (PluginChoice, Option<usize>) {
         let rule = self
             .materials
             .assign
             .iter()
             .position(|a| a.glob.matches(name));
         let a = rule.map(|i| &self.materials.assign[i]);
-        let spec = a
-            .and_then(|a| a.brdf.clone())
-            .unwrap_or_else(|| self.brdf.spec.clone());
+        let fallback = if gltf && !self.materials.brdf_written {
+            GLTF_BRDF.to_string()
+        } else {
+            self.brdf.spec.clone()
+        };
+        let spec = a.and_then(|a| a.brdf.clone()).unwrap_or(fallback);
         let mut params = BTreeMap::new();
         let mut at = self.brdf.params_at.clone();
         if spec == self.brdf.spec {
@@ -609,7 +620,10 @@ fn check_materials(
     loc: &Locator,
     mut brdf: PluginChoice,
 ) -> Result<(PluginChoice, MaterialRules), PipelineError> {
-    let mut rules = MaterialRules::default();
+    let mut rules = MaterialRules {
+        brdf_written: m.brdf.span() != (0..0),
+        ..MaterialRules::default()
+    };
     let table_span = m.params.as_ref().map_or(m.brdf.span(), |p| p.span());
     let flat: BTreeMap<String, toml::Value> = std::mem::take(&mut brdf.params)
         .into_iter()

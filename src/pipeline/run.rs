@@ -134,6 +134,12 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.snellck";
 pub struct RunOptions {
     /// continue from the checkpoint in the output directory
     pub resume: bool,
+    /// start over even where the output directory's checkpoint holds
+    /// passes this run would lose
+    pub fresh: bool,
+    /// the command line that started the run, for the message that refuses
+    /// a forgotten `--resume` (empty: none is quoted)
+    pub command: String,
     /// stream the image to a tev viewer at `host:port`
     pub display_server: Option<String>,
     /// render only this share of the passes
@@ -252,10 +258,13 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
             Geometry::Cylinder { base, axis, radius } => {
                 f(&[2.0, base.x, base.y, base.z, axis.x, axis.y, axis.z, radius])
             }
-            Geometry::Triangle { p, n } => {
+            Geometry::Triangle { p, n, uv } => {
                 f(&[3.0]);
                 for v in p.iter().chain(n.iter().flatten()) {
                     f(&[v.x, v.y, v.z]);
+                }
+                for t in uv.iter().flatten() {
+                    f(&[8.0, t.x, t.y]);
                 }
             }
         }
@@ -286,6 +295,25 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
                 f(&[k.r, k.g, k.b]);
             }
         }
+    }
+    // glTF's own materials, and the texels they read.
+    for g in scene.pbr.iter().flatten() {
+        // Every field is a number or an enum of numbers: its Debug text
+        // names them all, exactly.
+        for b in format!("{g:?}").bytes() {
+            f(&[b as f32]);
+        }
+    }
+    for t in &scene.textures {
+        f(&[t.width as f32, t.height as f32]);
+        let mut th = xxhash_rust::xxh3::Xxh3::new();
+        for px in &t.texels {
+            th.update(px);
+        }
+        f(&[
+            f32::from_bits(th.digest() as u32),
+            f32::from_bits((th.digest() >> 32) as u32),
+        ]);
     }
     if let Some(c) = scene.camera {
         f(&[
@@ -355,7 +383,7 @@ fn assigned_plugins(
     per_surface: &[Option<usize>],
     loaded: &[(PluginChoice, Plugin, OwnedParams)],
 ) -> String {
-    if loaded.len() < 2 {
+    if loaded.is_empty() {
         return String::new();
     }
     let parts: Vec<String> = loaded
@@ -565,7 +593,8 @@ pub fn prepare(
         if s.material().is_none() {
             continue;
         }
-        let (choice, rule) = p.brdf_for(&scene.names[i]);
+        let gltf = scene.pbr.get(i).is_some_and(Option::is_some);
+        let (choice, rule) = p.brdf_for(&scene.names[i], gltf);
         if let Some(r) = rule {
             rule_used[r] = true;
         }
@@ -611,6 +640,15 @@ pub fn prepare(
         }
     })?;
     let assigned = assigned_plugins(&scene, &per_surface, &loaded);
+    let ignoring = world.surfaces_ignoring_textures();
+    if !ignoring.is_empty() {
+        let names: Vec<&str> = ignoring.iter().map(|&i| scene.names[i].as_str()).collect();
+        obs.warning(&format!(
+            "material(s) {} have textures that their BRDF plugin does not read (it has no glTF entry); they render with their factors alone: use brdf = \"{}\" for them",
+            names.join(", "),
+            super::GLTF_BRDF
+        ));
+    }
     if let Some(spec) = &p.environment {
         // Before v1.3 an integrator cannot see the environment it would
         // be handed light samples of: its MIS weights would be wrong.
@@ -722,6 +760,65 @@ fn write(
     }
 }
 
+/// Refuses a run that would throw away an earlier run's passes in
+/// `ck_path`: an unfinished render of this very pipeline (a forgotten
+/// `--resume`), or a render holding more passes than this run will make.
+/// A finished render of the same pipeline is made again (bit for bit), and
+/// one of another pipeline with no more passes is replaced.
+fn refuse_losing(
+    ck_path: &std::path::Path,
+    p: &Pipeline,
+    hash: u64,
+    command: &str,
+) -> Result<(), RunError> {
+    let Some(h) = checkpoint::header(ck_path) else {
+        return Ok(());
+    };
+    if h.passes_done == 0 {
+        return Ok(());
+    }
+    let same = h.config_hash == hash && h.seed == p.seed;
+    let what = if same && h.passes_done < p.passes {
+        format!(
+            "holds {} of this render's {} passes (stopped or failed before the end)",
+            h.passes_done, p.passes
+        )
+    } else if h.passes_done > p.passes {
+        format!(
+            "holds {} passes{}, more than this run's {}",
+            h.passes_done,
+            if same {
+                ""
+            } else {
+                " of another configuration"
+            },
+            p.passes
+        )
+    } else {
+        return Ok(());
+    };
+    let (resume, fresh) = if command.is_empty() {
+        (
+            "the same command with --resume".to_string(),
+            "--fresh".to_string(),
+        )
+    } else {
+        (
+            format!("`{command} --resume`"),
+            format!("`{command} --fresh`"),
+        )
+    };
+    let resume = if same && h.passes_done < p.passes {
+        format!("continue it with {resume}, or ")
+    } else {
+        String::new()
+    };
+    Err(RunError::Input(format!(
+        "{} {what}: this run would replace it; {resume}start over with {fresh}",
+        ck_path.display()
+    )))
+}
+
 /// Runs the whole pipeline.
 pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<RunReport, RunError> {
     // Before anything is loaded or rendered: a render must not be lost to
@@ -754,6 +851,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     } else {
         (Film::new(prep.width, prep.height), 0)
     };
+    if !opts.resume && !opts.fresh {
+        refuse_losing(&ck_path, p, hash, &opts.command)?;
+    }
     // What an earlier run left here: a run that does not resume it, and then
     // fails or is stopped with fewer passes, must not replace it.
     let earlier = if opts.resume {

@@ -7,8 +7,8 @@
 pub mod params;
 
 use snell_plugin::abi::{
-    self, BrdfTable, ENTRY_SYMBOL, EntryFn, ErrorSink, IntegratorTable, KIND_BRDF, KIND_INTEGRATOR,
-    MaterialParams, PluginHeader, STATUS_OK, StrRef,
+    self, BrdfTable, BrdfTableGltf, ENTRY_SYMBOL, EntryFn, ErrorSink, GltfMaterialC,
+    IntegratorTable, KIND_BRDF, KIND_INTEGRATOR, MaterialParams, PluginHeader, STATUS_OK, StrRef,
 };
 use std::collections::HashMap;
 use std::ffi::c_void;
@@ -97,6 +97,8 @@ pub struct Plugin {
     /// file it came from
     pub path: PathBuf,
     table: *const c_void,
+    /// bytes of the table, as the header gives them
+    table_size: usize,
 }
 
 // SAFETY: the table is immutable static data inside a library that is never unloaded.
@@ -319,6 +321,7 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
         abi: (major, minor),
         path: path.to_path_buf(),
         table: h.table,
+        table_size: h.table_size as usize,
     };
     libs.insert(key, plugin.clone());
     Ok(plugin)
@@ -390,6 +393,45 @@ impl Plugin {
         }
         let lobes = (table.lobes)(inst);
         Ok(BrdfInstance { table, inst, lobes })
+    }
+
+    /// The glTF part of a BRDF table (ABI v1.4), if the plugin has one.
+    pub fn gltf_table(&self) -> Option<&'static BrdfTableGltf> {
+        if self.kind != Kind::Brdf
+            || self.abi < (1, 4)
+            || self.table_size < std::mem::size_of::<BrdfTableGltf>()
+        {
+            return None;
+        }
+        // SAFETY: a v1.4 table of this size is a BrdfTableGltf (checked at load).
+        Some(unsafe { &*(self.table as *const BrdfTableGltf) })
+    }
+
+    /// Creates a BRDF instance for a glTF material through the plugin's
+    /// glTF entry (`None` if it has none).
+    pub fn create_brdf_gltf(
+        &self,
+        material: &MaterialParams,
+        gltf: &GltfMaterialC,
+        options: &OwnedParams,
+    ) -> Option<Result<BrdfInstance, PluginError>> {
+        let g = self.gltf_table()?;
+        let mut msgs = Messages::default();
+        let mut inst: *mut c_void = std::ptr::null_mut();
+        let status = (g.create_gltf)(material, gltf, options.list(), msgs.sink(), &mut inst);
+        if status != STATUS_OK || inst.is_null() {
+            return Some(Err(self.failed(if msgs.0.is_empty() {
+                format!("create failed (status {status})")
+            } else {
+                msgs.0
+            })));
+        }
+        let lobes = (g.base.lobes)(inst);
+        Some(Ok(BrdfInstance {
+            table: &g.base,
+            inst,
+            lobes,
+        }))
     }
 
     /// Creates the integrator instance.

@@ -51,6 +51,12 @@ pub enum CheckpointError {
 /// Passes held by the checkpoint at `path`, read from its header alone
 /// (`None` if there is none, or it is not a checkpoint of this format).
 pub fn passes_in(path: &Path) -> Option<u32> {
+    header(path).map(|h| h.passes_done)
+}
+
+/// What the checkpoint at `path` says of itself, from its header alone
+/// (`None` if there is none, or it is not a checkpoint of this format).
+pub fn header(path: &Path) -> Option<Meta> {
     use std::io::Read;
     let mut header = [0u8; HEADER];
     std::fs::File::open(path)
@@ -58,7 +64,16 @@ pub fn passes_in(path: &Path) -> Option<u32> {
         .read_exact(&mut header)
         .ok()?;
     let u32_at = |o: usize| u32::from_le_bytes(header[o..o + 4].try_into().unwrap());
-    (&header[..8] == MAGIC && u32_at(8) == VERSION).then(|| u32_at(20))
+    let u64_at = |o: usize| u64::from_le_bytes(header[o..o + 8].try_into().unwrap());
+    (&header[..8] == MAGIC && u32_at(8) == VERSION).then(|| Meta {
+        passes_done: u32_at(20),
+        shard: crate::render::Shard {
+            index: u32_at(24),
+            count: u32_at(28),
+        },
+        seed: u64_at(32),
+        config_hash: u64_at(40),
+    })
 }
 
 /// Serialises film and metadata.

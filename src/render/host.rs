@@ -62,7 +62,12 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
         return 0;
     };
     let (o, d) = (pre.o, pre.d);
-    match w.accel.closest(&pre, tmax) {
+    let hit = if w.alpha_cut {
+        closest_uncut(w, o, d, tmax)
+    } else {
+        w.accel.closest(&pre, tmax)
+    };
+    match hit {
         Some((prim, h)) => {
             // SAFETY: `out` is valid for writing (ABI contract).
             unsafe { *out = w.hit_record(prim, h, o, d) };
@@ -70,6 +75,47 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
         }
         None => 0,
     }
+}
+
+/// Most cut-out surfaces a ray looks past before it gives up (and stops
+/// at the last one).
+const MAX_CUTS: usize = 64;
+
+/// The closest hit along `(o, d)` on a surface its alpha does not cut
+/// away: past each cut-out hit the ray goes on from just beyond it. `t` is
+/// measured from `o` throughout. A blended surface is passed with
+/// probability 1 − alpha, decided by a hash of the ray and the primitive,
+/// so the image stays deterministic.
+fn closest_uncut(
+    w: &World,
+    o: Vec3,
+    d: Vec3,
+    tmax: f32,
+) -> Option<(u32, crate::geometry::PrimHit)> {
+    let mut t0 = 0.0f32;
+    for _ in 0..MAX_CUTS {
+        let from = o + d * t0;
+        let (prim, mut h) = w.accel.closest(&RayPre::new(from, d), tmax - t0)?;
+        h.t += t0;
+        if !w.cut_away(prim, h, hash_unit(o, d, prim)) {
+            return Some((prim, h));
+        }
+        t0 = h.t + offset_at(o + d * h.t, w.extent);
+        if !(t0 < tmax) {
+            return None;
+        }
+    }
+    None
+}
+
+/// A uniform number in [0, 1) from a ray and a primitive (PCG-style mix).
+fn hash_unit(o: Vec3, d: Vec3, prim: u32) -> f32 {
+    let mut h: u64 = 0x9E37_79B9_7F4A_7C15 ^ prim as u64;
+    for v in [o.x, o.y, o.z, d.x, d.y, d.z] {
+        h = (h ^ v.to_bits() as u64).wrapping_mul(0x5851_F42D_4C95_7F2D);
+        h ^= h >> 29;
+    }
+    (h >> 40) as f32 / (1u64 << 24) as f32
 }
 
 extern "C" fn trace_cost(ctx: *const c_void, ray: *const Ray, out: *mut TraceCost) -> u32 {
@@ -88,6 +134,9 @@ extern "C" fn occluded(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
     let (o, d) = (vec(o), vec(d));
     if !(o.is_finite() && d.is_finite() && tmax > 0.0) {
         return 0;
+    }
+    if w.alpha_cut {
+        return closest_uncut(w, o, d, tmax).is_some() as u32;
     }
     w.accel.occluded(&RayPre::new(o, d), tmax) as u32
 }

@@ -2,11 +2,13 @@
 //! surfaces (BRDF plugin instances or emitters), normals and lights.
 
 use super::lights::{Light, Lights};
+use super::textured::Textured;
 use crate::accel::{Accel, Quality};
 use crate::geometry::{Cylinder, Prim, offset_at, triangle};
 use crate::plugin::{BrdfInstance, OwnedParams, Plugin, PluginError};
+use crate::scene::texture::Texture;
 use crate::scene::{Geometry, Scene};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use snell_plugin::abi::{BsdfRef, HitC};
 use snell_plugin::{Lobes, Rgb, V3};
 
@@ -17,7 +19,8 @@ pub struct PrimAttr {
     pub surface: u32,
     /// light index or `u32::MAX`
     pub light: u32,
-    /// index into `World::vertex_normals` or `u32::MAX`
+    /// index into `World::vertex_normals` (and `World::uvs`, where the
+    /// scene has textures) or `u32::MAX`
     pub normals: u32,
 }
 
@@ -32,6 +35,8 @@ pub struct SurfaceRt {
     pub attenuation: Rgb,
     /// emits from both sides, not only the front
     pub two_sided: bool,
+    /// index into `World::textured` or `u32::MAX`: what varies over it
+    pub textured: u32,
 }
 
 /// Everything the render callbacks read; immutable during a render.
@@ -42,6 +47,16 @@ pub struct World {
     pub attrs: Vec<PrimAttr>,
     /// smooth-shading normals of triangles that have them
     pub vertex_normals: Vec<[Vec3; 3]>,
+    /// texture coordinates, beside `vertex_normals` (empty in a scene
+    /// without textures; kept out of `PrimAttr`, whose 12 bytes every
+    /// primitive pays)
+    pub uvs: Vec<[Vec2; 3]>,
+    /// surfaces whose material varies over them (textures, alpha)
+    pub textured: Vec<Textured>,
+    /// the images those read
+    pub textures: Vec<Texture>,
+    /// some surface is cut by its alpha: rays look past the cut-out parts
+    pub alpha_cut: bool,
     /// surfaces
     pub surfaces: Vec<SurfaceRt>,
     /// lights
@@ -51,8 +66,9 @@ pub struct World {
     _brdfs: Vec<BrdfInstance>,
 }
 
-// SAFETY: the raw pointers inside `surfaces` point to BRDF instances owned by
-// `_brdfs` (immutable, Send + Sync) and static tables in loaded libraries.
+// SAFETY: the raw pointers inside `surfaces` and `textured` point to BRDF
+// instances owned by `_brdfs` (immutable, Send + Sync) and static tables in
+// loaded libraries.
 unsafe impl Send for World {}
 // SAFETY: as above.
 unsafe impl Sync for World {}
@@ -132,43 +148,59 @@ impl World {
     ) -> Result<World, (usize, PluginError)> {
         let mut brdfs = Vec::new();
         let mut surfaces = Vec::with_capacity(scene.surfaces.len());
+        let mut textured = Vec::new();
         for (i, s) in scene.surfaces.iter().enumerate() {
             let le = s.emission().unwrap_or(Vec3::ZERO);
             let le = Rgb::new(le.x, le.y, le.z);
-            surfaces.push(match s.material() {
-                Some(m) => {
-                    let (plugin, params) = brdf(i).expect(
-                        "World::build: the scene has materials but no BRDF plugin was given",
-                    );
-                    let inst = plugin.create_brdf(m, params).map_err(|e| (i, e))?;
-                    let bsdf = BsdfRef {
-                        table: inst.table,
-                        inst: inst.inst,
-                        lobes: inst.lobes,
-                    };
-                    brdfs.push(inst);
-                    SurfaceRt {
-                        bsdf,
-                        le,
-                        attenuation: m.attenuation,
-                        two_sided: s.two_sided(),
-                    }
-                }
-                None => SurfaceRt {
-                    bsdf: BsdfRef {
-                        table: std::ptr::null(),
-                        inst: std::ptr::null(),
-                        lobes: 0,
-                    },
-                    le,
-                    attenuation: Rgb::WHITE,
-                    two_sided: s.two_sided(),
+            let pbr = scene.pbr.get(i).and_then(Option::as_ref);
+            let mut rt = SurfaceRt {
+                bsdf: BsdfRef {
+                    table: std::ptr::null(),
+                    inst: std::ptr::null(),
+                    lobes: 0,
                 },
-            });
+                le,
+                attenuation: Rgb::WHITE,
+                two_sided: s.two_sided(),
+                textured: u32::MAX,
+            };
+            let mut bind = None;
+            if let Some(m) = s.material() {
+                let (plugin, params) = brdf(i)
+                    .expect("World::build: the scene has materials but no BRDF plugin was given");
+                // glTF's own model where the file has it and the plugin speaks it.
+                let inst = match pbr.and_then(|g| plugin.create_brdf_gltf(m, &g.factors, params)) {
+                    Some(r) => {
+                        bind = plugin.gltf_table();
+                        r
+                    }
+                    None => plugin.create_brdf(m, params),
+                }
+                .map_err(|e| (i, e))?;
+                rt.bsdf = BsdfRef {
+                    table: inst.table,
+                    inst: inst.inst,
+                    lobes: inst.lobes,
+                };
+                // A thin wall has no inside to absorb in.
+                rt.attenuation = if pbr.is_some_and(|g| g.factors.thin != 0) {
+                    Rgb::WHITE
+                } else {
+                    m.attenuation
+                };
+                brdfs.push(inst);
+            }
+            if let Some(t) = pbr.and_then(|g| Textured::new(g, bind)) {
+                textured.push(t);
+                rt.textured = (textured.len() - 1) as u32;
+            }
+            surfaces.push(rt);
         }
         let mut prims = Vec::with_capacity(scene.shapes.len());
         let mut cylinders = Vec::new();
         let mut vertex_normals = Vec::new();
+        let mut uvs = Vec::new();
+        let textured_scene = !textured.is_empty();
         let mut attrs_in = Vec::with_capacity(scene.shapes.len());
         for shape in &scene.shapes {
             let mut normals = u32::MAX;
@@ -179,9 +211,17 @@ impl World {
                     cylinders.push(Cylinder::new(base, axis, radius));
                     Prim::Cylinder((cylinders.len() - 1) as u32)
                 }
-                Geometry::Triangle { p, n } => {
-                    if let Some(n) = n {
-                        vertex_normals.push(n);
+                Geometry::Triangle { p, n, uv } => {
+                    // Model only what the scene needs: UVs where a texture reads them.
+                    let uv = uv.filter(|_| surfaces[shape.surface as usize].textured != u32::MAX);
+                    if n.is_some() || uv.is_some() {
+                        // A textured triangle without normals shades flat:
+                        // its face normal at every vertex.
+                        let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+                        vertex_normals.push(n.unwrap_or([face; 3]));
+                        if textured_scene {
+                            uvs.push(uv.unwrap_or([Vec2::NAN; 3]));
+                        }
                         normals = (vertex_normals.len() - 1) as u32;
                     }
                     Prim::Triangle(p)
@@ -200,7 +240,13 @@ impl World {
         let mut attrs: Vec<PrimAttr> = order.iter().map(|&i| attrs_in[i as usize]).collect();
         let mut lights = Vec::new();
         for (i, a) in attrs.iter_mut().enumerate() {
-            if let Some(le) = scene.surfaces[a.surface as usize].emission() {
+            // An emitter whose texture varies its radiance is found by paths
+            // only: a light sample could not say what it sends.
+            let varies = surfaces[a.surface as usize].textured != u32::MAX
+                && textured[surfaces[a.surface as usize].textured as usize].varies_emission();
+            if let Some(le) = scene.surfaces[a.surface as usize].emission()
+                && !varies
+            {
                 a.light = lights.len() as u32;
                 lights.push(Light {
                     prim: i as u32,
@@ -210,10 +256,15 @@ impl World {
                 });
             }
         }
+        let alpha_cut = textured.iter().any(Textured::cuts);
         Ok(World {
             accel,
             attrs,
             vertex_normals,
+            uvs,
+            textured,
+            textures: scene.textures.clone(),
+            alpha_cut,
             surfaces,
             lights: Lights::new(lights),
             extent,
@@ -233,6 +284,12 @@ impl World {
         self.accel.bytes()
             + size_of_val(self.attrs.as_slice())
             + size_of_val(self.vertex_normals.as_slice())
+            + size_of_val(self.uvs.as_slice())
+            + self
+                .textures
+                .iter()
+                .map(|t| size_of_val(t.texels.as_slice()))
+                .sum::<usize>()
             + size_of_val(self.surfaces.as_slice())
             + self.lights.bytes()
     }
@@ -292,9 +349,16 @@ impl World {
             ng
         };
         let surface = &self.surfaces[attr.surface as usize];
+        let (mut bsdf, mut le_front, mut ns) = (surface.bsdf, surface.le, ns);
+        if surface.textured != u32::MAX && attr.normals != u32::MAX {
+            let t = &self.textured[surface.textured as usize];
+            let (uv, tangents) = self.uv_at(prim, h.uv);
+            let s = t.shade(&self.textures, uv, tangents, ng, ns, &surface.bsdf);
+            (bsdf, le_front, ns) = (s.bsdf, s.le.unwrap_or(le_front), s.ns);
+        }
         // A one-sided emitter is dark from behind (a ray along its normal).
         let le = if surface.two_sided || d.dot(ng) < 0.0 {
-            surface.le
+            le_front
         } else {
             Rgb::BLACK
         };
@@ -308,7 +372,65 @@ impl World {
             attenuation: surface.attenuation,
             light: attr.light,
             prim,
-            bsdf: surface.bsdf,
+            bsdf,
         }
+    }
+
+    /// Surfaces with textures their BRDF plugin does not read (it has no
+    /// glTF entry): their colours come from the factors alone.
+    pub fn surfaces_ignoring_textures(&self) -> Vec<usize> {
+        (0..self.surfaces.len())
+            .filter(|&i| {
+                let t = self.surfaces[i].textured;
+                t != u32::MAX && self.textured[t as usize].ignores_textures()
+            })
+            .collect()
+    }
+
+    /// The texture coordinate at barycentrics `b` of triangle `prim` (on a
+    /// textured surface, with vertex data), and the surface's derivatives
+    /// along u and v. A triangle without UVs reads (0, 0).
+    #[inline]
+    pub fn uv_at(&self, prim: u32, b: (f32, f32)) -> (Vec2, Option<(Vec3, Vec3)>) {
+        let attr = &self.attrs[prim as usize];
+        let t = &self.uvs[attr.normals as usize];
+        if t[0].is_nan() {
+            return (Vec2::ZERO, None);
+        }
+        let (b1, b2) = b;
+        let uv = t[0] * (1.0 - b1 - b2) + t[1] * b1 + t[2] * b2;
+        let Prim::Triangle(p) = &self.accel.prims[prim as usize] else {
+            return (uv, None);
+        };
+        let (dp1, dp2) = (p[1] - p[0], p[2] - p[0]);
+        let (d1, d2) = (t[1] - t[0], t[2] - t[0]);
+        let det = d1.x * d2.y - d1.y * d2.x;
+        if !(det.abs() > 0.0) {
+            return (uv, None);
+        }
+        let dpdu = (dp1 * d2.y - dp2 * d1.y) / det;
+        let dpdv = (dp2 * d1.x - dp1 * d2.x) / det;
+        (uv, Some((dpdu, dpdv)))
+    }
+
+    /// True if the surface of `prim` is cut away at the hit `h` (alpha
+    /// below its mask's cutoff, or a blended surface passed by the hash `u`).
+    #[inline]
+    pub fn cut_away(&self, prim: u32, h: crate::geometry::PrimHit, u: f32) -> bool {
+        let attr = &self.attrs[prim as usize];
+        let surface = &self.surfaces[attr.surface as usize];
+        if surface.textured == u32::MAX {
+            return false;
+        }
+        let t = &self.textured[surface.textured as usize];
+        if !t.cuts() {
+            return false;
+        }
+        let uv = if attr.normals != u32::MAX {
+            self.uv_at(prim, h.uv).0
+        } else {
+            Vec2::ZERO
+        };
+        t.cut_away(&self.textures, uv, u)
     }
 }

@@ -12,9 +12,20 @@
 //! `emissiveFactor` (times `KHR_materials_emissive_strength`) makes the
 //! material an area light; it also reflects by its base colour unless that
 //! is black.
+//!
+//! Beside that mapping (which the seed's plugins read) every material keeps
+//! glTF's own model ([`Pbr`]): the factors, `KHR_materials_specular`, thin
+//! walls (no `KHR_materials_volume`, or thickness 0), the alpha mode and the
+//! textures with their samplers' wrap modes and `KHR_texture_transform`,
+//! for the `gltf-pbr` plugin and the host's texture lookups. Images are
+//! decoded once each (PNG, JPEG), from the binary chunk, a buffer view or a
+//! file beside the glTF.
 
+use super::pbr::{AlphaMode, Pbr};
+use super::texture::{Texture, TextureRef, Wrap};
 use super::{Camera, Placement, Scene, SceneError, Surface};
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use snell_plugin::abi::GltfMaterialC;
 use snell_plugin::{MaterialParams, Rgb};
 use std::path::Path;
 
@@ -41,7 +52,10 @@ pub fn load(
     );
     let mut ctx = Ctx {
         path,
+        base,
         buffers: &buffers,
+        images: doc.images().map(|_| None).collect(),
+        other_texcoords: 0,
         surface,
         materials: doc.materials().map(|_| None).collect(),
         default_surface: None,
@@ -53,6 +67,13 @@ pub fn load(
         ctx.visit(&node, root, scene)?;
     }
     super::warn_skipped(scene, path, ctx.skipped);
+    if ctx.other_texcoords > 0 {
+        scene.warnings.push(format!(
+            "{}: {} texture(s) use a UV set other than TEXCOORD_0, which snell does not read; they read TEXCOORD_0",
+            path.display(),
+            ctx.other_texcoords
+        ));
+    }
     if ctx.other_modes > 0 {
         scene.warnings.push(format!(
             "{}: skipped {} non-triangle primitive(s) (points/lines)",
@@ -65,7 +86,11 @@ pub fn load(
 
 struct Ctx<'a> {
     path: &'a Path,
+    base: &'a Path,
     buffers: &'a [gltf::buffer::Data],
+    /// scene texture of each glTF image, once decoded
+    images: Vec<Option<u32>>,
+    other_texcoords: usize,
     surface: Option<u32>,
     materials: Vec<Option<u32>>,
     default_surface: Option<u32>,
@@ -142,7 +167,7 @@ impl Ctx<'_> {
                     ),
                 ));
             }
-            let surface = self.surface_of(&prim.material(), scene);
+            let surface = self.surface_of(&prim.material(), scene)?;
             let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
             let Some(positions) = reader.read_positions() else {
                 continue;
@@ -154,6 +179,9 @@ impl Ctx<'_> {
                 it.map(|n| (normal_m * Vec3::from(n)).normalize_or_zero())
                     .collect()
             });
+            let uvs: Option<Vec<Vec2>> = reader
+                .read_tex_coords(0)
+                .map(|it| it.into_f32().map(Vec2::from).collect());
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
                 None => (0..positions.len() as u32).collect(),
@@ -179,7 +207,11 @@ impl Ctx<'_> {
                     .as_ref()
                     .filter(|n| n.len() == positions.len())
                     .map(|n| t.map(|i| n[i]));
-                if !scene.add_triangle(p, n, surface) {
+                let uv = uvs
+                    .as_ref()
+                    .filter(|uv| uv.len() == positions.len())
+                    .map(|uv| t.map(|i| uv[i]));
+                if !scene.add_textured_triangle(p, n, uv, surface) {
                     self.skipped += 1;
                 }
             }
@@ -193,27 +225,255 @@ impl Ctx<'_> {
         Ok(())
     }
 
-    fn surface_of(&mut self, m: &gltf::Material, scene: &mut Scene) -> u32 {
+    fn surface_of(&mut self, m: &gltf::Material, scene: &mut Scene) -> Result<u32, SceneError> {
         if let Some(s) = self.surface {
-            return s;
+            return Ok(s);
         }
+        let cached = match m.index() {
+            Some(i) => self.materials[i],
+            None => self.default_surface,
+        };
+        if let Some(s) = cached {
+            return Ok(s);
+        }
+        let name = match m.index() {
+            Some(i) => m
+                .name()
+                .map_or_else(|| format!("material{i}"), str::to_string),
+            None => "default".to_string(),
+        };
+        let pbr = self.pbr(m, scene)?;
+        let s = scene.add_gltf_surface(material(m), &name, pbr);
         match m.index() {
-            Some(i) => {
-                if let Some(s) = self.materials[i] {
-                    return s;
+            Some(i) => self.materials[i] = Some(s),
+            None => self.default_surface = Some(s),
+        }
+        Ok(s)
+    }
+
+    /// glTF's own model of `m`, its textures decoded into `scene`.
+    fn pbr(&mut self, m: &gltf::Material, scene: &mut Scene) -> Result<Pbr, SceneError> {
+        let pbr = m.pbr_metallic_roughness();
+        let [r, g, b, a] = pbr.base_color_factor();
+        let (specular, specular_color) = m.specular().map_or((1.0, [1.0; 3]), |s| {
+            (s.specular_factor(), s.specular_color_factor())
+        });
+        let thin = m.volume().is_none_or(|v| !(v.thickness_factor() > 0.0));
+        let factors = GltfMaterialC {
+            base_color: Rgb::new(r, g, b),
+            metallic: pbr.metallic_factor(),
+            roughness: pbr.roughness_factor(),
+            ior: m
+                .ior()
+                .filter(|n| *n >= 1.0 && n.is_finite())
+                .unwrap_or(1.5),
+            transmission: m.transmission().map_or(0.0, |t| t.transmission_factor()),
+            specular,
+            specular_color: Rgb::new(specular_color[0], specular_color[1], specular_color[2]),
+            thin: thin as u32,
+        };
+        let alpha_mode = match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask(m.alpha_cutoff().unwrap_or(0.5)),
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        };
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let base_color = self.info(pbr.base_color_texture(), true, scene)?;
+        let metallic_roughness = self.info(pbr.metallic_roughness_texture(), false, scene)?;
+        let emissive = self.info(m.emissive_texture(), true, scene)?;
+        let transmission = self.info(
+            m.transmission().and_then(|t| t.transmission_texture()),
+            false,
+            scene,
+        )?;
+        let normal = match m.normal_texture() {
+            Some(n) => {
+                if n.tex_coord() != 0 {
+                    self.other_texcoords += 1;
                 }
-                let name = m
-                    .name()
-                    .map_or_else(|| format!("material{i}"), str::to_string);
-                let s = scene.add_surface(material(m), &name);
-                self.materials[i] = Some(s);
-                s
+                let t = self.texture(&n.texture(), false, scene)?;
+                Some((t, n.scale()))
             }
-            None => *self
-                .default_surface
-                .get_or_insert_with(|| scene.add_surface(material(m), "default")),
+            None => None,
+        };
+        Ok(Pbr {
+            factors,
+            alpha: a,
+            alpha_mode,
+            base_color,
+            metallic_roughness,
+            normal,
+            emissive,
+            emissive_factor: Vec3::from(m.emissive_factor()) * strength,
+            transmission,
+        })
+    }
+
+    /// A texture reference with its transform, if `info` is present.
+    fn info(
+        &mut self,
+        info: Option<gltf::texture::Info>,
+        srgb: bool,
+        scene: &mut Scene,
+    ) -> Result<Option<TextureRef>, SceneError> {
+        let Some(info) = info else {
+            return Ok(None);
+        };
+        let mut t = self.texture(&info.texture(), srgb, scene)?;
+        let mut set = info.tex_coord();
+        if let Some(x) = info.texture_transform() {
+            set = x.tex_coord().unwrap_or(set);
+            t = t.with_transform(Vec2::from(x.offset()), x.rotation(), Vec2::from(x.scale()));
+        }
+        if set != 0 {
+            self.other_texcoords += 1;
+        }
+        Ok(Some(t))
+    }
+
+    /// The decoded image of `texture`, with its sampler's wrap modes.
+    fn texture(
+        &mut self,
+        texture: &gltf::Texture,
+        srgb: bool,
+        scene: &mut Scene,
+    ) -> Result<TextureRef, SceneError> {
+        let image = texture.source();
+        let i = image.index();
+        let index = match self.images[i] {
+            Some(k) => k,
+            None => {
+                let t = decode(&image, self.base, self.buffers).map_err(|e| {
+                    let name = image.name().map(|n| format!(" `{n}`")).unwrap_or_default();
+                    SceneError::file(self.path, format!("image {i}{name}: {e}"))
+                })?;
+                scene.textures.push(t);
+                let k = (scene.textures.len() - 1) as u32;
+                self.images[i] = Some(k);
+                k
+            }
+        };
+        let wrap = |w: gltf::texture::WrappingMode| match w {
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::Mirror,
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        };
+        let s = texture.sampler();
+        Ok(TextureRef::new(
+            index,
+            [wrap(s.wrap_s()), wrap(s.wrap_t())],
+            srgb,
+        ))
+    }
+}
+
+/// Decodes a glTF image into 8-bit RGBA texels.
+fn decode(
+    image: &gltf::Image,
+    base: &Path,
+    buffers: &[gltf::buffer::Data],
+) -> Result<Texture, String> {
+    if let gltf::image::Source::View { view, .. } = image.source() {
+        // gltf slices the buffer without checking the view's range.
+        let len = buffers.get(view.buffer().index()).map_or(0, |b| b.0.len());
+        if view
+            .offset()
+            .checked_add(view.length())
+            .is_none_or(|end| end > len)
+        {
+            return Err(format!(
+                "its buffer view {} reaches byte {} of a {len}-byte buffer",
+                view.index(),
+                view.offset().saturating_add(view.length())
+            ));
         }
     }
+    let data = gltf::image::Data::from_source(image.source(), Some(base), buffers)
+        .map_err(|e| format!("cannot be decoded ({e})"))?;
+    use gltf::image::Format;
+    let (w, h) = (data.width, data.height);
+    let n = w as usize * h as usize;
+    let px = &data.pixels;
+    let bytes = |k: usize| -> Box<dyn Fn(usize) -> [u8; 4] + '_> {
+        // Channels of 1 byte (k channels) or of 2 bytes (high byte kept).
+        match k {
+            1 => Box::new(move |i| [px[i], px[i], px[i], 255]),
+            2 => Box::new(move |i| [px[2 * i], px[2 * i + 1], 0, 255]),
+            3 => Box::new(move |i| [px[3 * i], px[3 * i + 1], px[3 * i + 2], 255]),
+            _ => Box::new(move |i| [px[4 * i], px[4 * i + 1], px[4 * i + 2], px[4 * i + 3]]),
+        }
+    };
+    let texels: Vec<[u8; 4]> = match data.format {
+        Format::R8 | Format::R8G8 | Format::R8G8B8 | Format::R8G8B8A8 => {
+            let k = match data.format {
+                Format::R8 => 1,
+                Format::R8G8 => 2,
+                Format::R8G8B8 => 3,
+                _ => 4,
+            };
+            if px.len() < n * k {
+                return Err("decoded to fewer pixels than its size".into());
+            }
+            let f = bytes(k);
+            (0..n).map(f).collect()
+        }
+        Format::R16 | Format::R16G16 | Format::R16G16B16 | Format::R16G16B16A16 => {
+            let k = match data.format {
+                Format::R16 => 1,
+                Format::R16G16 => 2,
+                Format::R16G16B16 => 3,
+                _ => 4,
+            };
+            if px.len() < n * k * 2 {
+                return Err("decoded to fewer pixels than its size".into());
+            }
+            let hi: Vec<u8> = px
+                .chunks_exact(2)
+                .map(|c| u16::from_ne_bytes([c[0], c[1]]) >> 8)
+                .map(|v| v as u8)
+                .collect();
+            let g = |i: usize, c: usize| hi[k * i + c];
+            (0..n)
+                .map(|i| match k {
+                    1 => [g(i, 0), g(i, 0), g(i, 0), 255],
+                    2 => [g(i, 0), g(i, 1), 0, 255],
+                    3 => [g(i, 0), g(i, 1), g(i, 2), 255],
+                    _ => [g(i, 0), g(i, 1), g(i, 2), g(i, 3)],
+                })
+                .collect()
+        }
+        Format::R32G32B32FLOAT | Format::R32G32B32A32FLOAT => {
+            let k = if data.format == Format::R32G32B32FLOAT {
+                3
+            } else {
+                4
+            };
+            if px.len() < n * k * 4 {
+                return Err("decoded to fewer pixels than its size".into());
+            }
+            let f: Vec<u8> = px
+                .chunks_exact(4)
+                .map(|c| {
+                    (f32::from_ne_bytes([c[0], c[1], c[2], c[3]]).clamp(0.0, 1.0) * 255.0 + 0.5)
+                        as u8
+                })
+                .collect();
+            (0..n)
+                .map(|i| {
+                    let a = if k == 4 { f[4 * i + 3] } else { 255 };
+                    [f[k * i], f[k * i + 1], f[k * i + 2], a]
+                })
+                .collect()
+        }
+    };
+    if n == 0 {
+        return Err("is empty (0 pixels)".into());
+    }
+    Ok(Texture {
+        width: w,
+        height: h,
+        texels,
+    })
 }
 
 /// The snell surface of a glTF material (mapping in the module docs).

@@ -5,9 +5,11 @@
 
 pub mod gltf;
 pub mod obj;
+pub mod pbr;
 pub mod scn;
+pub mod texture;
 
-use glam::{Quat, Vec3};
+use glam::{Quat, Vec2, Vec3};
 use snell_plugin::MaterialParams;
 use std::path::{Path, PathBuf};
 
@@ -112,12 +114,14 @@ pub enum Geometry {
         /// radius
         radius: f32,
     },
-    /// a triangle with optional per-vertex normals
+    /// a triangle with optional per-vertex normals and texture coordinates
     Triangle {
         /// vertices, counter-clockwise seen from outside
         p: [Vec3; 3],
         /// vertex normals, if the mesh has them
         n: Option<[Vec3; 3]>,
+        /// texture coordinates (glTF `TEXCOORD_0`), if the mesh has them
+        uv: Option<[Vec2; 3]>,
     },
 }
 
@@ -143,6 +147,10 @@ pub struct Scene {
     /// material's name, the MTL `newmtl`, a `.scn` `brdf` line's trailing
     /// `# name` or its number
     pub names: Vec<String>,
+    /// glTF's own material of each surface, if it came from a glTF file
+    pub pbr: Vec<Option<pbr::Pbr>>,
+    /// images the glTF materials' textures read
+    pub textures: Vec<texture::Texture>,
     /// primitives
     pub shapes: Vec<Shape>,
     /// harmless problems that were skipped (degenerate triangles, …)
@@ -238,20 +246,42 @@ impl Scene {
         }
         self.surfaces.push(s);
         self.names.push(name.to_string());
+        self.pbr.push(None);
+        (self.surfaces.len() - 1) as u32
+    }
+
+    /// Adds a surface from a glTF material (never shared with another).
+    pub fn add_gltf_surface(&mut self, s: Surface, name: &str, pbr: pbr::Pbr) -> u32 {
+        self.surfaces.push(s);
+        self.names.push(name.to_string());
+        self.pbr.push(Some(pbr));
         (self.surfaces.len() - 1) as u32
     }
 
     /// Adds a triangle, skipping (and counting) degenerate ones; false if skipped.
     pub fn add_triangle(&mut self, p: [Vec3; 3], n: Option<[Vec3; 3]>, surface: u32) -> bool {
+        self.add_textured_triangle(p, n, None, surface)
+    }
+
+    /// Adds a triangle with texture coordinates (see [`Scene::add_triangle`]).
+    pub fn add_textured_triangle(
+        &mut self,
+        p: [Vec3; 3],
+        n: Option<[Vec3; 3]>,
+        uv: Option<[Vec2; 3]>,
+        surface: u32,
+    ) -> bool {
         let area2 = (p[1] - p[0]).cross(p[2] - p[0]).length();
         if !(area2 > 0.0) || !area2.is_finite() {
             return false;
         }
         let n = n.filter(|n| n.iter().all(|v| v.is_finite() && v.length_squared() > 0.0));
+        let uv = uv.filter(|uv| uv.iter().all(|t| t.is_finite()));
         self.shapes.push(Shape {
             geometry: Geometry::Triangle {
                 p,
                 n: n.map(|n| n.map(|v| v.normalize())),
+                uv,
             },
             surface,
         });
