@@ -33,7 +33,7 @@ path = "$name.png"
 [[export]]
 path = "$name.exr"
 TOML
-  "$SNELL" run "$OUT/$name.toml" --headless --out "$OUT/$name" | grep '^\[render\]' | sed "s/^/$name: /"
+  "$SNELL" run "$OUT/$name.toml" --headless --fresh --out "$OUT/$name" | grep '^\[render\]' | sed "s/^/$name: /"
   tiles+=("$OUT/$name/$name.png")
 }
 for f in "$ASSETS"/gltf/*/*.glb; do
