@@ -5,8 +5,10 @@
 //! and `path` plugins. So this script builds the plugin crates (always with
 //! the release profile: they sit in every hot loop) in a target directory of
 //! its own under OUT_DIR, and tells the host where they are through
-//! `SNELL_BUILTIN_PLUGIN_DIR`. The host also searches next to its executable
-//! and `$SNELL_PLUGIN_PATH`, so installed plugins work without this.
+//! `SNELL_BUILTIN_PLUGIN_DIR`. The shipped plugins are also carried inside
+//! the binary (`embedded_plugins.rs`, stripped of symbols), so a snell that
+//! `cargo install` put elsewhere, or a copy of it, still finds them once its
+//! build tree is gone: it writes them into a cache directory on first use.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -51,6 +53,8 @@ fn main() {
     for p in SHIPPED.iter().chain(FIXTURES) {
         cmd.arg("-p").arg(p);
     }
+    // Stripped: the host embeds them, and symbols are 90% of their size.
+    cmd.arg("--config").arg("profile.release.strip=\"symbols\"");
     // The outer build's profile settings must not leak into the plugin build.
     for (k, _) in std::env::vars() {
         // `cargo clippy` lints through RUSTC_WORKSPACE_WRAPPER; the plugins
@@ -89,6 +93,23 @@ fn main() {
                 .unwrap_or_else(|e| panic!("build.rs: installing {file}: {e}"));
         }
     }
+    let mut embedded = String::from(
+        "/// The shipped plugins: file name and bytes.\npub const PLUGINS: &[(&str, &[u8])] = &[\n",
+    );
+    for c in SHIPPED {
+        let file = format!(
+            "{}{}{}",
+            std::env::consts::DLL_PREFIX,
+            c.replace('-', "_"),
+            std::env::consts::DLL_SUFFIX
+        );
+        embedded.push_str(&format!(
+            "    ({file:?}, include_bytes!({:?})),\n",
+            shipped.join(&file)
+        ));
+    }
+    embedded.push_str("];\n");
+    std::fs::write(out.join("embedded_plugins.rs"), embedded).unwrap();
     println!(
         "cargo:rustc-env=SNELL_BUILTIN_PLUGIN_DIR={}",
         shipped.display()

@@ -209,3 +209,57 @@ fn a_hanging_plugin_is_stopped_by_the_pass_timeout() {
     );
     assert!(t.elapsed() < std::time::Duration::from_secs(10));
 }
+
+#[test]
+fn an_installed_snell_carries_its_plugins_and_finds_them_without_the_build_tree() {
+    // What `cargo install` leaves: the binary alone, elsewhere, its build
+    // tree gone (SNELL_IGNORE_BUILD_DIR makes it act so).
+    let dir = tempdir();
+    let bin = dir.path().join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let exe = bin.join("snell");
+    std::fs::copy(env!("CARGO_BIN_EXE_snell"), &exe).unwrap();
+    let cache = dir.path().join("cache");
+    let run = |args: &[&str]| {
+        std::process::Command::new(&exe)
+            .args(args)
+            .env_remove("SNELL_PLUGIN_PATH")
+            .env("SNELL_IGNORE_BUILD_DIR", "1")
+            .env("SNELL_CACHE_DIR", &cache)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = run(&["plugins"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for name in ["path", "diffuse", "ggx", "gltf-pbr"] {
+        assert!(
+            out.lines()
+                .any(|l| l.contains(&format!(" {name} ")) && l.contains(&*cache.to_string_lossy())),
+            "{name}: {out}"
+        );
+    }
+    let pipeline = root().join("pipelines/cornell.toml");
+    let o = run(&[
+        "run",
+        pipeline.to_str().unwrap(),
+        "--headless",
+        "--set",
+        "render.passes=1",
+        "--set",
+        "render.width=16",
+        "--set",
+        "render.height=12",
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("out/cornell.png").is_file());
+    // A second start reuses the written plugins.
+    assert!(run(&["plugins"]).status.success());
+}

@@ -127,7 +127,7 @@ pub fn search_dirs(extra: &[PathBuf]) -> Vec<PathBuf> {
     if let Some(p) = std::env::var_os("SNELL_PLUGIN_PATH") {
         dirs.extend(std::env::split_paths(&p).filter(|d| !d.as_os_str().is_empty()));
     }
-    dirs.push(PathBuf::from(env!("SNELL_BUILTIN_PLUGIN_DIR")));
+    dirs.extend(builtin_dir());
     if let Some(exe_dir) = std::env::current_exe()
         .ok()
         .and_then(|e| e.parent().map(Path::to_path_buf))
@@ -136,6 +136,63 @@ pub fn search_dirs(extra: &[PathBuf]) -> Vec<PathBuf> {
         dirs.push(exe_dir);
     }
     dirs
+}
+
+/// The shipped plugins, carried inside the binary (written by `build.rs`).
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/embedded_plugins.rs"));
+}
+
+/// Where the shipped plugins are: the build tree's directory while it
+/// exists (`cargo run`, the tests), else the copies this binary carries,
+/// written once into `$SNELL_CACHE_DIR`, `$XDG_CACHE_HOME/snell` or
+/// `~/.cache/snell` (an installed or copied snell). `SNELL_IGNORE_BUILD_DIR`
+/// set makes it act as if the build tree were gone.
+fn builtin_dir() -> Option<PathBuf> {
+    let baked = PathBuf::from(env!("SNELL_BUILTIN_PLUGIN_DIR"));
+    if baked.is_dir() && std::env::var_os("SNELL_IGNORE_BUILD_DIR").is_none() {
+        return Some(baked);
+    }
+    static EXTRACTED: OnceLock<Option<PathBuf>> = OnceLock::new();
+    EXTRACTED
+        .get_or_init(|| {
+            let root = std::env::var_os("SNELL_CACHE_DIR")
+                .map(PathBuf::from)
+                .or_else(|| {
+                    std::env::var_os("XDG_CACHE_HOME").map(|d| PathBuf::from(d).join("snell"))
+                })
+                .or_else(|| std::env::var_os("HOME").map(|d| PathBuf::from(d).join(".cache/snell")))
+                .unwrap_or_else(|| std::env::temp_dir().join("snell"));
+            extract_embedded(&root).ok()
+        })
+        .clone()
+}
+
+/// Writes the embedded plugins into a directory of `root` named by this
+/// version and the plugins' hash (so two snell builds never share one), each
+/// file through a temporary name and a rename, and a `.complete` marker last.
+fn extract_embedded(root: &Path) -> std::io::Result<PathBuf> {
+    let mut h = xxhash_rust::xxh3::Xxh3::new();
+    for (name, bytes) in embedded::PLUGINS {
+        h.update(name.as_bytes());
+        h.update(bytes);
+    }
+    let dir = root.join(format!(
+        "plugins-{}-{:016x}",
+        env!("CARGO_PKG_VERSION"),
+        h.digest()
+    ));
+    if dir.join(".complete").is_file() {
+        return Ok(dir);
+    }
+    std::fs::create_dir_all(&dir)?;
+    for (name, bytes) in embedded::PLUGINS {
+        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        std::fs::write(&tmp, bytes)?;
+        std::fs::rename(&tmp, dir.join(name))?;
+    }
+    std::fs::write(dir.join(".complete"), b"")?;
+    Ok(dir)
 }
 
 /// Directory of the test-fixture plugins built with this snell (tests only).
