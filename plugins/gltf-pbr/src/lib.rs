@@ -16,16 +16,19 @@
 //! ```text
 //! f = metallic · F_m(wo·h) D G / (4 c_o c_i)                 metal: F_m Schlick from base
 //!   + (1 − metallic) · [ F_d(wo·h) D G / (4 c_o c_i)          dielectric coat: F_d exact
-//!        + (1 − tr) base/π (1 − F_d(c_o)) (1 − F_d(c_i))        Fresnel for ior, × specular
+//!        + (1 − tr) base/π (1 − E(c_o)) (1 − E(c_i)) / (1 − Ē)  Fresnel for ior, × specular
 //!        + tr base · BTDF ]
 //! ```
 //!
 //! The BTDF is Walter et al. 2007's rough refraction weighted by
 //! `1 − F_d(wo·m)`, tinted by the base colour (a volume), or for a
 //! thin-walled material the coat's reflection mirrored through the surface
-//! (no bending). The diffuse term takes what the coat's Fresnel leaves on
-//! the way in and the way out, so the sum stays reciprocal and its albedo
-//! never exceeds 1 (`snell brdf gltf-pbr check` measures it). Beer's law
+//! (no bending). The diffuse base takes exactly what the coat does not
+//! reflect: `E(μ)` is the coat's directional albedo (tabulated per ior,
+//! [`albedo`]) and `Ē` its hemispherical mean, so the diffuse albedo is
+//! `(1 − tr) base (1 − E(c_o))`, the sum stays reciprocal and never
+//! reflects more than arrives (`snell brdf gltf-pbr check` measures it), and
+//! a white plastic reflects all but what the coat's roughness loses. Beer's law
 //! (`attenuationColor`, `attenuationDistance`) is the integrator's.
 //!
 //! Options: `roughness = r` replaces every material's roughness.
@@ -37,6 +40,9 @@
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod albedo;
+
+use albedo::CoatAlbedo;
 use snell_plugin::brdf::{GltfBrdf, GltfMaterial, Texel};
 use snell_plugin::microfacet::{Distribution, Ggx, SMOOTH_A, fresnel_dielectric, refract};
 use snell_plugin::sampling::cosine_hemisphere;
@@ -56,6 +62,10 @@ pub struct GltfPbr {
     dist: Ggx,
     /// roughness below [`SMOOTH_A`]: mirror and refraction are deltas
     smooth: bool,
+    /// glTF roughness (the coat albedo table's coordinate)
+    roughness: f32,
+    /// the coat's directional albedo for this ior
+    coat: &'static CoatAlbedo,
     ior: f32,
     specular: f32,
     specular_color: Rgb,
@@ -97,6 +107,7 @@ impl GltfPbr {
         factors: GltfMaterial,
         roughness_override: Option<f32>,
         texel: &Texel,
+        coat: &'static CoatAlbedo,
     ) -> GltfPbr {
         let clamp01 = |v: f32| if v > 0.0 { v.min(1.0) } else { 0.0 };
         let base = factors.base_color * texel.base_color;
@@ -113,6 +124,8 @@ impl GltfPbr {
             metallic,
             dist: Ggx { a: a.max(SMOOTH_A) },
             smooth: !(a >= SMOOTH_A),
+            roughness,
+            coat,
             ior: factors.ior,
             specular: clamp01(factors.specular),
             specular_color: factors.specular_color,
@@ -180,6 +193,20 @@ impl GltfPbr {
         ((f.r + f.g + f.b) / 3.0).clamp(0.0, 1.0)
     }
 
+    /// The coat's directional albedo from outside at cosine `mu` (scaled
+    /// by `specular` and its colour's mean, as F is).
+    #[inline]
+    fn e_coat(&self, mu: f32) -> f32 {
+        (self.coat.e(mu, self.roughness) * self.specular_scale()).min(1.0)
+    }
+
+    /// How `specular` and its colour scale the coat's reflectance.
+    #[inline]
+    fn specular_scale(&self) -> f32 {
+        let s = self.specular_color;
+        self.specular * (s.r + s.g + s.b) / 3.0
+    }
+
     /// The metal's Fresnel (Schlick from the base colour, glTF's form).
     #[inline]
     fn f_metal(&self, c: f32) -> Rgb {
@@ -202,7 +229,7 @@ impl GltfPbr {
         let diffuse = if inside {
             0.0
         } else {
-            self.w_diffuse * lum * (1.0 - fq)
+            self.w_diffuse * lum * (1.0 - self.e_coat(co))
         };
         // A volume's transmission lobe reflects by the coat's F at each
         // micro-normal itself (and beyond the critical angle wholly), so it
@@ -272,8 +299,11 @@ impl GltfPbr {
                 }
             }
             if self.w_diffuse > 0.0 && !inside {
-                let k = (1.0 - self.q_coat(co, false)) * (1.0 - self.q_coat(ci, false));
-                f += self.base * (self.w_diffuse * k * FRAC_1_PI);
+                let e_mean = (self.coat.mean(self.roughness) * self.specular_scale()).min(1.0);
+                if e_mean < 1.0 {
+                    let k = (1.0 - self.e_coat(co)) * (1.0 - self.e_coat(ci)) / (1.0 - e_mean);
+                    f += self.base * (self.w_diffuse * k * FRAC_1_PI);
+                }
             }
             return f;
         }
@@ -575,11 +605,12 @@ impl GltfBrdf for GltfPbr {
                 c.r, c.g, c.b
             ));
         }
-        Ok(GltfPbr::from_factors(*gltf, roughness, &Texel::ONE))
+        let coat = CoatAlbedo::for_ior(gltf.ior);
+        Ok(GltfPbr::from_factors(*gltf, roughness, &Texel::ONE, coat))
     }
 
     fn bind(&self, texel: &Texel) -> Self {
-        GltfPbr::from_factors(self.factors, self.roughness_override, texel)
+        GltfPbr::from_factors(self.factors, self.roughness_override, texel, self.coat)
     }
 }
 

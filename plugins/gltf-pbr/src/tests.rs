@@ -24,34 +24,30 @@ fn material(
 }
 
 fn pbr(g: GltfMaterial) -> GltfPbr {
-    GltfPbr::from_factors(g, None, &Texel::ONE)
+    GltfPbr::from_factors(g, None, &Texel::ONE, CoatAlbedo::for_ior(g.ior))
 }
 
-/// Flux albedo from `wo` by stratified sampling (weights are f cos / pdf).
+/// Flux albedo from `wo`: (u1, u2) on 128 × 128 strata (fine enough for
+/// the coat's steep grazing Fresnel), the lobe choice u3 on a Weyl sequence
+/// decorrelated from them (coarse u3 strata would bias the lobe fractions).
 fn albedo(b: &GltfPbr, wo: V3) -> f32 {
-    let n = 24;
+    let n = 128;
     let mut sum = 0.0f64;
-    for i in 0..n {
-        for j in 0..n {
-            for k in 0..n {
-                let u = [
-                    (i as f32 + 0.5) / n as f32,
-                    (j as f32 + 0.5) / n as f32,
-                    (k as f32 + 0.5) / n as f32,
-                ];
-                if let Some(s) = b.sample(wo, u) {
-                    let w = s.weight;
-                    let mut x = (w.r + w.g + w.b) / 3.0;
-                    // Flux form: undo the radiance scaling of refraction.
-                    if s.wi.z * wo.z < 0.0 && b.volumetric() {
-                        x *= s.eta * s.eta;
-                    }
-                    sum += x as f64;
-                }
+    for s in 0..n * n {
+        let (i, j) = (s / n, s % n);
+        let u3 = (s as f64 * 0.618_033_988_749_894_9).fract() as f32;
+        let u = [(i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32, u3];
+        if let Some(s) = b.sample(wo, u) {
+            let w = s.weight;
+            let mut x = (w.r + w.g + w.b) / 3.0;
+            // Flux form: undo the radiance scaling of refraction.
+            if s.wi.z * wo.z < 0.0 && b.volumetric() {
+                x *= s.eta * s.eta;
             }
+            sum += x as f64;
         }
     }
-    (sum / (n * n * n) as f64) as f32
+    (sum / (n * n) as f64) as f32
 }
 
 fn dir(c: f32) -> V3 {
@@ -84,9 +80,12 @@ fn albedo_never_exceeds_one() {
 
 #[test]
 fn a_white_dielectric_reflects_almost_all_light_and_glass_loses_none_when_smooth() {
-    // White plastic: the coat's F plus the diffuse under it, at normal incidence.
-    let a = albedo(&pbr(material(1.0, 0.0, 0.5, 0.0, 1.5, false)), dir(1.0));
-    assert!(a > 0.9 && a <= 1.0, "{a}");
+    // White plastic: the coat and the diffuse under it lose only what the
+    // coat's single scattering loses (under 2% at roughness 0.5).
+    for c in [1.0, 0.5, 0.2] {
+        let a = albedo(&pbr(material(1.0, 0.0, 0.5, 0.0, 1.5, false)), dir(c));
+        assert!(a > 0.98 && a <= 1.002, "cos {c}: {a}");
+    }
     // Smooth clear glass, from outside and from inside: every path stays.
     let g = pbr(material(1.0, 0.0, 0.0, 1.0, 1.5, false));
     for c in [0.9, 0.3, -0.6, -0.2] {
