@@ -223,14 +223,10 @@ pub const fn header<T: Brdf>(
     table: &'static BrdfTable,
     version: &'static str,
 ) -> abi::StaticHeader {
-    let t = table as *const BrdfTable as *const c_void;
-    abi::StaticHeader::new(
-        abi::KIND_BRDF,
-        T::NAME,
-        version,
-        T::DESCRIPTION,
-        t,
+    brdf_header::<T>(
+        table as *const BrdfTable as *const c_void,
         std::mem::size_of::<BrdfTable>(),
+        version,
     )
 }
 
@@ -239,14 +235,26 @@ pub const fn header_gltf<T: GltfBrdf>(
     table: &'static BrdfTableGltf,
     version: &'static str,
 ) -> abi::StaticHeader {
-    let t = table as *const BrdfTableGltf as *const c_void;
+    brdf_header::<T>(
+        table as *const BrdfTableGltf as *const c_void,
+        std::mem::size_of::<BrdfTableGltf>(),
+        version,
+    )
+}
+
+/// A BRDF plugin's header for a table of `size` bytes at `table`.
+const fn brdf_header<T: Brdf>(
+    table: *const c_void,
+    size: usize,
+    version: &'static str,
+) -> abi::StaticHeader {
     abi::StaticHeader::new(
         abi::KIND_BRDF,
         T::NAME,
         version,
         T::DESCRIPTION,
-        t,
-        std::mem::size_of::<BrdfTableGltf>(),
+        table,
+        size,
     )
 }
 
