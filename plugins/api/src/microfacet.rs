@@ -248,6 +248,47 @@ pub fn refract(wo: V3, m: V3, eta: f32) -> Option<V3> {
     Some((m * (eta * c - s * r.sqrt()) - wo * eta).normalize())
 }
 
+/// The generalised half vector of a refraction pair (Walter et al. 2007,
+/// eq. 16), facing +Z; `eo`, `ei` are the indices on wo's and wi's sides.
+/// `None` if the pair is not a consistent refraction (back-facing micro-facets).
+#[inline]
+pub fn refraction_half(wo: V3, wi: V3, eo: f32, ei: f32) -> Option<V3> {
+    let mut m = (wo * eo + wi * ei).normalize();
+    if !(m.length() > 0.0) {
+        return None;
+    }
+    if m.z < 0.0 {
+        m = -m;
+    }
+    if wo.dot(m) * wo.z <= 0.0 || wi.dot(m) * wi.z <= 0.0 || m.z == 0.0 {
+        return None;
+    }
+    Some(m)
+}
+
+/// Walter et al.'s rough refraction at micro-normal `m` without its
+/// Fresnel factor, in radiance form:
+/// `|wi·m||wo·m| η_o² D G / (|wi·N||wo·N| (η_i wi·m + η_o wo·m)²)`;
+/// 0 where that is not a positive finite number.
+#[inline]
+pub fn refraction_term<D: Distribution>(dist: &D, wo: V3, wi: V3, m: V3, eo: f32, ei: f32) -> f32 {
+    let (dm_i, dm_o) = (wi.dot(m), wo.dot(m));
+    let denom = ei * dm_i + eo * dm_o;
+    if denom == 0.0 {
+        return 0.0;
+    }
+    let g = dist.g1(wo, m) * dist.g1(wi, m);
+    let t = (dm_i * dm_o).abs() * eo * eo * dist.d(m) * g / ((wi.z * wo.z).abs() * denom * denom);
+    if t > 0.0 && t.is_finite() { t } else { 0.0 }
+}
+
+/// `dω_m / dω_i` of a refraction pair: `η_i² |wi·m| / (η_i wi·m + η_o wo·m)²`.
+#[inline]
+pub fn refraction_jacobian(wo: V3, wi: V3, m: V3, eo: f32, ei: f32) -> f32 {
+    let denom = ei * wi.dot(m) + eo * wo.dot(m);
+    ei * ei * wi.dot(m).abs() / (denom * denom)
+}
+
 #[inline]
 fn reflect(wo: V3, m: V3) -> V3 {
     m * (2.0 * wo.dot(m)) - wo
@@ -510,22 +551,11 @@ impl<D: Distribution> Microfacet<D> {
         (m.z > 0.0).then_some(m)
     }
 
-    /// The generalised half vector of a refraction pair, facing +Z; `None` if
-    /// the pair is not a consistent refraction (back-facing micro-facets).
+    /// The generalised half vector of a refraction pair ([`refraction_half`]).
     #[inline]
     fn half_t(&self, wo: V3, wi: V3) -> Option<V3> {
         let (eo, ei) = self.etas(wo);
-        let mut m = (wo * eo + wi * ei).normalize();
-        if m.length() == 0.0 {
-            return None;
-        }
-        if m.z < 0.0 {
-            m = -m;
-        }
-        if wo.dot(m) * wo.z <= 0.0 || wi.dot(m) * wi.z <= 0.0 || m.z == 0.0 {
-            return None;
-        }
-        Some(m)
+        refraction_half(wo, wi, eo, ei)
     }
 
     /// `f(wo, wi)` without the cosine.
@@ -564,15 +594,8 @@ impl<D: Distribution> Microfacet<D> {
             return Rgb::BLACK;
         }
         let (eo, ei) = self.etas(wo);
-        let (dm_i, dm_o) = (wi.dot(m), wo.dot(m));
-        let denom = ei * dm_i + eo * dm_o;
-        if denom == 0.0 {
-            return Rgb::BLACK;
-        }
-        let g = self.dist.g1(wo, m) * self.dist.g1(wi, m);
-        let t =
-            (dm_i * dm_o).abs() * eo * eo * self.dist.d(m) * g / ((ci * co).abs() * denom * denom);
-        if !(t > 0.0) || !t.is_finite() {
+        let t = refraction_term(&self.dist, wo, wi, m, eo, ei);
+        if t == 0.0 {
             return Rgb::BLACK;
         }
         (Rgb::WHITE + self.f_term(wo, m) * -1.0) * t
@@ -611,8 +634,7 @@ impl<D: Distribution> Microfacet<D> {
             return 0.0;
         };
         let (eo, ei) = self.etas(wo);
-        let denom = ei * wi.dot(m) + eo * wo.dot(m);
-        let jac = ei * ei * wi.dot(m).abs() / (denom * denom);
+        let jac = refraction_jacobian(wo, wi, m, eo, ei);
         let pt = self.p[2] * (1.0 - self.q_reflect(wo, m)) * self.pdf_m(wo, m) * jac;
         if pt.is_finite() { pt.max(0.0) } else { 0.0 }
     }

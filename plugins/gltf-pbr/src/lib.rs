@@ -44,7 +44,10 @@ pub mod albedo;
 
 use albedo::CoatAlbedo;
 use snell_plugin::brdf::{GltfBrdf, GltfMaterial, Texel};
-use snell_plugin::microfacet::{Distribution, Ggx, SMOOTH_A, fresnel_dielectric, refract};
+use snell_plugin::microfacet::{
+    Distribution, Ggx, SMOOTH_A, fresnel_dielectric, refract, refraction_half, refraction_jacobian,
+    refraction_term,
+};
 use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_gltf_brdf};
 use std::f32::consts::FRAC_1_PI;
@@ -270,18 +273,11 @@ impl GltfPbr {
         if s > 0.0 && s.is_finite() { s } else { 0.0 }
     }
 
-    /// The generalised half vector of a refraction pair (oriented), facing +Z.
+    /// The generalised half vector of a refraction pair (oriented).
     #[inline]
     fn half_t(&self, wo: V3, wi: V3, inside: bool) -> Option<V3> {
         let (eo, ei) = self.etas(inside);
-        let mut m = (wo * eo + wi * ei).normalize();
-        if !(m.length() > 0.0) {
-            return None;
-        }
-        if m.z < 0.0 {
-            m = -m;
-        }
-        (wo.dot(m) > 0.0 && wi.dot(m) < 0.0 && m.z > 0.0).then_some(m)
+        refraction_half(wo, wi, eo, ei)
     }
 
     /// `f` for an oriented pair (`wo.z > 0`).
@@ -329,18 +325,7 @@ impl GltfPbr {
             return Rgb::BLACK;
         }
         let (eo, ei) = self.etas(inside);
-        let (dm_i, dm_o) = (wi.dot(m), wo.dot(m));
-        let denom = ei * dm_i + eo * dm_o;
-        if denom == 0.0 {
-            return Rgb::BLACK;
-        }
-        let g = self.dist.g1(wo, m) * self.dist.g1(wi, m);
-        let t =
-            (dm_i * dm_o).abs() * eo * eo * self.dist.d(m) * g / ((ci * co).abs() * denom * denom);
-        if !(t > 0.0) || !t.is_finite() {
-            return Rgb::BLACK;
-        }
-        tint * ((1.0 - q) * t)
+        tint * ((1.0 - q) * refraction_term(&self.dist, wo, wi, m, eo, ei))
     }
 
     /// The pdf of an oriented pair (non-delta lobes only).
@@ -385,8 +370,7 @@ impl GltfPbr {
             return 0.0;
         };
         let (eo, ei) = self.etas(inside);
-        let denom = ei * wi.dot(m) + eo * wo.dot(m);
-        let jac = ei * ei * wi.dot(m).abs() / (denom * denom);
+        let jac = refraction_jacobian(wo, wi, m, eo, ei);
         let pt = p.transmit * (1.0 - self.q_coat(wo.dot(m), inside)) * self.pdf_m(wo, m) * jac;
         if pt.is_finite() { pt.max(0.0) } else { 0.0 }
     }
