@@ -84,10 +84,7 @@ impl Textured {
 
     /// True if the plugin does not read textures it would need.
     pub fn ignores_textures(&self) -> bool {
-        self.bind.is_none()
-            && (self.pbr.base_color.is_some()
-                || self.pbr.metallic_roughness.is_some()
-                || self.pbr.transmission.is_some())
+        self.bind.is_none() && self.pbr.textures_the_brdf()
     }
 
     /// Alpha at `uv`: the factor times the base colour texture's alpha.

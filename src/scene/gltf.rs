@@ -393,82 +393,47 @@ fn decode(
     use gltf::image::Format;
     let (w, h) = (data.width, data.height);
     let n = w as usize * h as usize;
-    let px = &data.pixels;
-    let bytes = |k: usize| -> Box<dyn Fn(usize) -> [u8; 4] + '_> {
-        // Channels of 1 byte (k channels) or of 2 bytes (high byte kept).
-        match k {
-            1 => Box::new(move |i| [px[i], px[i], px[i], 255]),
-            2 => Box::new(move |i| [px[2 * i], px[2 * i + 1], 0, 255]),
-            3 => Box::new(move |i| [px[3 * i], px[3 * i + 1], px[3 * i + 2], 255]),
-            _ => Box::new(move |i| [px[4 * i], px[4 * i + 1], px[4 * i + 2], px[4 * i + 3]]),
-        }
-    };
-    let texels: Vec<[u8; 4]> = match data.format {
-        Format::R8 | Format::R8G8 | Format::R8G8B8 | Format::R8G8B8A8 => {
-            let k = match data.format {
-                Format::R8 => 1,
-                Format::R8G8 => 2,
-                Format::R8G8B8 => 3,
-                _ => 4,
-            };
-            if px.len() < n * k {
-                return Err("decoded to fewer pixels than its size".into());
-            }
-            let f = bytes(k);
-            (0..n).map(f).collect()
-        }
-        Format::R16 | Format::R16G16 | Format::R16G16B16 | Format::R16G16B16A16 => {
-            let k = match data.format {
-                Format::R16 => 1,
-                Format::R16G16 => 2,
-                Format::R16G16B16 => 3,
-                _ => 4,
-            };
-            if px.len() < n * k * 2 {
-                return Err("decoded to fewer pixels than its size".into());
-            }
-            let hi: Vec<u8> = px
-                .chunks_exact(2)
-                .map(|c| u16::from_ne_bytes([c[0], c[1]]) >> 8)
-                .map(|v| v as u8)
-                .collect();
-            let g = |i: usize, c: usize| hi[k * i + c];
-            (0..n)
-                .map(|i| match k {
-                    1 => [g(i, 0), g(i, 0), g(i, 0), 255],
-                    2 => [g(i, 0), g(i, 1), 0, 255],
-                    3 => [g(i, 0), g(i, 1), g(i, 2), 255],
-                    _ => [g(i, 0), g(i, 1), g(i, 2), g(i, 3)],
-                })
-                .collect()
-        }
-        Format::R32G32B32FLOAT | Format::R32G32B32A32FLOAT => {
-            let k = if data.format == Format::R32G32B32FLOAT {
-                3
-            } else {
-                4
-            };
-            if px.len() < n * k * 4 {
-                return Err("decoded to fewer pixels than its size".into());
-            }
-            let f: Vec<u8> = px
-                .chunks_exact(4)
-                .map(|c| {
-                    (f32::from_ne_bytes([c[0], c[1], c[2], c[3]]).clamp(0.0, 1.0) * 255.0 + 0.5)
-                        as u8
-                })
-                .collect();
-            (0..n)
-                .map(|i| {
-                    let a = if k == 4 { f[4 * i + 3] } else { 255 };
-                    [f[k * i], f[k * i + 1], f[k * i + 2], a]
-                })
-                .collect()
-        }
-    };
     if n == 0 {
         return Err("is empty (0 pixels)".into());
     }
+    // Channels per pixel and bytes per channel.
+    let (k, size) = match data.format {
+        Format::R8 => (1, 1),
+        Format::R8G8 => (2, 1),
+        Format::R8G8B8 => (3, 1),
+        Format::R8G8B8A8 => (4, 1),
+        Format::R16 => (1, 2),
+        Format::R16G16 => (2, 2),
+        Format::R16G16B16 => (3, 2),
+        Format::R16G16B16A16 => (4, 2),
+        Format::R32G32B32FLOAT => (3, 4),
+        Format::R32G32B32A32FLOAT => (4, 4),
+    };
+    let px = &data.pixels;
+    if px.len() < n * k * size {
+        return Err("decoded to fewer pixels than its size".into());
+    }
+    // Channel c of pixel i as a byte: 16-bit keeps its high byte, float is
+    // clamped to [0, 1] and rounded.
+    let byte = |i: usize, c: usize| -> u8 {
+        let o = (i * k + c) * size;
+        match size {
+            1 => px[o],
+            2 => (u16::from_ne_bytes([px[o], px[o + 1]]) >> 8) as u8,
+            _ => {
+                let v = f32::from_ne_bytes([px[o], px[o + 1], px[o + 2], px[o + 3]]);
+                (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+            }
+        }
+    };
+    let texels: Vec<[u8; 4]> = (0..n)
+        .map(|i| match k {
+            1 => [byte(i, 0), byte(i, 0), byte(i, 0), 255],
+            2 => [byte(i, 0), byte(i, 1), 0, 255],
+            3 => [byte(i, 0), byte(i, 1), byte(i, 2), 255],
+            _ => [byte(i, 0), byte(i, 1), byte(i, 2), byte(i, 3)],
+        })
+        .collect();
     Ok(Texture {
         width: w,
         height: h,

@@ -43,23 +43,18 @@ pub struct Pbr {
 impl Pbr {
     /// True if anything varies over the surface (a texture or alpha).
     pub fn varies(&self) -> bool {
-        self.base_color.is_some()
-            || self.metallic_roughness.is_some()
+        self.textures_the_brdf()
             || self.normal.is_some()
             || self.emissive.is_some()
-            || self.transmission.is_some()
             || self.alpha_mode != AlphaMode::Opaque
     }
-    /// Every texture reference the material makes.
-    pub fn textures(&self) -> impl Iterator<Item = &TextureRef> {
-        [
-            self.base_color.as_ref(),
-            self.metallic_roughness.as_ref(),
-            self.normal.as_ref().map(|(t, _)| t),
-            self.emissive.as_ref(),
-            self.transmission.as_ref(),
-        ]
-        .into_iter()
-        .flatten()
+
+    /// True if a texture feeds the BRDF itself (base colour,
+    /// metallic-roughness, transmission), not only the host's normals,
+    /// emission or alpha.
+    pub fn textures_the_brdf(&self) -> bool {
+        self.base_color.is_some()
+            || self.metallic_roughness.is_some()
+            || self.transmission.is_some()
     }
 }
