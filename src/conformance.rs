@@ -195,11 +195,17 @@ fn parse_rgb(key: &str, v: &str) -> Result<Rgb, String> {
         .map(|x| x.trim().parse::<f32>())
         .collect::<Result<_, _>>()
         .map_err(|_| format!("--param {key}={v}: expected a number or r,g,b"))?;
-    match xs[..] {
-        [x] => Ok(Rgb::splat(x)),
-        [r, g, b] => Ok(Rgb::new(r, g, b)),
-        _ => Err(format!("--param {key}={v}: expected a number or r,g,b")),
+    let c = match xs[..] {
+        [x] => Rgb::splat(x),
+        [r, g, b] => Rgb::new(r, g, b),
+        _ => return Err(format!("--param {key}={v}: expected a number or r,g,b")),
+    };
+    if !c.is_finite() || c.r < 0.0 || c.g < 0.0 || c.b < 0.0 {
+        return Err(format!(
+            "--param {key}={v}: a reflectance must be finite and >= 0 in every channel"
+        ));
     }
+    Ok(c)
 }
 
 /// Splits `--param KEY=VALUE` into material overrides and plugin options.
@@ -224,12 +230,16 @@ pub fn parse_params(params: &[String]) -> Result<(Option<MaterialParams>, OwnedP
                 "alpha" => {
                     m.alpha = v
                         .parse()
-                        .map_err(|_| format!("--param alpha={v}: not a number"))?
+                        .ok()
+                        .filter(|a: &f32| *a >= 0.0)
+                        .ok_or_else(|| format!("--param alpha={v}: expected a number >= 0"))?
                 }
                 _ => {
                     m.ior = v
                         .parse()
-                        .map_err(|_| format!("--param ior={v}: not a number"))?
+                        .ok()
+                        .filter(|n: &f32| *n > 0.0 && n.is_finite())
+                        .ok_or_else(|| format!("--param ior={v}: expected a finite number > 0"))?
                 }
             }
         } else {
@@ -433,6 +443,15 @@ pub fn table(rows: &[Row]) -> String {
     out
 }
 
+/// A direction argument, normalised: zero has no direction to normalise.
+fn direction(s: &str, what: &str) -> Result<V3, String> {
+    let v = v3(s, what)?;
+    if v.x == 0.0 && v.y == 0.0 && v.z == 0.0 {
+        return Err(format!("{what} {s}: a direction cannot be zero"));
+    }
+    Ok(v.normalize())
+}
+
 fn v3(s: &str, what: &str) -> Result<V3, String> {
     let xs: Vec<f32> = s
         .split(',')
@@ -465,7 +484,7 @@ pub fn eval(
     wo: &str,
     wi: &str,
 ) -> Result<String, String> {
-    let (wo, wi) = (v3(wo, "--wo")?.normalize(), v3(wi, "--wi")?.normalize());
+    let (wo, wi) = (direction(wo, "--wo")?, direction(wi, "--wi")?);
     let inst = instance(plugin, m, options)?;
     let h = handle(&inst);
     let f = h
@@ -506,7 +525,7 @@ pub fn sample(
     wo: &str,
     u: &str,
 ) -> Result<String, String> {
-    let wo = v3(wo, "--wo")?.normalize();
+    let wo = direction(wo, "--wo")?;
     let u = v3(u, "--u")?;
     if [u.x, u.y, u.z].iter().any(|x| !(0.0..1.0).contains(x)) {
         return Err("--u: each of U1,U2,U3 must be in [0, 1)".into());

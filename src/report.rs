@@ -68,3 +68,30 @@ mod tests {
         assert_eq!(fmt_rate(89.0), "89");
     }
 }
+
+/// `; did you mean `x`?` when one of `known` is within two edits of `word`
+/// (the typo a user makes: `difuse`, `integrater`), else nothing.
+pub fn did_you_mean<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) -> String {
+    known
+        .into_iter()
+        .filter(|k| *k != word)
+        .map(|k| (strsim::damerau_levenshtein(word, k), k))
+        .filter(|&(d, k)| d <= 2 && d < k.len())
+        .min()
+        .map(|(_, k)| format!("; did you mean `{k}`?"))
+        .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod suggestion_tests {
+    use super::did_you_mean;
+
+    #[test]
+    fn suggests_the_nearest_name_within_two_edits() {
+        let known = ["diffuse", "ggx", "phong", "gltf-pbr"];
+        assert_eq!(did_you_mean("difuse", known), "; did you mean `diffuse`?");
+        assert_eq!(did_you_mean("phnog", known), "; did you mean `phong`?");
+        assert_eq!(did_you_mean("lambert", known), "");
+        assert_eq!(did_you_mean("diffuse", known), "");
+    }
+}

@@ -35,6 +35,20 @@ fn packet(kind: u8, body: &[u8], extra: &[u8]) -> Vec<u8> {
     p
 }
 
+/// Checks a `--display-server` value: HOST:PORT that resolves to an address.
+/// A viewer that is not running is only a warning later; a value that can
+/// never be an address is an argument error now.
+pub fn parse_address(s: &str) -> Result<String, String> {
+    use std::net::ToSocketAddrs;
+    match s.to_socket_addrs().map(|mut a| a.next()) {
+        Ok(Some(_)) => Ok(s.to_string()),
+        Ok(None) => Err(format!("`{s}` resolves to no address")),
+        Err(e) => Err(format!(
+            "`{s}` is not HOST:PORT ({e}); tev listens on e.g. 127.0.0.1:14158"
+        )),
+    }
+}
+
 impl Tev {
     /// Connects to `addr` (`host:port`, tev listens on 14158 by default) and
     /// creates an RGB image `name` of the given size.

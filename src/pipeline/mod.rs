@@ -23,9 +23,9 @@ pub const MAX_PIXELS: u64 = 64 * 1024 * 1024;
 /// Most passes a pipeline may ask for.
 pub const MAX_PASSES: u32 = 1 << 20;
 
-/// A pipeline file or override is wrong: names the file, line and key.
-#[derive(Debug, thiserror::Error)]
-#[error("{}{}: {message}{}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), source_line.as_ref().map(|s| format!("\n    | {s}")).unwrap_or_default())]
+/// A pipeline file or override is wrong: names the file and line, or the
+/// `--set` argument, and the key.
+#[derive(Debug)]
 pub struct PipelineError {
     /// the pipeline file
     pub file: PathBuf,
@@ -33,8 +33,84 @@ pub struct PipelineError {
     pub line: Option<usize>,
     /// what is wrong (with the key)
     pub message: String,
-    /// the offending line of the file or the `--set` argument
+    /// the offending line of the file
     pub source_line: Option<String>,
+    /// the `--set KEY=VALUE` argument the error is in, if it is in one
+    pub set: Option<String>,
+}
+
+impl PipelineError {
+    /// An error about the file as a whole (no line).
+    fn in_file(file: &Path, message: impl Into<String>) -> PipelineError {
+        PipelineError {
+            file: file.to_path_buf(),
+            line: None,
+            message: message.into(),
+            source_line: None,
+            set: None,
+        }
+    }
+
+    /// An error in the `--set` argument `arg`.
+    fn in_set(file: &Path, arg: &str, message: impl Into<String>) -> PipelineError {
+        PipelineError {
+            set: Some(arg.to_string()),
+            ..PipelineError::in_file(file, message)
+        }
+    }
+}
+
+impl std::fmt::Display for PipelineError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // A value the user typed on the command line is blamed on the
+        // argument, never on a line of the file it overrides.
+        if let Some(arg) = &self.set {
+            return write!(f, "--set {arg}: {}", self.message);
+        }
+        write!(f, "{}", self.file.display())?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        write!(f, ": {}", self.message)?;
+        if let Some(s) = &self.source_line {
+            write!(f, "\n    | {s}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for PipelineError {}
+
+/// Serde's words for the schema, in the user's: `expected struct
+/// RenderSection` becomes `expected a table of keys`, and an unknown key or
+/// value gets the nearest known one as a suggestion.
+fn humane(message: &str) -> String {
+    let mut m = message.to_string();
+    if let Some(i) = m.find("expected struct ") {
+        let name = i + "expected struct ".len();
+        let end = m[name..]
+            .find(|c: char| !c.is_alphanumeric())
+            .map_or(m.len(), |e| name + e);
+        m.replace_range(
+            i..end,
+            "expected a table of keys (set one of its keys, e.g. `section.key=value`)",
+        );
+    }
+    for what in ["unknown field `", "unknown variant `"] {
+        if let Some(i) = m.find(what) {
+            let rest = &m[i + what.len()..];
+            let Some(end) = rest.find('`') else { continue };
+            let word = rest[..end].to_string();
+            let known: Vec<String> = rest[end..]
+                .split('`')
+                .skip(2)
+                .step_by(2)
+                .map(str::to_string)
+                .collect();
+            m += &crate::report::did_you_mean(&word, known.iter().map(String::as_str));
+        }
+    }
+    m
 }
 
 // ---- the file's schema --------------------------------------------------
@@ -89,11 +165,11 @@ struct PipelineSection {
     #[serde(default)]
     checkpoint_every: u32,
     #[serde(default = "default_checkpoint_seconds")]
-    checkpoint_seconds: f64,
+    checkpoint_seconds: Spanned<f64>,
 }
 
-fn default_checkpoint_seconds() -> f64 {
-    60.0
+fn default_checkpoint_seconds() -> Spanned<f64> {
+    Spanned::new(0..0, 60.0)
 }
 
 impl Default for PipelineSection {
@@ -132,8 +208,8 @@ struct RenderSection {
     seed: u64,
     #[serde(default)]
     sampler: SamplerName,
-    #[serde(default)]
-    pass_timeout: f64,
+    #[serde(default = "unwritten")]
+    pass_timeout: Spanned<f64>,
     params: Option<Spanned<BTreeMap<String, toml::Value>>>,
 }
 
@@ -190,13 +266,22 @@ struct CameraSection {
     fov: Option<Spanned<f32>>,
 }
 
-#[derive(Deserialize, Debug, Default)]
+#[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct TonemapSection {
     #[serde(default)]
     operator: Operator,
-    #[serde(default)]
-    exposure: f32,
+    #[serde(default = "unwritten")]
+    exposure: Spanned<f32>,
+}
+
+impl Default for TonemapSection {
+    fn default() -> Self {
+        TonemapSection {
+            operator: Operator::default(),
+            exposure: unwritten(),
+        }
+    }
 }
 
 #[derive(Deserialize, Debug)]
@@ -223,6 +308,10 @@ fn default_brdf() -> Spanned<String> {
 }
 fn default_seed() -> u64 {
     1
+}
+/// The default of a number the file does not write (its span points nowhere).
+fn unwritten<T: Default>() -> Spanned<T> {
+    Spanned::new(0..0, T::default())
 }
 
 // ---- the validated pipeline ---------------------------------------------
@@ -262,6 +351,8 @@ pub struct PluginChoice {
     pub params: BTreeMap<String, toml::Value>,
     /// where the options are, for messages (`file:line [render.params]`)
     pub params_at: String,
+    /// where the name is, for messages (`file:line [materials.brdf]`)
+    pub spec_at: String,
 }
 
 /// `[[materials.assign]]`: materials whose name matches a glob get this
@@ -313,6 +404,13 @@ impl Pipeline {
         } else {
             self.brdf.spec.clone()
         };
+        let spec_at = match a {
+            Some(a) if a.brdf.is_some() => a.at.clone(),
+            _ if gltf && !self.materials.brdf_written => {
+                format!("the glTF default (`{GLTF_BRDF}`; name another in materials.brdf)")
+            }
+            _ => self.brdf.spec_at.clone(),
+        };
         let spec = a.and_then(|a| a.brdf.clone()).unwrap_or(fallback);
         let mut params = BTreeMap::new();
         let mut at = self.brdf.params_at.clone();
@@ -334,6 +432,7 @@ impl Pipeline {
                 spec,
                 params,
                 params_at: at,
+                spec_at,
             },
             rule,
         )
@@ -414,6 +513,8 @@ pub struct Pipeline {
     pub plugin_dirs: Vec<PathBuf>,
     /// the scene file
     pub scene: PathBuf,
+    /// where the scene is named, for messages (`file:line [load.scene]`)
+    pub scene_at: String,
     /// BVH preset
     pub bvh: Quality,
     /// the integrator
@@ -462,50 +563,50 @@ impl Locator<'_> {
         span.start > self.text.len()
     }
 
+    /// The override a span past the file's end points into.
+    fn override_at(&self, span: &std::ops::Range<usize>) -> &overrides::Override {
+        // Each override's line starts at `--set KEY=`, before its value offset.
+        let i = self
+            .offsets
+            .iter()
+            .zip(self.sets)
+            .map(|(&off, set)| off - set.key.len() - "--set =".len())
+            .filter(|&line_start| line_start <= span.start)
+            .count()
+            .saturating_sub(1);
+        &self.sets[i]
+    }
+
+    fn line_of(&self, span: &std::ops::Range<usize>) -> usize {
+        self.text[..span.start.min(self.text.len())]
+            .matches('\n')
+            .count()
+            + 1
+    }
+
     fn error(
         &self,
         span: Option<std::ops::Range<usize>>,
         message: impl Into<String>,
     ) -> PipelineError {
-        let message = message.into();
+        let message = humane(&message.into());
         let Some(span) = span.filter(|s| !(s.start == 0 && s.end == 0 && self.text.is_empty()))
         else {
-            return PipelineError {
-                file: self.file.to_path_buf(),
-                line: None,
-                message,
-                source_line: None,
-            };
+            return PipelineError::in_file(self.file, message);
         };
         if self.is_override(&span) {
-            // Each override's line starts at `--set KEY=`, before its value offset.
-            let i = self
-                .offsets
-                .iter()
-                .zip(self.sets)
-                .map(|(&off, set)| off - set.key.len() - "--set =".len())
-                .filter(|&line_start| line_start <= span.start)
-                .count()
-                .saturating_sub(1);
-            return PipelineError {
-                file: self.file.to_path_buf(),
-                line: None,
-                message: format!("in --set {}: {message}", self.sets[i].arg),
-                source_line: None,
-            };
+            return PipelineError::in_set(self.file, &self.override_at(&span).arg, message);
         }
-        let start = span.start.min(self.text.len());
-        let line = self.text[..start].matches('\n').count() + 1;
+        let line = self.line_of(&span);
         let source = self
             .text
             .lines()
             .nth(line - 1)
             .map(|s| s.trim_end().to_string());
         PipelineError {
-            file: self.file.to_path_buf(),
             line: Some(line),
-            message,
             source_line: source.filter(|s| !s.is_empty()),
+            ..PipelineError::in_file(self.file, message)
         }
     }
 
@@ -519,15 +620,33 @@ impl Locator<'_> {
         }
     }
 
+    /// Where a table is, for messages: as [`Locator::at`], and the
+    /// overrides that wrote keys into it from the command line.
+    fn at_table(&self, span: std::ops::Range<usize>, what: &str) -> String {
+        let at = self.at(span.clone(), what);
+        if self.is_override(&span) {
+            return at;
+        }
+        let prefix = format!("{what}.");
+        let sets: Vec<String> = self
+            .sets
+            .iter()
+            .filter(|s| s.key.starts_with(&prefix))
+            .map(|s| format!("--set {}", s.arg))
+            .collect();
+        if sets.is_empty() {
+            at
+        } else {
+            format!("{at} with {}", sets.join(", "))
+        }
+    }
+
+    /// Where a key is, for messages: `file:line [key]` or `--set KEY=VALUE`.
     fn at(&self, span: std::ops::Range<usize>, what: &str) -> String {
         if self.is_override(&span) {
-            format!("--set ({what})")
+            format!("--set {}", self.override_at(&span).arg)
         } else {
-            let line = self.text[..span.start.min(self.text.len())]
-                .matches('\n')
-                .count()
-                + 1;
-            format!("{}:{line} [{what}]", self.file.display())
+            format!("{}:{} [{what}]", self.file.display(), self.line_of(&span))
         }
     }
 }
@@ -712,12 +831,8 @@ fn check_camera(c: &CameraSection, loc: &Locator) -> Result<CameraSpec, Pipeline
 impl Pipeline {
     /// Reads, overrides and checks a pipeline file.
     pub fn load(file: &Path, sets: &[String]) -> Result<Pipeline, PipelineError> {
-        let text = std::fs::read_to_string(file).map_err(|e| PipelineError {
-            file: file.to_path_buf(),
-            line: None,
-            message: format!("cannot read pipeline: {e}"),
-            source_line: None,
-        })?;
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| PipelineError::in_file(file, format!("cannot read pipeline: {e}")))?;
         Pipeline::parse(&text, file, sets)
     }
 
@@ -725,14 +840,8 @@ impl Pipeline {
     pub fn parse(text: &str, file: &Path, sets: &[String]) -> Result<Pipeline, PipelineError> {
         let parsed_sets: Vec<overrides::Override> = sets
             .iter()
-            .map(|s| overrides::parse(s))
-            .collect::<Result<_, _>>()
-            .map_err(|message| PipelineError {
-                file: file.to_path_buf(),
-                line: None,
-                message,
-                source_line: None,
-            })?;
+            .map(|s| overrides::parse(s).map_err(|m| PipelineError::in_set(file, s, m)))
+            .collect::<Result<_, _>>()?;
         let offsets = overrides::value_offsets(text, &parsed_sets);
         let docs = overrides::value_docs(&parsed_sets, &offsets);
         let loc = Locator {
@@ -746,12 +855,8 @@ impl Pipeline {
             .map_err(|e| loc.error(e.span(), e.message().to_string()))?;
         for ((set, doc), &off) in parsed_sets.iter().zip(&docs).zip(&offsets) {
             let key_at = off - set.key.len() - 1;
-            overrides::apply(root.get_mut(), set, doc, key_at).map_err(|m| PipelineError {
-                file: file.to_path_buf(),
-                line: None,
-                message: m,
-                source_line: None,
-            })?;
+            overrides::apply(root.get_mut(), set, doc, key_at)
+                .map_err(|m| PipelineError::in_set(file, &set.arg, m))?;
         }
         let de = toml::de::Deserializer::from(root);
         let f = File::deserialize(de).map_err(|e| loc.error(e.span(), e.message().to_string()))?;
@@ -788,20 +893,32 @@ impl Pipeline {
                 ));
             }
         }
-        if !(f.render.pass_timeout >= 0.0) || !f.render.pass_timeout.is_finite() {
-            return Err(loc.error(
-                None,
-                "render.pass_timeout must be a finite number of seconds >= 0",
+        let (pass_timeout, checkpoint_seconds) = (
+            *f.render.pass_timeout.get_ref(),
+            *f.pipeline.checkpoint_seconds.get_ref(),
+        );
+        if !(pass_timeout >= 0.0) || !pass_timeout.is_finite() {
+            return Err(err(
+                f.render.pass_timeout.span(),
+                format!(
+                    "render.pass_timeout must be a finite number of seconds >= 0, got {pass_timeout}"
+                ),
             ));
         }
-        if !(f.pipeline.checkpoint_seconds >= 0.0) || !f.pipeline.checkpoint_seconds.is_finite() {
-            return Err(loc.error(
-                None,
-                "pipeline.checkpoint_seconds must be a finite number >= 0",
+        if !(checkpoint_seconds >= 0.0) || !checkpoint_seconds.is_finite() {
+            return Err(err(
+                f.pipeline.checkpoint_seconds.span(),
+                format!(
+                    "pipeline.checkpoint_seconds must be a finite number >= 0, got {checkpoint_seconds}"
+                ),
             ));
         }
-        if !f.tonemap.exposure.is_finite() {
-            return Err(loc.error(None, "tonemap.exposure must be finite"));
+        let exposure = *f.tonemap.exposure.get_ref();
+        if !exposure.is_finite() {
+            return Err(err(
+                f.tonemap.exposure.span(),
+                format!("tonemap.exposure must be a finite number of stops, got {exposure}"),
+            ));
         }
         let output_dir = match &f.pipeline.output_dir {
             Some(d) => loc.path(d),
@@ -864,13 +981,19 @@ impl Pipeline {
         }
         let choice = |spec: &Spanned<String>,
                       params: &Option<Spanned<BTreeMap<String, toml::Value>>>,
+                      key: &str,
                       what: &str| PluginChoice {
             spec: spec.get_ref().clone(),
             params: params
                 .as_ref()
                 .map(|p| p.get_ref().clone())
                 .unwrap_or_default(),
-            params_at: loc.at(params.as_ref().map_or(spec.span(), |p| p.span()), what),
+            params_at: loc.at_table(params.as_ref().map_or(spec.span(), |p| p.span()), what),
+            spec_at: if spec.span() == (0..0) {
+                format!("{} [{key}, by default]", loc.file.display())
+            } else {
+                loc.at(spec.span(), key)
+            },
         };
         let converge = match &f.converge {
             None => ConvergeSpec::default(),
@@ -924,7 +1047,12 @@ impl Pipeline {
         let (brdf, materials) = check_materials(
             &f.materials,
             loc,
-            choice(&f.materials.brdf, &f.materials.params, "materials.params"),
+            choice(
+                &f.materials.brdf,
+                &f.materials.params,
+                "materials.brdf",
+                "materials.params",
+            ),
         )?;
         let environment = match &f.environment {
             None => None,
@@ -938,11 +1066,17 @@ impl Pipeline {
             file: loc.file.to_path_buf(),
             output_dir,
             checkpoint_every: f.pipeline.checkpoint_every,
-            checkpoint_seconds: f.pipeline.checkpoint_seconds,
+            checkpoint_seconds,
             plugin_dirs: f.pipeline.plugin_dirs.iter().map(|d| loc.path(d)).collect(),
             scene: loc.path(&f.load.scene),
+            scene_at: loc.at(f.load.scene.span(), "load.scene"),
             bvh: f.bvh.quality,
-            integrator: choice(&f.render.integrator, &f.render.params, "render.params"),
+            integrator: choice(
+                &f.render.integrator,
+                &f.render.params,
+                "render.integrator",
+                "render.params",
+            ),
             brdf,
             materials,
             environment,
@@ -958,10 +1092,10 @@ impl Pipeline {
                 SamplerName::Sobol => SamplerKind::Sobol,
                 SamplerName::Independent => SamplerKind::Independent,
             },
-            pass_timeout: f.render.pass_timeout,
+            pass_timeout,
             tonemap: ToneMap {
                 operator: f.tonemap.operator,
-                exposure: f.tonemap.exposure,
+                exposure,
             },
             exports,
             converge,

@@ -24,13 +24,11 @@ pub struct Override {
 /// Splits `KEY=VALUE`.
 pub fn parse(arg: &str) -> Result<Override, String> {
     let Some((key, value)) = arg.split_once('=') else {
-        return Err(format!(
-            "--set {arg}: expected KEY=VALUE (e.g. render.passes=16)"
-        ));
+        return Err("expected KEY=VALUE (e.g. render.passes=16)".into());
     };
     let key = key.trim();
     if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
-        return Err(format!("--set {arg}: `{key}` is not a dotted key path"));
+        return Err(format!("`{key}` is not a dotted key path"));
     }
     Ok(Override {
         key: key.to_string(),
@@ -77,12 +75,11 @@ pub fn apply<'i>(
     doc: &'i str,
     key_span: usize,
 ) -> Result<(), String> {
-    let parsed = DeTable::parse(doc)
-        .map_err(|e| format!("--set {}: invalid value: {}", set.arg, e.message()))?;
+    let parsed = DeTable::parse(doc).map_err(|e| format!("invalid value: {}", e.message()))?;
     let mut parsed = parsed.into_inner();
     let value = parsed
         .remove("v")
-        .ok_or_else(|| format!("--set {}: missing value", set.arg))?;
+        .ok_or_else(|| "missing value".to_string())?;
     let parts: Vec<&'i str> = set.key.split('.').map(str::trim).collect();
     let span = key_span..key_span + set.key.len();
     let mut table = root;
@@ -99,16 +96,15 @@ pub fn apply<'i>(
             DeValue::Table(t) => table = t,
             DeValue::Array(a) if !a.is_empty() => {
                 return Err(format!(
-                    "--set {}: `{}` is an array of tables; overrides reach only tables",
-                    set.arg,
+                    "`{}` is an array of tables; overrides reach only tables",
                     parts[..=i].join(".")
                 ));
             }
             _ => {
                 return Err(format!(
-                    "--set {}: `{}` is not a table",
-                    set.arg,
-                    parts[..=i].join(".")
+                    "`{}` is not a table, so `{}` cannot be set",
+                    parts[..=i].join("."),
+                    set.key
                 ));
             }
         }

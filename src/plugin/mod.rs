@@ -39,8 +39,10 @@ impl std::fmt::Display for Kind {
 #[derive(Debug, thiserror::Error)]
 pub enum PluginError {
     /// no library of that name on the search path
-    #[error("no {kind} plugin named `{name}` (looked for {file} in: {})", dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "))]
+    #[error("no {kind} plugin named `{name}`{suggestion} (looked for {file} in: {})", dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "))]
     NotFound {
+        /// `; did you mean …?` from the libraries on the path, or empty
+        suggestion: String,
         /// wanted kind
         kind: Kind,
         /// wanted name
@@ -200,6 +202,27 @@ pub fn test_plugin_dir() -> PathBuf {
     PathBuf::from(env!("SNELL_TEST_PLUGIN_DIR"))
 }
 
+/// Plugin names the libraries in `dirs` are named for (`libsnell_NAME.so`).
+fn installed_names(dirs: &[PathBuf]) -> Vec<String> {
+    let (prefix, suffix) = (
+        format!("{}snell_", std::env::consts::DLL_PREFIX),
+        std::env::consts::DLL_SUFFIX,
+    );
+    dirs.iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let n = e.file_name().into_string().ok()?;
+            Some(
+                n.strip_prefix(&prefix)?
+                    .strip_suffix(suffix)?
+                    .replace('_', "-"),
+            )
+        })
+        .collect()
+}
+
 /// Finds plugin `spec` of `kind`: a name looked up in `dirs`, or a path to a
 /// library, which must lie in one of `dirs` unless `allow_path` is set.
 pub fn find(
@@ -229,6 +252,10 @@ pub fn find(
         let file = file_name(spec);
         let Some(path) = dirs.iter().map(|d| d.join(&file)).find(|p| p.is_file()) else {
             return Err(PluginError::NotFound {
+                suggestion: crate::report::did_you_mean(
+                    spec,
+                    installed_names(dirs).iter().map(String::as_str),
+                ),
                 kind,
                 name: spec.to_string(),
                 file,

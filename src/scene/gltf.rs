@@ -39,6 +39,21 @@ pub fn load(
     let err = |m: String| SceneError::file(path, m);
     let gltf = gltf::Gltf::open(path).map_err(|e| err(format!("invalid glTF: {e}")))?;
     let base = path.parent().unwrap_or(Path::new("."));
+    // The crate's error names no file: say which buffer is missing, and where.
+    for b in gltf.document.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = b.source()
+            && !uri.starts_with("data:")
+        {
+            let file = base.join(uri.replace("%20", " "));
+            if !file.is_file() {
+                return Err(err(format!(
+                    "buffer {} `{uri}`: no file {}",
+                    b.index(),
+                    file.display()
+                )));
+            }
+        }
+    }
     let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
         .map_err(|e| err(format!("cannot load glTF buffers: {e}")))?;
     let doc = &gltf.document;

@@ -89,7 +89,7 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                 }
                 for (name, k) in [("Kd", kd), ("Ks", ks), ("Kt", kt)] {
                     if k.r < 0.0 || k.g < 0.0 || k.b < 0.0 {
-                        return Err(at(format!("`brdf`: {name} must be >= 0, got {k:?}")));
+                        return Err(at(format!("`brdf`: {name} must be >= 0, got {k}")));
                     }
                 }
                 let over = |c: usize| [kd.r, kd.g, kd.b][c] + [ks.r, ks.g, ks.b][c] > 1.0;
@@ -191,6 +191,7 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                 };
                 let mesh_path = path.parent().unwrap_or(Path::new(".")).join(file);
                 let ext = super::extension(&mesh_path);
+                let before = scene.shapes.len();
                 let loaded = match ext.as_str() {
                     "obj" => super::obj::load(&mesh_path, &placement, current, scene),
                     "gltf" | "glb" => super::gltf::load(&mesh_path, &placement, current, scene),
@@ -201,6 +202,10 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                     }
                 };
                 loaded.map_err(|e| at(format!("`mesh {file}`: {e}")))?;
+                // An empty mesh is a wrong path or a failed export, never intent.
+                if scene.shapes.len() == before {
+                    return Err(at(format!("`mesh {file}`: the file has no triangles")));
+                }
             }
             _ => {
                 return Err(at(format!(

@@ -98,6 +98,13 @@ pub struct Rgb {
     pub b: f32,
 }
 
+impl std::fmt::Display for Rgb {
+    /// `(r, g, b)`, the way a user writes a colour, not `Rgb { r: … }`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "({}, {}, {})", self.r, self.g, self.b)
+    }
+}
+
 impl Rgb {
     /// Black.
     pub const BLACK: Rgb = Rgb::new(0.0, 0.0, 0.0);

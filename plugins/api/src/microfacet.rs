@@ -402,6 +402,14 @@ impl<D: Distribution> Microfacet<D> {
         if !(m.ior > 0.0) {
             return Err(format!("ior must be > 0, got {}", m.ior));
         }
+        for (name, k) in [("Kd", m.kd), ("Ks", m.ks), ("Kt", m.kt)] {
+            if !k.is_finite() || k.r < 0.0 || k.g < 0.0 || k.b < 0.0 {
+                return Err(format!("{name} must be finite and >= 0, got {k}"));
+            }
+        }
+        if !(m.alpha >= 0.0) {
+            return Err(format!("alpha must be >= 0, got {}", m.alpha));
+        }
         let p = lobe_probabilities(m.kd.norm(), m.ks.norm(), m.kt.norm());
         Ok(Microfacet {
             kd: m.kd,

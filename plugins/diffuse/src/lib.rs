@@ -23,7 +23,7 @@ impl Brdf for Diffuse {
     fn create(material: &MaterialParams, _options: &mut Params) -> Result<Self, String> {
         let kd = material.kd;
         if !kd.is_finite() || kd.r < 0.0 || kd.g < 0.0 || kd.b < 0.0 {
-            return Err(format!("Kd must be finite and non-negative, got {kd:?}"));
+            return Err(format!("Kd must be finite and >= 0, got {kd}"));
         }
         Ok(Diffuse { kd })
     }

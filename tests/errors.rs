@@ -1,0 +1,261 @@
+//! Every error says what to fix: pipeline values from `--set` are blamed on
+//! the argument, schema words are the user's, typos get a suggestion, files
+//! that are not there are named with the line that names them, and bad
+//! arguments exit with 2 instead of printing nonsense.
+
+mod common;
+use common::*;
+use snell::pipeline::Pipeline;
+use std::path::Path;
+
+const GOOD: &str = r#"[pipeline]
+output_dir = "out"
+[load]
+scene = "s.scn"
+[render]
+passes = 2
+width = 8
+height = 8
+[tonemap]
+exposure = 0.0
+[[export]]
+path = "a.png"
+"#;
+
+fn err(text: &str, sets: &[&str]) -> String {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Pipeline::parse(text, Path::new("dir/p.toml"), &sets)
+        .unwrap_err()
+        .to_string()
+}
+
+/// `snell ARGS…`: (exit code, stdout, stderr).
+fn run(args: &[&str], dir: &Path) -> (Option<i32>, String, String) {
+    let o = snell().args(args).current_dir(dir).output().unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_value_from_set_is_blamed_on_the_argument_not_the_file() {
+    for (set, says) in [
+        ("tonemap.exposure=inf", "tonemap.exposure must be a finite"),
+        ("render.pass_timeout=-1", "render.pass_timeout must be"),
+        (
+            "pipeline.checkpoint_seconds=nan",
+            "pipeline.checkpoint_seconds",
+        ),
+        ("render.passes=0", "render.passes must be"),
+    ] {
+        let e = err(GOOD, &[set]);
+        assert!(e.starts_with(&format!("--set {set}: ")), "{e}");
+        assert!(e.contains(says) && !e.contains("p.toml"), "{e}");
+    }
+    // The same value written in the file names the file and its line.
+    let e = err(&GOOD.replace("exposure = 0.0", "exposure = inf"), &[]);
+    assert!(e.starts_with("dir/p.toml:10: tonemap.exposure"), "{e}");
+}
+
+#[test]
+fn schema_errors_use_the_users_words() {
+    let e = err(GOOD, &["render=3"]);
+    assert!(
+        e.starts_with("--set render=3:") && e.contains("expected a table of keys"),
+        "{e}"
+    );
+    assert!(!e.contains("RenderSection"), "{e}");
+}
+
+#[test]
+fn typos_get_the_nearest_name() {
+    let e = err(&GOOD.replace("passes = 2", "pases = 2"), &[]);
+    assert!(e.contains("did you mean `passes`?"), "{e}");
+    let e = err(GOOD, &["tonemap.operator=acse"]);
+    assert!(e.contains("did you mean `aces`?"), "{e}");
+    let e = err(GOOD, &["render.integrater=path"]);
+    assert!(e.contains("did you mean `integrator`?"), "{e}");
+    // Nothing near: no suggestion, just the list.
+    let e = err(GOOD, &["tonemap.operator=filmic"]);
+    assert!(
+        e.contains("expected one of") && !e.contains("did you mean"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_plugin_name_typo_is_named_where_it_is_written_with_a_suggestion() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", &room_scene(8, 8));
+    write(
+        dir.path(),
+        "p.toml",
+        &GOOD.replace("[tonemap]", "[materials]\nbrdf = \"difuse\"\n[tonemap]"),
+    );
+    let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("p.toml:10 [materials.brdf]") && e.contains("did you mean `diffuse`?"),
+        "{e}"
+    );
+    let (code, _, e) = run(
+        &["validate", "p.toml", "--set", "render.integrator=pth"],
+        dir.path(),
+    );
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("--set render.integrator=pth") && e.contains("did you mean `path`?"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_missing_scene_names_the_pipeline_line_and_key() {
+    let dir = tempdir();
+    write(dir.path(), "p.toml", GOOD);
+    let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("p.toml:4 [load.scene]") && e.contains("cannot read scene `s.scn`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn scene_errors_print_colours_as_written_and_empty_meshes_fail() {
+    let dir = tempdir();
+    write(dir.path(), "p.toml", GOOD);
+    write(
+        dir.path(),
+        "s.scn",
+        "screen 8 8\nbrdf -0.8 0.5 0.5  0 0 0  0\nsphere 0 0 0 1\n",
+    );
+    let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("got (-0.8, 0.5, 0.5)") && !e.contains("Rgb {"),
+        "{e}"
+    );
+    // An OBJ with vertices but no faces, placed by a `mesh` line.
+    write(dir.path(), "empty.obj", "v 0 0 0\nv 1 0 0\n");
+    write(
+        dir.path(),
+        "s.scn",
+        "screen 8 8\nlight 1 1 1\nsphere 0 2 0 0.2\nbrdf 0.5 0.5 0.5 0 0 0 0\nmesh empty.obj 0 0 0 1\n",
+    );
+    let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("s.scn:5") && e.contains("has no triangles"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_gltf_with_a_missing_buffer_names_the_buffer_file() {
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "m.gltf",
+        r#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[]}],"scene":0,
+            "buffers":[{"uri":"geometry.bin","byteLength":36}]}"#,
+    );
+    write(dir.path(), "p.toml", &GOOD.replace("s.scn", "m.gltf"));
+    let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("m.gltf") && e.contains("buffer 0 `geometry.bin`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_display_server_that_cannot_be_an_address_is_an_argument_error() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", &room_scene(8, 8));
+    write(dir.path(), "p.toml", GOOD);
+    let (code, _, e) = run(
+        &[
+            "run",
+            "p.toml",
+            "--headless",
+            "--display-server",
+            "nonsense",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, Some(2), "{e}");
+    assert!(e.contains("HOST:PORT"), "{e}");
+    assert!(!dir.path().join("out").exists(), "nothing rendered");
+}
+
+#[test]
+fn brdf_queries_refuse_bad_parameters_and_zero_directions() {
+    let dir = tempdir();
+    for plugin in ["diffuse", "ggx", "phong", "beckmann", "gltf-pbr"] {
+        for bad in ["kd=nan", "kd=-1", "ks=-0.5", "kt=inf", "alpha=-1", "ior=0"] {
+            let (code, out, e) = run(
+                &[
+                    "brdf",
+                    plugin,
+                    "--param",
+                    bad,
+                    "eval",
+                    "--wo",
+                    "0,0,1",
+                    "--wi",
+                    "0,0.6,0.8",
+                ],
+                dir.path(),
+            );
+            assert_eq!(code, Some(2), "{plugin} {bad}: {out}{e}");
+            assert!(e.contains(&format!("--param {bad}")), "{plugin} {bad}: {e}");
+        }
+        let (code, _, e) = run(
+            &["brdf", plugin, "eval", "--wo", "0,0,0", "--wi", "0,0,1"],
+            dir.path(),
+        );
+        assert_eq!(code, Some(2), "{e}");
+        assert!(e.contains("a direction cannot be zero"), "{e}");
+    }
+}
+
+#[test]
+fn the_seed_materials_refuse_negative_or_nan_parameters_themselves() {
+    // Another host may not check: the plugin's own create does.
+    use snell::plugin::{self, Kind, OwnedParams};
+    use snell_plugin::{MaterialParams, Rgb};
+    let dirs = plugin::search_dirs(&[]);
+    let none = OwnedParams::from_table(&toml::Table::new()).unwrap();
+    let good = MaterialParams {
+        kd: Rgb::splat(0.5),
+        ks: Rgb::splat(0.04),
+        alpha: 100.0,
+        kt: Rgb::BLACK,
+        ior: 1.5,
+        attenuation: Rgb::BLACK,
+    };
+    for name in ["ggx", "phong", "beckmann", "diffuse"] {
+        let p = plugin::find(name, Kind::Brdf, &dirs, false).unwrap();
+        assert!(p.create_brdf(&good, &none).is_ok());
+        for bad in [
+            MaterialParams {
+                kd: Rgb::new(-1.0, 0.5, 0.5),
+                ..good
+            },
+            MaterialParams {
+                kd: Rgb::splat(f32::NAN),
+                ..good
+            },
+        ] {
+            let e = p
+                .create_brdf(&bad, &none)
+                .err()
+                .unwrap_or_else(|| panic!("{name} took {bad:?}"))
+                .to_string();
+            assert!(e.contains("Kd must be finite and >= 0"), "{name}: {e}");
+        }
+    }
+}
