@@ -64,7 +64,7 @@ enum Command {
         #[arg(long, value_enum, default_value = "auto")]
         preview: crate::tui::preview::PreviewMode,
         /// also stream the image to the tev HDR viewer at HOST:PORT (tev listens on 14158)
-        #[arg(long, value_name = "HOST:PORT")]
+        #[arg(long, value_name = "HOST:PORT", value_parser = crate::image::tev::parse_address)]
         display_server: Option<String>,
         /// render only passes with pass % N == I and write a film file for `snell merge`
         #[arg(long, value_name = "I/N", conflicts_with = "shard_from_env")]
@@ -256,8 +256,9 @@ impl<W: Write> Observer for LogObserver<W> {
     }
     fn pass_done(&mut self, s: &PassStats, _film: &Film) -> Control {
         let now = std::time::Instant::now();
-        let due = s.pass == s.passes
-            || s.pass == 1
+        let (done, total) = s.progress();
+        let due = done == total
+            || done == 1
             || self
                 .last_print
                 .is_none_or(|t| now - t >= Duration::from_secs(1));
@@ -265,9 +266,8 @@ impl<W: Write> Observer for LogObserver<W> {
             self.last_print = Some(now);
             let _ = writeln!(
                 self.out,
-                "pass {}/{}  {} samples/s  {} rays/s  elapsed {}  eta {}  largest {} ({}× mean){}{}",
-                s.pass,
-                s.passes,
+                "pass {done}/{total}{}  {} samples/s  {} rays/s  elapsed {}  eta {}  largest {} ({}× mean){}{}",
+                s.shard.suffix(),
                 fmt_rate(s.samples_per_sec()),
                 fmt_rate(s.rays_per_sec()),
                 fmt_duration(s.elapsed),
@@ -335,8 +335,8 @@ pub fn main() -> i32 {
                 shard,
                 aov_previews: false,
             };
-            install_stop_handler();
             let interactive = std::io::stdout().is_terminal() && !headless;
+            install_stop_handler(!interactive);
             let result = set_threads(threads).map(|()| {
                 let hint = format!("integrator {} · brdf {}", p.integrator.spec, p.brdf.spec);
                 // The dashboard in a terminal; plain lines when piped, with
@@ -364,9 +364,10 @@ pub fn main() -> i32 {
                     };
                     if report.stopped {
                         esay!(
-                            "stopped after pass {} of {}: {held}; continue with --resume",
+                            "stopped after pass {} of {}: {held}; continue with `{}`",
                             report.passes,
-                            p.passes
+                            p.passes,
+                            command_with("--resume")
                         );
                         return 130;
                     }
@@ -562,7 +563,7 @@ pub fn main() -> i32 {
                 out,
                 allow_plugin_path,
             };
-            install_stop_handler();
+            install_stop_handler(true);
             if let Err(e) = set_threads(threads) {
                 esay!("error: {e}");
                 return 2;
@@ -766,7 +767,7 @@ fn parse_variant(s: &str) -> Result<crate::pipeline::VariantSpec, String> {
     })
 }
 
-fn install_stop_handler() {
+fn install_stop_handler(announce: bool) {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     let stop = run::stop_flag();
     for sig in [SIGINT, SIGTERM] {
@@ -774,6 +775,15 @@ fn install_stop_handler() {
         // exits only on the second signal.
         let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, stop.clone());
         let _ = signal_hook::flag::register(sig, stop.clone());
+    }
+    // Said at once, not when the pass ends (a pass can take minutes); the
+    // dashboard says it in its own footer instead.
+    if announce && let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) {
+        std::thread::spawn(move || {
+            if signals.forever().next().is_some() {
+                esay!("stopping after this pass… (press Ctrl-C again to quit at once)");
+            }
+        });
     }
     // A handler that only sets an unused flag replaces SIGHUP's default
     // action (terminate).
@@ -783,7 +793,6 @@ fn install_stop_handler() {
     );
 }
 
-/// The shard from `--shard I/N` or `--shard-from-env VAR --shards N`.
 /// The command as the user typed it, each argument shell-quoted where it
 /// needs to be, for messages that say what to run next.
 fn command_line() -> String {
@@ -804,6 +813,18 @@ fn command_line() -> String {
         .join(" ")
 }
 
+/// The command as typed, with `flag` (`--resume`) in place of `--resume`
+/// or `--fresh`: the exact line to run next.
+fn command_with(flag: &str) -> String {
+    let line = command_line();
+    let kept: Vec<&str> = line
+        .split(' ')
+        .filter(|a| *a != "--resume" && *a != "--fresh")
+        .collect();
+    format!("{} {flag}", kept.join(" "))
+}
+
+/// The shard from `--shard I/N` or `--shard-from-env VAR --shards N`.
 fn parse_shard(
     shard: Option<String>,
     from_env: Option<String>,

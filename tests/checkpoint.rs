@@ -87,6 +87,14 @@ fn ctrl_c_stops_cleanly_and_resume_finishes() {
     drain.join().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
+    // Said when the signal arrives, before the pass ends; and the exact command to go on.
+    let said = err.find("stopping after this pass").expect(&err);
+    let stopped = err.find("stopped after pass").expect(&err);
+    assert!(said < stopped, "{err}");
+    assert!(
+        err.contains("continue with `snell run ") && err.contains(" --resume`"),
+        "{err}"
+    );
     let done: u32 = err
         .split("stopped after pass ")
         .nth(1)

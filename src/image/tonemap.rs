@@ -13,6 +13,17 @@ pub enum Operator {
     Aces,
 }
 
+impl std::fmt::Display for Operator {
+    /// The name a pipeline writes (`aces`), not the Rust variant.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Operator::Linear => "linear",
+            Operator::Reinhard => "reinhard",
+            Operator::Aces => "aces",
+        })
+    }
+}
+
 /// Operator and exposure (in stops).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToneMap {

@@ -173,6 +173,7 @@ fn aov_previews(
             spec: name.into(),
             params,
             params_at: "dashboard".into(),
+            spec_at: "dashboard".into(),
         };
         let inst = plugin::find(name, Kind::Integrator, &dirs, false)
             .map_err(|e| e.to_string())
@@ -446,7 +447,7 @@ fn plugin_params(choice: &PluginChoice) -> Result<OwnedParams, RunError> {
 fn plugin_error(choice: &PluginChoice, e: PluginError) -> RunError {
     match e {
         PluginError::Failed { .. } => RunError::Plugin(format!("{}: {e}", choice.params_at)),
-        e => RunError::Plugin(e.to_string()),
+        e => RunError::Plugin(format!("{}: {e}", choice.spec_at)),
     }
 }
 
@@ -514,6 +515,14 @@ pub fn prepare(
     obs: &mut dyn Observer,
 ) -> Result<Prepared, RunError> {
     let t = Instant::now();
+    // A scene that is not there is the pipeline's mistake: name its line.
+    if let Err(e) = std::fs::metadata(&p.scene) {
+        return Err(RunError::Input(format!(
+            "{}: cannot read scene `{}`: {e}",
+            p.scene_at,
+            p.scene.display()
+        )));
+    }
     let mut scene = Scene::load(&p.scene)?;
     if let Some(both) = p.two_sided_lights {
         for s in &mut scene.surfaces {
@@ -847,6 +856,12 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             meta.passes_done,
             ck_path.display()
         ));
+        if meta.passes_done > p.passes {
+            obs.warning(&format!(
+                "the checkpoint holds {} passes, more than render.passes = {}: none are added, and the outputs keep all {} (nothing is thrown away)",
+                meta.passes_done, p.passes, meta.passes_done
+            ));
+        }
         (film, meta.passes_done)
     } else {
         (Film::new(prep.width, prep.height), 0)
@@ -1024,8 +1039,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     }
     .into();
     status.pipeline = name.clone();
-    status.pass = passes;
-    status.passes = p.passes;
+    status.pass = shard.owned(passes);
+    status.passes = shard.owned(p.passes);
+    status.shard = status::shard_name(shard);
     status.eta_s = 0.0;
     (status.width, status.height) = (film.width, film.height);
     status::write(&out_dir, &status, &film, &p.tonemap)?;
@@ -1033,7 +1049,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         Stage::Render,
         t.elapsed(),
         &format!(
-            "{passes} passes of {} × {} ({} dropped samples){}",
+            "{} passes{} of {} × {} ({} dropped samples){}",
+            shard.owned(passes),
+            shard.suffix(),
             prep.width,
             prep.height,
             dropped,
@@ -1053,10 +1071,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     obs.stage_done(
         Stage::Tonemap,
         t.elapsed(),
-        &format!(
-            "{:?}, exposure {:+}",
-            p.tonemap.operator, p.tonemap.exposure
-        ),
+        &format!("{}, exposure {:+}", p.tonemap.operator, p.tonemap.exposure),
     );
 
     let t = Instant::now();

@@ -48,6 +48,12 @@ pub struct Status {
     pub height: u32,
     /// Unix time of this update
     pub updated_unix: f64,
+    /// `I/N` when the render is one shard of N (`pass`/`passes` count its passes only)
+    #[serde(default)]
+    pub shard: String,
+    /// how `preview.png` is tone-mapped (`aces, exposure +0`)
+    #[serde(default)]
+    pub tonemap: String,
 }
 
 fn now() -> f64 {
@@ -63,8 +69,8 @@ impl Status {
         Status {
             pipeline: pipeline.to_string(),
             stage: "render".into(),
-            pass: s.pass,
-            passes: s.passes,
+            pass: s.progress().0,
+            passes: s.progress().1,
             samples_per_sec: s.samples_per_sec(),
             rays_per_sec: s.rays_per_sec(),
             elapsed_s: s.elapsed.as_secs_f64(),
@@ -74,7 +80,18 @@ impl Status {
             width: film.width,
             height: film.height,
             updated_unix: now(),
+            shard: shard_name(s.shard),
+            tonemap: String::new(),
         }
+    }
+}
+
+/// `I/N` for a shard, empty for the whole render.
+pub fn shard_name(s: crate::render::Shard) -> String {
+    if s == crate::render::Shard::WHOLE {
+        String::new()
+    } else {
+        format!("{}/{}", s.index, s.count)
     }
 }
 
@@ -87,6 +104,7 @@ pub fn write(
 ) -> Result<(), ExportError> {
     let mut st = status.clone();
     st.updated_unix = now();
+    st.tonemap = format!("{}, exposure {:+}", tonemap.operator, tonemap.exposure);
     let json = serde_json::to_string_pretty(&st).unwrap_or_default();
     let p = downsample(film, PREVIEW_SIDE);
     export::write_png(&dir.join(PREVIEW_FILE), p.width, p.height, &p.rgb, tonemap)?;

@@ -48,9 +48,16 @@ pub struct PassStats {
     pub census: Census,
     /// the brightest samples of this run so far
     pub census_run: Census,
+    /// the share of the passes this run renders
+    pub shard: Shard,
 }
 
 impl PassStats {
+    /// Passes done and passes to do, counting only this shard's: a shard
+    /// of two that finished pass 31 of 32 has done 16 of its 16.
+    pub fn progress(&self) -> (u32, u32) {
+        (self.shard.owned(self.pass), self.shard.owned(self.passes))
+    }
     /// Camera samples per second in this pass.
     pub fn samples_per_sec(&self) -> f64 {
         self.samples as f64 / self.pass_time.as_secs_f64().max(1e-9)
@@ -61,8 +68,10 @@ impl PassStats {
     }
     /// Estimated time to finish, from the mean pass time so far.
     pub fn eta(&self) -> Duration {
-        let per = self.elapsed.as_secs_f64() / (self.pass - self.resumed_from).max(1) as f64;
-        Duration::from_secs_f64(per * (self.passes - self.pass) as f64)
+        let (done, total) = self.progress();
+        let this_run = done.saturating_sub(self.shard.owned(self.resumed_from));
+        let per = self.elapsed.as_secs_f64() / this_run.max(1) as f64;
+        Duration::from_secs_f64(per * total.saturating_sub(done) as f64)
     }
 }
 
@@ -148,6 +157,20 @@ impl Shard {
     pub fn owns(&self, pass: u32) -> bool {
         pass % self.count == self.index
     }
+
+    /// How many of passes `0..n` this shard renders.
+    pub fn owned(&self, n: u32) -> u32 {
+        n.saturating_sub(self.index).div_ceil(self.count)
+    }
+
+    /// ` (shard I/N)` for a shard, nothing for the whole render.
+    pub fn suffix(&self) -> String {
+        if *self == Shard::WHOLE {
+            String::new()
+        } else {
+            format!(" (shard {}/{})", self.index, self.count)
+        }
+    }
 }
 
 /// Renders passes `film.passes_done..job.passes` into `film`, calling
@@ -194,6 +217,7 @@ pub fn render(
             resumed_from: first_pass,
             census,
             census_run,
+            shard: job.shard,
         };
         if on_pass(&stats, film) == Control::Stop {
             break;

@@ -54,7 +54,8 @@ impl Observer for ChannelObserver {
         let _ = self.tx.send(Event::Aovs(images));
     }
     fn pass_done(&mut self, stats: &PassStats, film: &Film) -> Control {
-        let due = stats.pass == stats.passes
+        let (done, total) = stats.progress();
+        let due = done == total
             || self
                 .last_preview
                 .is_none_or(|t| t.elapsed() >= PREVIEW_EVERY);
@@ -90,7 +91,7 @@ fn apply(d: &mut Dashboard, e: Event, samples: &mut u64, rays: &mut u64) {
             *samples += s.samples;
             *rays += s.rays;
             let secs = s.elapsed.as_secs_f64().max(1e-9);
-            d.pass = (s.pass, s.passes);
+            d.pass = s.progress();
             d.samples_per_sec = (s.samples_per_sec(), *samples as f64 / secs);
             d.rays_per_sec = (s.rays_per_sec(), *rays as f64 / secs);
             d.elapsed = s.elapsed;

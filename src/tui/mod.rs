@@ -276,7 +276,7 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
         .split(rows[1]);
     draw_progress(frame, mid[0], d);
     let block = Block::default().borders(Borders::ALL).title(format!(
-        " preview: {} ({:?}, {:+.1} stops) ",
+        " preview: {} ({}, {:+.1} stops) ",
         d.channel_name(),
         d.tonemap.operator,
         d.tonemap.exposure
