@@ -24,14 +24,92 @@ fn wait_for(session: &str, what: &str, secs: u64) -> String {
     }
 }
 
-#[test]
-fn dashboard_pauses_stops_and_restores_the_terminal() {
+/// True if tmux is here; false (skip) outside CI, a failure under it.
+fn have_tmux() -> bool {
     if Command::new("tmux").arg("-V").output().is_err() {
         assert!(
             std::env::var_os("CI").is_none(),
             "tmux is not installed: the dashboard cannot be tested"
         );
         eprintln!("skipped: tmux is not installed");
+        return false;
+    }
+    true
+}
+
+/// Starts `cmd` in a detached tmux session of `w × h` in the project root.
+fn start(session: &str, w: u16, h: u16, cmd: &str) {
+    let started = Command::new("tmux")
+        .args(["new-session", "-d", "-s", session, "-x"])
+        .arg(w.to_string())
+        .arg("-y")
+        .arg(h.to_string())
+        .arg("-c")
+        .arg(root())
+        .arg(cmd)
+        .status()
+        .unwrap();
+    assert!(started.success());
+}
+
+#[test]
+fn watch_says_what_it_waits_for_and_q_leaves() {
+    if !have_tmux() {
+        return;
+    }
+    let dir = tempdir();
+    let session = format!("snell-watch-{}", std::process::id());
+    let cmd = format!(
+        "{} watch {}; echo EXIT=$?; sleep 20",
+        env!("CARGO_BIN_EXE_snell"),
+        dir.path().display()
+    );
+    start(&session, 100, 20, &cmd);
+    let screen = wait_for(&session, "no render has written it yet", 10);
+    assert!(
+        screen.contains("status.json") && screen.contains("q quit"),
+        "{screen}"
+    );
+    // A corrupt record is named as such, and q still leaves.
+    std::fs::write(dir.path().join("status.json"), "{ not json").unwrap();
+    let screen = wait_for(&session, "not a status record", 10);
+    assert!(screen.contains("not a status record"), "{screen}");
+    tmux(&["send-keys", "-t", &session, "q"]);
+    let screen = wait_for(&session, "EXIT=", 10);
+    tmux(&["kill-session", "-t", &session]);
+    assert!(screen.contains("EXIT=0"), "{screen}");
+    // A file is never a render's output: exit 2 at once.
+    let file = write(dir.path(), "f.txt", "x");
+    let o = snell().arg("watch").arg(&file).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is not a directory"));
+}
+
+#[test]
+fn a_small_terminal_keeps_progress_eta_and_keys() {
+    if !have_tmux() {
+        return;
+    }
+    let dir = tempdir();
+    let session = format!("snell-small-{}", std::process::id());
+    let cmd = format!(
+        "{} run pipelines/cornell.toml --set render.passes=100000 --set render.width=32 --set render.height=24 --out {}; echo EXIT=$?; sleep 20",
+        env!("CARGO_BIN_EXE_snell"),
+        dir.path().join("out").display()
+    );
+    start(&session, 40, 12, &cmd);
+    let screen = wait_for(&session, "samples/s", 20);
+    let shown = ["pass ", "eta", "q stop"].map(|w| screen.contains(w));
+    tmux(&["send-keys", "-t", &session, "q"]);
+    let end = wait_for(&session, "EXIT=", 30);
+    tmux(&["kill-session", "-t", &session]);
+    assert_eq!(shown, [true; 3], "{screen}");
+    assert!(end.contains("EXIT=130"), "{end}");
+}
+
+#[test]
+fn dashboard_pauses_stops_and_restores_the_terminal() {
+    if !have_tmux() {
         return;
     }
     let dir = tempdir();
@@ -42,23 +120,7 @@ fn dashboard_pauses_stops_and_restores_the_terminal() {
         env!("CARGO_BIN_EXE_snell"),
         out.display()
     );
-    let started = Command::new("tmux")
-        .args([
-            "new-session",
-            "-d",
-            "-s",
-            &session,
-            "-x",
-            "120",
-            "-y",
-            "36",
-            "-c",
-        ])
-        .arg(root())
-        .arg(&cmd)
-        .status()
-        .unwrap();
-    assert!(started.success());
+    start(&session, 120, 36, &cmd);
     let screen = wait_for(&session, "samples/s", 20);
     assert!(
         screen.contains("pass ") && screen.contains("snell — pipelines/cornell.toml"),

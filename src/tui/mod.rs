@@ -84,6 +84,10 @@ pub struct Dashboard {
     pub std_error: Option<PreviewImage>,
     /// AOV images (albedo, normals), rendered before the beauty passes
     pub aovs: Vec<(String, PreviewImage)>,
+    /// following another process's render (`snell watch`): its keys only
+    pub watching: bool,
+    /// how the preview was tone-mapped by whoever wrote it (`snell watch`)
+    pub written_as: Option<String>,
 }
 
 /// What the preview shows.
@@ -143,6 +147,8 @@ impl Dashboard {
             beauty: PreviewImage::default(),
             std_error: None,
             aovs: Vec::new(),
+            watching: false,
+            written_as: None,
         }
     }
 
@@ -257,32 +263,178 @@ pub fn graphics_for(mode: preview::PreviewMode) -> Option<preview::Graphics> {
     })
 }
 
+/// Rows the stages panel needs: five stages and its border.
+const STAGES_ROWS: u16 = 7;
+/// Rows the log needs: four messages and its border.
+const LOG_ROWS: u16 = 6;
+/// The preview's least width beside the progress panel.
+const PREVIEW_MIN_WIDTH: u16 = 16;
+/// The progress panel's width beside the preview.
+const PROGRESS_WIDTH: u16 = 44;
+
+/// Where each panel goes on a screen of `area`: the footer's keys and the
+/// progress (pass, ETA) always, then the stages, then the log, and the rest
+/// to the preview, or, with no preview, to the log.
+struct Panels {
+    stages: Option<Rect>,
+    progress: Rect,
+    preview: Option<Rect>,
+    log: Option<Rect>,
+    footer: Rect,
+}
+
+fn panels(area: Rect, d: &Dashboard) -> Panels {
+    let footer = Rect::new(
+        area.x,
+        area.bottom().saturating_sub(1),
+        area.width,
+        1.min(area.height),
+    );
+    let body = area.height.saturating_sub(1);
+    let show_preview = d.preview_mode != preview::PreviewMode::None
+        && area.width >= PROGRESS_WIDTH + PREVIEW_MIN_WIDTH;
+    let progress = progress_rows(d).min(body);
+    let mut left = body - progress;
+    let take = |left: &mut u16, want: u16| {
+        let h = if *left >= want {
+            want
+        } else if *left >= 3 {
+            *left
+        } else {
+            0
+        };
+        *left -= h;
+        h
+    };
+    let stages = take(&mut left, STAGES_ROWS);
+    let log = take(&mut left, LOG_ROWS);
+    let (mid, log) = if show_preview {
+        (progress + left, log)
+    } else if log > 0 {
+        (progress, log + left)
+    } else {
+        (progress + left, 0)
+    };
+    let mut y = area.y;
+    let mut row = |h: u16| {
+        let r = Rect::new(area.x, y, area.width, h);
+        y += h;
+        (h > 0).then_some(r)
+    };
+    let stages = row(stages);
+    let mid = row(mid).unwrap_or(Rect::new(area.x, area.y, area.width, 0));
+    let log = row(log);
+    let (progress, preview) = if show_preview {
+        let cols = Layout::default()
+            .direction(Direction::Horizontal)
+            .constraints([
+                Constraint::Length(PROGRESS_WIDTH),
+                Constraint::Min(PREVIEW_MIN_WIDTH),
+            ])
+            .split(mid);
+        (cols[0], Some(cols[1]))
+    } else {
+        (mid, None)
+    };
+    Panels {
+        stages,
+        progress,
+        preview,
+        log,
+        footer,
+    }
+}
+
 /// Draws the whole dashboard into `frame`.
 pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
     let area = frame.area();
-    let rows = Layout::default()
-        .direction(Direction::Vertical)
-        .constraints([
-            Constraint::Length(7),
-            Constraint::Min(6),
-            Constraint::Length(6),
-            Constraint::Length(1),
-        ])
-        .split(area);
-    draw_stages(frame, rows[0], d);
-    let mid = Layout::default()
-        .direction(Direction::Horizontal)
-        .constraints([Constraint::Length(44), Constraint::Min(10)])
-        .split(rows[1]);
-    draw_progress(frame, mid[0], d);
-    let block = Block::default().borders(Borders::ALL).title(format!(
-        " preview: {} ({}, {:+.1} stops) ",
-        d.channel_name(),
-        d.tonemap.operator,
-        d.tonemap.exposure
-    ));
-    let inner = block.inner(mid[1]);
-    frame.render_widget(block, mid[1]);
+    let at = panels(area, d);
+    if let Some(r) = at.stages {
+        draw_stages(frame, r, d);
+    }
+    draw_progress(frame, at.progress, d);
+    if let Some(r) = at.preview {
+        draw_preview(frame, r, d);
+    }
+    if let Some(r) = at.log {
+        let log: Vec<Line> = d
+            .log
+            .iter()
+            .rev()
+            .take(r.height.saturating_sub(2) as usize)
+            .rev()
+            .map(|l| Line::from(l.as_str()))
+            .collect();
+        frame.render_widget(
+            Paragraph::new(log)
+                .wrap(Wrap { trim: true })
+                .block(Block::default().borders(Borders::ALL).title(" log ")),
+            r,
+        );
+    }
+    frame.render_widget(
+        Paragraph::new(footer(d, area.width))
+            .style(Style::default().add_modifier(Modifier::REVERSED)),
+        at.footer,
+    );
+    if d.help {
+        let lines = help_lines(d);
+        let r = centered(area, 66, lines.len() as u16 + 2);
+        frame.render_widget(ratatui::widgets::Clear, r);
+        frame.render_widget(
+            Paragraph::new(lines)
+                .wrap(Wrap { trim: false })
+                .block(Block::default().borders(Borders::ALL).title(" keys ")),
+            r,
+        );
+    }
+}
+
+/// The keys that work here, in full or, on a narrow screen, short.
+fn footer(d: &Dashboard, width: u16) -> &'static str {
+    match (d.watching, width >= 84) {
+        (true, true) => " q stop watching (the render goes on)   +/- exposure   ? help ",
+        (true, false) => " q quit  +/- exposure  ? help ",
+        (false, true) => {
+            " q stop & save   p pause   s snapshot   +/- exposure   t tone map   v channel   ? help "
+        }
+        (false, false) => " q stop  p pause  s snap  ? help ",
+    }
+}
+
+fn help_lines(d: &Dashboard) -> Vec<Line<'static>> {
+    let lines: &[&str] = if d.watching {
+        &[
+            "q   stop watching; the render goes on",
+            "+/- preview exposure by 1/2 stop",
+            "?   this help (Esc closes it)",
+            "The preview is the render's preview.png, tone-mapped as written.",
+        ]
+    } else {
+        &[
+            "q   stop after this pass, write checkpoint and outputs",
+            "p   pause / resume between passes",
+            "+/- preview exposure by 1/2 stop",
+            "t   cycle preview operator (linear, reinhard, aces)",
+            "s   write every export now, as name-passNNNN",
+            "v   preview channel: beauty / standard error / albedo / normals",
+            "?   this help (Esc closes it)",
+            "Ctrl-C works as q; a second one quits at once.",
+        ]
+    };
+    lines.iter().map(|l| Line::from(*l)).collect()
+}
+
+fn draw_preview(frame: &mut Frame, area: Rect, d: &mut Dashboard) {
+    let transform = match &d.written_as {
+        Some(w) => format!("{w}; {:+.1} stops", d.tonemap.exposure),
+        None => format!("{}, {:+.1} stops", d.tonemap.operator, d.tonemap.exposure),
+    };
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .title(format!(" preview: {} ({transform}) ", d.channel_name()));
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
     if let Some(g) = d.graphics.as_mut() {
         if g.dirty || g.state.is_none() {
             g.state = Some(
@@ -304,44 +456,6 @@ pub fn draw(frame: &mut Frame, d: &mut Dashboard) {
             inner,
         );
     }
-    let log: Vec<Line> = d
-        .log
-        .iter()
-        .rev()
-        .take(4)
-        .rev()
-        .map(|l| Line::from(l.as_str()))
-        .collect();
-    frame.render_widget(
-        Paragraph::new(log)
-            .wrap(Wrap { trim: true })
-            .block(Block::default().borders(Borders::ALL).title(" log ")),
-        rows[2],
-    );
-    let footer =
-        " q stop & save   p pause   s snapshot   +/- exposure   t tone map   v channel   ? help ";
-    frame.render_widget(
-        Paragraph::new(footer).style(Style::default().add_modifier(Modifier::REVERSED)),
-        rows[3],
-    );
-    if d.help {
-        let r = centered(area, 56, 11);
-        frame.render_widget(ratatui::widgets::Clear, r);
-        frame.render_widget(
-            Paragraph::new(vec![
-                Line::from("q   stop after this pass, write checkpoint and outputs"),
-                Line::from("p   pause / resume between passes"),
-                Line::from("+/- preview exposure by 1/2 stop"),
-                Line::from("t   cycle preview operator (linear, reinhard, aces)"),
-                Line::from("s   write every export now, as name-passNNNN"),
-                Line::from("v   preview channel: beauty / standard error / albedo / normals"),
-                Line::from("?   this help (Esc closes it)"),
-                Line::from("Ctrl-C works as q; a second one quits at once."),
-            ])
-            .block(Block::default().borders(Borders::ALL).title(" keys ")),
-            r,
-        );
-    }
 }
 
 fn centered(area: Rect, w: u16, h: u16) -> Rect {
@@ -355,10 +469,32 @@ fn centered(area: Rect, w: u16, h: u16) -> Rect {
     )
 }
 
+/// `text` cut to `width` characters, ending in `…` when cut.
+fn fit(text: &str, width: usize) -> String {
+    if text.chars().count() <= width {
+        text.to_string()
+    } else if width == 0 {
+        String::new()
+    } else {
+        text.chars().take(width - 1).chain(['…']).collect()
+    }
+}
+
 fn draw_stages(frame: &mut Frame, area: Rect, d: &Dashboard) {
+    // " ✓ " and the padded name come before the detail.
+    let detail_width = (area.width as usize).saturating_sub(2 + 3 + 8);
+    let rows = area.height.saturating_sub(2) as usize;
+    // Cut short, the panel keeps the stage under way and those before it.
+    let current = d
+        .stages
+        .iter()
+        .position(|(_, st)| !matches!(st, StageState::Done(..)))
+        .unwrap_or(d.stages.len() - 1);
+    let first = (current + 1).saturating_sub(rows);
     let lines: Vec<Line> = d
         .stages
         .iter()
+        .skip(first)
         .map(|(s, st)| {
             let (mark, color, rest) = match st {
                 StageState::Waiting => ("·", Color::DarkGray, String::new()),
@@ -373,7 +509,7 @@ fn draw_stages(frame: &mut Frame, area: Rect, d: &Dashboard) {
                     format!("{:<8}", s.to_string()),
                     Style::default().add_modifier(Modifier::BOLD),
                 ),
-                Span::raw(rest),
+                Span::raw(fit(&rest, detail_width)),
             ])
         })
         .collect();
@@ -385,6 +521,11 @@ fn draw_stages(frame: &mut Frame, area: Rect, d: &Dashboard) {
         ),
         area,
     );
+}
+
+/// Rows the progress panel needs in full: border, gauge and its lines.
+fn progress_rows(d: &Dashboard) -> u16 {
+    2 + 1 + 6 + d.memory.is_some() as u16 + !d.plugins.is_empty() as u16
 }
 
 fn draw_progress(frame: &mut Frame, area: Rect, d: &Dashboard) {
@@ -661,6 +802,73 @@ mod tests {
         d.next_channel();
         t.draw(|f| draw(f, &mut d)).unwrap();
         assert!(text(&t).contains("preview: albedo"));
+    }
+
+    #[test]
+    fn a_small_screen_keeps_progress_and_keys_first() {
+        let mut d = dashboard();
+        d.eta = Duration::from_secs(125);
+        let mut t = Terminal::new(TestBackend::new(40, 12)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        let s = text(&t);
+        for want in ["pass 16/64", "eta 2m05s", "q stop", "? help"] {
+            assert!(s.contains(want), "missing {want:?} in\n{s}");
+        }
+        // Room to spare goes to the stages, then the log.
+        let mut t = Terminal::new(TestBackend::new(40, 24)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        let s = text(&t);
+        assert!(
+            s.contains("pass 16/64") && s.contains("bvh") && s.contains("log"),
+            "{s}"
+        );
+    }
+
+    #[test]
+    fn no_preview_gives_its_space_to_the_other_panels() {
+        let mut d = dashboard();
+        d.preview_mode = preview::PreviewMode::None;
+        for i in 0..12 {
+            d.log.push(format!("message {i}"));
+        }
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        let s = text(&t);
+        assert!(!s.contains("preview:"), "{s}");
+        // The log grows past its usual four lines.
+        assert!(s.contains("message 11") && s.contains("message 4"), "{s}");
+    }
+
+    #[test]
+    fn a_cut_stage_line_ends_with_an_ellipsis() {
+        let mut d = dashboard();
+        d.stage_done(
+            Stage::Bvh,
+            Duration::from_millis(3),
+            &format!("2313 primitives, {} and the end", "long ".repeat(30)),
+        );
+        let mut t = Terminal::new(TestBackend::new(60, 30)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        let s = text(&t);
+        let line = s.lines().find(|l| l.contains("2313 primitives")).unwrap();
+        assert!(line.contains("…") && !s.contains("and the end"), "{s}");
+    }
+
+    #[test]
+    fn the_watcher_offers_only_the_keys_that_work_there() {
+        let mut d = dashboard();
+        d.watching = true;
+        d.written_as = Some("as written: aces, exposure +0".into());
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        let s = text(&t);
+        assert!(
+            s.contains("q stop watching") && s.contains("as written: aces"),
+            "{s}"
+        );
+        for gone in ["p pause", "s snapshot", "t tone map", "v channel", "Linear"] {
+            assert!(!s.contains(gone), "{gone:?} in\n{s}");
+        }
     }
 
     #[test]
