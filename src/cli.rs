@@ -412,12 +412,13 @@ pub fn main() -> i32 {
                 Ok(prep) => {
                     drop(obs);
                     say!(
-                        "ok: {} ({} × {}, {} passes; {})",
+                        "ok: {} ({} × {}, {} passes; {}); memory {}",
                         pipeline.display(),
                         prep.width,
                         prep.height,
                         p.passes,
-                        prep.plugins.join(", ")
+                        prep.plugins.join(", "),
+                        crate::pipeline::memory::Footprint::of(&prep)
                     );
                     0
                 }

@@ -95,3 +95,18 @@ mod suggestion_tests {
         assert_eq!(did_you_mean("diffuse", known), "");
     }
 }
+
+/// `3.2 GiB`, `12.0 MiB`, `512 KiB`, `80 B`.
+pub fn fmt_bytes(b: u64) -> String {
+    const K: f64 = 1024.0;
+    let x = b as f64;
+    if x >= K * K * K {
+        format!("{:.1} GiB", x / (K * K * K))
+    } else if x >= K * K {
+        format!("{:.1} MiB", x / (K * K))
+    } else if x >= K {
+        format!("{:.0} KiB", x / K)
+    } else {
+        format!("{b} B")
+    }
+}

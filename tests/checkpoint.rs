@@ -212,3 +212,19 @@ fn a_forgotten_resume_is_refused_with_the_commands_to_resume_or_start_over() {
             == Some(2)
     );
 }
+
+#[test]
+fn resuming_with_fewer_passes_than_the_checkpoint_warns_and_keeps_them() {
+    let dir = tempdir();
+    let p = setup(dir.path());
+    let out = dir.path().join("out");
+    ok_stdout(&run_headless(&p, &out, &[]));
+    let before = std::fs::read(out.join("image.exr")).unwrap();
+    let o = run_headless(&p, &out, &["--resume", "--set", "render.passes=2"]);
+    let text = ok_stdout(&o);
+    assert!(
+        text.contains("the checkpoint holds 6 passes, more than render.passes = 2"),
+        "{text}"
+    );
+    assert_eq!(std::fs::read(out.join("image.exr")).unwrap(), before);
+}

@@ -259,3 +259,36 @@ fn the_seed_materials_refuse_negative_or_nan_parameters_themselves() {
         }
     }
 }
+
+#[test]
+fn a_render_too_big_for_the_memory_left_is_refused_with_the_figures() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", &room_scene(8, 8));
+    write(dir.path(), "p.toml", GOOD);
+    let (code, out, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(0), "{e}");
+    assert!(
+        out.contains("memory ") && out.contains("checkpoint file"),
+        "{out}"
+    );
+    // SNELL_MEMORY_LIMIT stands in for a machine with 1 MB left.
+    for cmd in [
+        &["validate", "p.toml"][..],
+        &["run", "p.toml", "--headless"][..],
+    ] {
+        let o = snell()
+            .args(cmd)
+            .args(["--set", "render.width=1024", "--set", "render.height=1024"])
+            .env("SNELL_MEMORY_LIMIT", "1000000")
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(
+            e.contains("a 1024 × 1024 render needs") && e.contains("977 KiB available"),
+            "{e}"
+        );
+    }
+    assert!(!dir.path().join("out/a.png").exists());
+}

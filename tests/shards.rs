@@ -119,3 +119,24 @@ fn merge_refuses_films_that_do_not_belong_together() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn a_shard_counts_its_own_passes_in_lines_and_status() {
+    let dir = tempdir();
+    let p = scene_pipeline(dir.path(), "s.scn", &scene(), 32, 24, 18, "diffuse");
+    let out = dir.path().join("out");
+    let text = ok_stdout(&run_headless(&p, &out, &["--shard", "1/2"]));
+    assert!(
+        text.contains("pass 16/16 (shard 1/2)") && text.contains("[render] 16 passes (shard 1/2)"),
+        "{text}"
+    );
+    assert!(
+        !text.contains("31 passes") && !text.contains("/32"),
+        "{text}"
+    );
+    let s = snell::pipeline::status::read(&out).unwrap();
+    assert_eq!((s.pass, s.passes, s.shard.as_str()), (16, 16, "1/2"));
+    // An odd count: shard 0 of 3 owns passes 0, 3, 6 of 7.
+    assert_eq!(snell::render::Shard { index: 0, count: 3 }.owned(7), 3);
+    assert_eq!(snell::render::Shard { index: 2, count: 3 }.owned(7), 2);
+}

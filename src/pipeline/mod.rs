@@ -2,6 +2,7 @@
 //! errors that name file, line and key, and the stage runner.
 
 pub mod environment;
+pub mod memory;
 pub mod merge;
 pub mod overrides;
 pub mod run;

@@ -692,7 +692,7 @@ pub fn prepare(
             assigned
         ),
     );
-    Ok(Prepared {
+    let prep = Prepared {
         config_hash,
         camera: PixelCamera::new(&cam, width, height),
         scene,
@@ -702,8 +702,18 @@ pub fn prepare(
         height,
         summary,
         plugins,
-    })
+    };
+    // Before the film is allocated: a render that cannot fit is refused now.
+    let fp = super::memory::Footprint::of(&prep);
+    super::memory::check(&fp, width, height)?;
+    if fp.total() >= LARGE_FOOTPRINT {
+        obs.warning(&format!("this render needs {fp}"));
+    }
+    Ok(prep)
 }
+
+/// A footprint worth a warning even when it fits.
+const LARGE_FOOTPRINT: u64 = 1 << 30;
 
 /// Watches pass progress: a plugin call cannot be interrupted safely, so a
 /// pass that runs past `render.pass_timeout` (a plugin that hangs) ends the
