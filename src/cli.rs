@@ -25,9 +25,20 @@ macro_rules! esay {
     }};
 }
 
+/// What each exit code means, for every command's `--help`.
+const EXIT_CODES: &str = "Exit codes:
+  0    done (for `run`: every pass rendered and every output written)
+  1    a failure while running: a plugin failed or hung, an output could not be written,
+       or `brdf check` found a failing test; outputs of earlier runs are kept
+  2    bad input, found before anything is rendered: a pipeline, scene or argument error,
+       an output that cannot be written, a render too big for the memory left, or a run
+       that would replace a checkpoint's passes (the message names --resume and --fresh)
+  130  stopped by `q` in the dashboard, Ctrl-C or SIGTERM after the current pass: the
+       checkpoint and outputs hold every finished pass, and `--resume` continues";
+
 /// snell: a physically based path tracer driven by TOML pipelines.
 #[derive(Parser, Debug)]
-#[command(name = "snell", version, about)]
+#[command(name = "snell", version, about, after_help = EXIT_CODES)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -36,6 +47,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run a pipeline: load, build the BVH, render, tone-map, export.
+    #[command(after_help = EXIT_CODES)]
     Run {
         /// the pipeline file
         pipeline: PathBuf,

@@ -292,3 +292,14 @@ fn a_render_too_big_for_the_memory_left_is_refused_with_the_figures() {
     }
     assert!(!dir.path().join("out/a.png").exists());
 }
+
+#[test]
+fn help_says_what_each_exit_code_means() {
+    for args in [&["--help"][..], &["run", "--help"][..]] {
+        let o = snell().args(args).output().unwrap();
+        let text = ok_stdout(&o);
+        for code in ["0    done", "1    a failure", "2    bad input", "130  stopped by `q`"] {
+            assert!(text.contains(code), "{args:?}: no {code:?} in\n{text}");
+        }
+    }
+}
