@@ -298,7 +298,12 @@ fn help_says_what_each_exit_code_means() {
     for args in [&["--help"][..], &["run", "--help"][..]] {
         let o = snell().args(args).output().unwrap();
         let text = ok_stdout(&o);
-        for code in ["0    done", "1    a failure", "2    bad input", "130  stopped by `q`"] {
+        for code in [
+            "0    done",
+            "1    a failure",
+            "2    bad input",
+            "130  stopped by `q`",
+        ] {
             assert!(text.contains(code), "{args:?}: no {code:?} in\n{text}");
         }
     }
