@@ -66,7 +66,16 @@ proptest! {
                                      sets in proptest::collection::vec("[a-z_.]{1,12}=[a-z0-9\"\\[\\].,-]{0,8}", 0..3)) {
         match Pipeline::parse(&text, Path::new("p.toml"), &sets) {
             Ok(p) => prop_assert!(p.passes >= 1),
-            Err(e) => prop_assert!(e.to_string().starts_with("p.toml"), "{}", e),
+            // Blamed on the file, or on one of the `--set` arguments.
+            Err(e) => {
+                let m = e.to_string();
+                prop_assert!(
+                    m.starts_with("p.toml")
+                        || sets.iter().any(|s| m.starts_with(&format!("--set {s}:"))),
+                    "{}",
+                    m
+                );
+            }
         }
     }
 }
