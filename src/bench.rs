@@ -587,7 +587,7 @@ pub fn scaling(dir: &Path, base: &Options, log: &mut dyn FnMut(&str)) -> Result<
     ));
     std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
     let csv_path = dir.join("scaling.csv");
-    crate::image::export::atomic_write(&csv_path, |tmp| {
+    crate::files::atomic_write(&csv_path, |tmp| {
         std::fs::write(tmp, &csv).map_err(|e| e.to_string())
     })
     .map_err(|e| e.to_string())?;

@@ -16,6 +16,7 @@ pub mod bench;
 pub mod cli;
 pub mod conformance;
 pub mod converge;
+pub mod files;
 pub mod geometry;
 pub mod image;
 pub mod pipeline;

@@ -11,7 +11,8 @@
 pub mod metrics;
 pub mod plot;
 
-use crate::image::export::{self, ExportError};
+use crate::files::{self, WriteError};
+use crate::image::export;
 use crate::pipeline::run::{self, Observer, RunOptions, Stage};
 use crate::pipeline::{Pipeline, PipelineError, VariantSpec};
 use crate::render::film::Film;
@@ -77,7 +78,7 @@ pub enum ConvergeError {
     Reference(String),
     /// writing an output
     #[error("{0}")]
-    Export(#[from] ExportError),
+    Export(#[from] WriteError),
     /// stopped by Ctrl-C
     #[error("stopped")]
     Stopped,
@@ -432,7 +433,7 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
     }
 
     let csv = out.join("convergence.csv");
-    export::atomic_write(&csv, |tmp| {
+    files::atomic_write(&csv, |tmp| {
         std::fs::write(tmp, csv_text(&results)).map_err(|e| e.to_string())
     })?;
     files.push(csv);
@@ -459,7 +460,7 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
     };
     let md = out.join("report.md");
     let text = report(&opts.pipeline, (rw, rh), scale, &outcome);
-    export::atomic_write(&md, |tmp| {
+    files::atomic_write(&md, |tmp| {
         std::fs::write(tmp, text).map_err(|e| e.to_string())
     })?;
     let mut outcome = outcome;

@@ -3,7 +3,8 @@
 //! atomically like every other output.
 
 use super::Sample;
-use crate::image::export::{ExportError, write_rgb8};
+use crate::files::WriteError;
+use crate::image::export::write_rgb8;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -50,11 +51,11 @@ pub fn convergence(
     path: &Path,
     title: &str,
     variants: &[(String, Vec<Sample>)],
-) -> Result<(), ExportError> {
+) -> Result<(), WriteError> {
     register_font();
     let (w, h) = (1200u32, 480u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
-    let drawn = draw_convergence(&mut buf, (w, h), title, variants).map_err(|e| ExportError {
+    let drawn = draw_convergence(&mut buf, (w, h), title, variants).map_err(|e| WriteError {
         path: path.to_path_buf(),
         message: format!("cannot draw the plot: {e}"),
     });
@@ -140,11 +141,11 @@ fn draw_convergence(
 pub type Panel = (String, String, Vec<(String, Vec<(f64, f64)>)>);
 
 /// Log-log panels side by side.
-pub fn panels(path: &Path, title: &str, panels: &[Panel]) -> Result<(), ExportError> {
+pub fn panels(path: &Path, title: &str, panels: &[Panel]) -> Result<(), WriteError> {
     register_font();
     let (w, h) = (420 * panels.len().max(1) as u32, 400u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
-    let err = |e: Box<dyn std::error::Error>| ExportError {
+    let err = |e: Box<dyn std::error::Error>| WriteError {
         path: path.to_path_buf(),
         message: format!("cannot draw the plot: {e}"),
     };
@@ -201,7 +202,7 @@ pub fn error_map(
     height: u32,
     err: &[f32],
     scale: f32,
-) -> Result<(), ExportError> {
+) -> Result<(), WriteError> {
     let bytes: Vec<u8> = err
         .iter()
         .flat_map(|&e| {

@@ -1,7 +1,7 @@
 //! The stage runner: load → BVH build → render → tone-map → export.
 //!
 //! This is the one place that wires the stages together. It reports to an
-//! [`Observer`] (plain log lines, or later the dashboard) and never waits on it.
+//! [`Observer`] (plain log lines, or the dashboard) and never waits on it.
 
 use super::status;
 use super::{Pipeline, PluginChoice};
@@ -13,6 +13,7 @@ use crate::render::film::Film;
 use crate::render::world::{World, WorldSummary};
 use crate::render::{self, Control, Job, PassStats, Shard};
 use crate::scene::{Scene, SceneError};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -83,7 +84,7 @@ pub enum RunError {
     Render(#[from] render::RenderError),
     /// an output could not be written
     #[error(transparent)]
-    Export(#[from] export::ExportError),
+    Export(#[from] crate::files::WriteError),
     /// other bad input
     #[error("{0}")]
     Input(String),
@@ -165,7 +166,7 @@ fn aov_previews(
     let dirs = plugin::search_dirs(&p.plugin_dirs);
     let mut out = Vec::new();
     for (name, remap) in [("albedo", false), ("normals", true)] {
-        let mut params = std::collections::BTreeMap::new();
+        let mut params = BTreeMap::new();
         if remap {
             params.insert("remap".to_string(), toml::Value::Boolean(true));
         }
@@ -328,21 +329,38 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
             c.ry,
         ]);
     }
-    let text = format!(
-        "{}|{:?}|{}|{:?}|{:?}|{:?}",
-        p.integrator.spec, p.integrator.params, p.brdf.spec, p.brdf.params, p.bvh, p.sampler
-    );
-    h.update(text.as_bytes());
+    // Plugin options in a canonical form of their own, not the toml
+    // crate's Debug text, which an upgrade may change (and resumes break).
+    let mut text = Vec::new();
+    for (spec, params) in [
+        (&p.integrator.spec, &p.integrator.params),
+        (&p.brdf.spec, &p.brdf.params),
+    ] {
+        canonical(&toml::Value::String(spec.clone()), &mut text);
+        canonical_table(params, &mut text);
+    }
+    text.extend(format!("{:?}|{:?}", p.bvh, p.sampler).bytes());
+    h.update(&text);
     // Only when present, so renders without them keep their hashes.
     let m = &p.materials;
     if !m.assign.is_empty() || !m.per_plugin.is_empty() {
-        let assign: Vec<_> = m
-            .assign
-            .iter()
-            .map(|a| (&a.pattern, &a.brdf, &a.params))
-            .collect();
-        let per: Vec<_> = m.per_plugin.iter().map(|(k, (v, _))| (k, v)).collect();
-        h.update(format!("|{assign:?}|{per:?}|{:?}", scene.names).as_bytes());
+        let mut text = Vec::new();
+        for a in &m.assign {
+            canonical(&toml::Value::String(a.pattern.clone()), &mut text);
+            canonical(
+                &toml::Value::String(a.brdf.clone().unwrap_or_default()),
+                &mut text,
+            );
+            canonical_table(&a.params, &mut text);
+        }
+        for (plugin, (params, _)) in &m.per_plugin {
+            canonical(&toml::Value::String(plugin.clone()), &mut text);
+            canonical_table(params, &mut text);
+        }
+        for n in &scene.names {
+            canonical(&toml::Value::String(n.clone()), &mut text);
+        }
+        h.update(&text);
     }
     if let Some(c) = &p.camera {
         h.update(format!("|{c:?}").as_bytes());
@@ -354,6 +372,50 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         }
     }
     h.digest()
+}
+
+/// Appends a TOML value in a form fixed by snell, not by a crate's
+/// formatting: a type tag, then the value (lengths before strings and
+/// lists, floats by their bits, tables by sorted key).
+fn canonical(v: &toml::Value, out: &mut Vec<u8>) {
+    use toml::Value;
+    match v {
+        Value::String(s) => {
+            out.push(b's');
+            out.extend((s.len() as u64).to_le_bytes());
+            out.extend(s.as_bytes());
+        }
+        Value::Integer(i) => {
+            out.push(b'i');
+            out.extend(i.to_le_bytes());
+        }
+        Value::Float(x) => {
+            out.push(b'f');
+            out.extend(x.to_bits().to_le_bytes());
+        }
+        Value::Boolean(b) => out.extend([b'b', *b as u8]),
+        Value::Datetime(d) => canonical(&Value::String(d.to_string()), out),
+        Value::Array(a) => {
+            out.push(b'a');
+            out.extend((a.len() as u64).to_le_bytes());
+            a.iter().for_each(|x| canonical(x, out));
+        }
+        Value::Table(t) => {
+            let sorted: BTreeMap<String, Value> =
+                t.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+            canonical_table(&sorted, out);
+        }
+    }
+}
+
+/// [`canonical`] for a table of options, sorted by key.
+fn canonical_table(t: &BTreeMap<String, toml::Value>, out: &mut Vec<u8>) {
+    out.push(b't');
+    out.extend((t.len() as u64).to_le_bytes());
+    for (k, v) in t {
+        canonical(&toml::Value::String(k.clone()), out);
+        canonical(v, out);
+    }
 }
 
 /// The scene's material names, for messages (at most 12).
@@ -772,7 +834,7 @@ fn write(
     film: &Film,
     rgb: &[[f32; 3]],
     p: &Pipeline,
-) -> Result<(), export::ExportError> {
+) -> Result<(), crate::files::WriteError> {
     match format {
         Format::Exr => export::write_exr(path, film.width, film.height, rgb),
         Format::Png => export::write_png(path, film.width, film.height, rgb, &p.tonemap),
@@ -1111,4 +1173,42 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         failure,
         stopped,
     })
+}
+
+#[cfg(test)]
+mod canonical_tests {
+    use super::{canonical, canonical_table};
+    use std::collections::BTreeMap;
+
+    fn bytes(t: &BTreeMap<String, toml::Value>) -> Vec<u8> {
+        let mut out = Vec::new();
+        canonical_table(t, &mut out);
+        out
+    }
+
+    #[test]
+    fn options_hash_by_value_and_type_not_by_formatting() {
+        let parse = |s: &str| -> BTreeMap<String, toml::Value> {
+            toml::from_str::<toml::Table>(s)
+                .unwrap()
+                .into_iter()
+                .collect()
+        };
+        // Order and spelling in the file do not matter; values and types do.
+        assert_eq!(
+            bytes(&parse("a = 1\nb = { y = 2.5, x = \"s\" }")),
+            bytes(&parse("b = {x = 's', y = 2.50}\na = 0x1"))
+        );
+        for (x, y) in [
+            ("a = 1", "a = 1.0"),
+            ("a = 1", "a = \"1\""),
+            ("a = [1, 2]", "a = [12]"),
+        ] {
+            assert_ne!(bytes(&parse(x)), bytes(&parse(y)), "{x} vs {y}");
+        }
+        // A fixed value has fixed bytes: this is the form checkpoints keep.
+        let mut out = Vec::new();
+        canonical(&toml::Value::Boolean(true), &mut out);
+        assert_eq!(out, b"b\x01");
+    }
 }

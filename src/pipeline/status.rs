@@ -3,7 +3,8 @@
 //! `nohup` or a job scheduler can be followed by `snell watch` from
 //! anywhere that sees the directory.
 
-use crate::image::export::{self, ExportError};
+use crate::files::{WriteError, atomic_write};
+use crate::image::export;
 use crate::image::tonemap::ToneMap;
 use crate::render::PassStats;
 use crate::render::film::{Census, Film, downsample};
@@ -101,14 +102,14 @@ pub fn write(
     status: &Status,
     film: &Film,
     tonemap: &ToneMap,
-) -> Result<(), ExportError> {
+) -> Result<(), WriteError> {
     let mut st = status.clone();
     st.updated_unix = now();
     st.tonemap = format!("{}, exposure {:+}", tonemap.operator, tonemap.exposure);
     let json = serde_json::to_string_pretty(&st).unwrap_or_default();
     let p = downsample(film, PREVIEW_SIDE);
     export::write_png(&dir.join(PREVIEW_FILE), p.width, p.height, &p.rgb, tonemap)?;
-    export::atomic_write(&dir.join(STATUS_FILE), |tmp| {
+    atomic_write(&dir.join(STATUS_FILE), |tmp| {
         std::fs::write(tmp, json.as_bytes()).map_err(|e| e.to_string())
     })
 }

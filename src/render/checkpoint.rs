@@ -11,7 +11,7 @@
 //! fails the length or checksum test and is never half-loaded.
 
 use super::film::{Film, Pixel};
-use crate::image::export::{ExportError, atomic_write};
+use crate::files::{WriteError, atomic_write};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SNELLCK1";
@@ -217,7 +217,7 @@ pub fn check_shard(
 }
 
 /// Writes a checkpoint atomically.
-pub fn save(path: &Path, film: &Film, meta: &Meta) -> Result<(), ExportError> {
+pub fn save(path: &Path, film: &Film, meta: &Meta) -> Result<(), WriteError> {
     let bytes = encode(film, meta);
     atomic_write(path, |tmp| {
         std::fs::write(tmp, &bytes).map_err(|e| e.to_string())

@@ -219,7 +219,7 @@ impl Scene {
     /// Loads a scene by file extension: `.scn`, `.obj`, `.gltf` or `.glb`.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let mut scene = Scene::default();
-        match extension(path).as_str() {
+        match crate::files::extension(path).as_str() {
             "scn" => scn::load(path, &mut scene)?,
             "obj" => obj::load(path, &Placement::IDENTITY, None, &mut scene)?,
             "gltf" | "glb" => gltf::load(path, &Placement::IDENTITY, None, &mut scene)?,
@@ -373,14 +373,6 @@ impl Geometry {
             Geometry::Triangle { p, .. } => (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])),
         }
     }
-}
-
-/// Lower-case extension of a path.
-pub fn extension(path: &Path) -> String {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase()
 }
 
 /// Folds counts of skipped triangles into one warning.

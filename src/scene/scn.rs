@@ -1,4 +1,5 @@
-//! The seed's `.scn` scene format (see SEED-NOTES.md): one command a line.
+//! The seed's `.scn` scene format (docs/scenes.md; the seed is the course
+//! project snell grew from, docs/model.md): one command a line.
 
 use super::{Camera, Geometry, Placement, Scene, SceneError, Shape, Surface};
 use glam::{Quat, Vec3};
@@ -190,7 +191,7 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                     rotation,
                 };
                 let mesh_path = path.parent().unwrap_or(Path::new(".")).join(file);
-                let ext = super::extension(&mesh_path);
+                let ext = crate::files::extension(&mesh_path);
                 let before = scene.shapes.len();
                 let loaded = match ext.as_str() {
                     "obj" => super::obj::load(&mesh_path, &placement, current, scene),

@@ -1,0 +1,134 @@
+//! The arrows of docs/ARCHITECTURE.md, checked: each room of `src/` may use
+//! only the rooms below it, so a helper that a lower room needs moves down
+//! instead of the lower room reaching up. Plugins depend on the plugin API
+//! alone, never on the host.
+
+mod common;
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// The rooms from the bottom up, each with the rooms it may use.
+const RULES: &[(&str, &[&str])] = &[
+    ("report", &[]),
+    ("files", &[]),
+    ("geometry", &[]),
+    ("image", &["files"]),
+    ("accel", &["geometry"]),
+    ("scene", &["geometry", "files"]),
+    ("plugin", &["report"]),
+    (
+        "render",
+        &[
+            "accel", "geometry", "scene", "plugin", "image", "files", "report",
+        ],
+    ),
+    (
+        "pipeline",
+        &[
+            "accel", "geometry", "scene", "plugin", "image", "files", "report", "render",
+        ],
+    ),
+    ("tui", &["image", "pipeline", "render", "report"]),
+    (
+        "converge",
+        &["image", "pipeline", "render", "report", "files"],
+    ),
+    ("conformance", &["plugin", "report"]),
+    (
+        "bench",
+        &[
+            "accel", "converge", "geometry", "image", "pipeline", "render", "scene", "report",
+            "files",
+        ],
+    ),
+];
+
+/// The rooms `crate::ROOM` paths in the room's sources name (its own excluded).
+fn used_by(src: &Path, room: &str) -> BTreeSet<String> {
+    let dir = src.join(room);
+    let files: Vec<std::path::PathBuf> = if dir.is_dir() {
+        std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "rs"))
+            .collect()
+    } else {
+        vec![src.join(format!("{room}.rs"))]
+    };
+    let mut used = BTreeSet::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert!(
+            !text.contains("crate::{"),
+            "{}: grouped `crate::{{…}}` imports hide their rooms from this test; name each",
+            f.display()
+        );
+        for (i, _) in text.match_indices("crate::") {
+            let name: String = text[i + "crate::".len()..]
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect();
+            if !name.is_empty() && name != room {
+                used.insert(name);
+            }
+        }
+    }
+    used
+}
+
+#[test]
+fn every_room_uses_only_the_rooms_below_it() {
+    let src = common::root().join("src");
+    let mut wrong = Vec::new();
+    for (room, allowed) in RULES {
+        for used in used_by(&src, room) {
+            if !allowed.contains(&used.as_str()) {
+                wrong.push(format!("{room} uses {used}"));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "arrows pointing up: {wrong:?}");
+    // Every room of src/ is in the table (a new one must be placed).
+    for e in std::fs::read_dir(&src).unwrap() {
+        let name = e.unwrap().file_name().into_string().unwrap();
+        let room = name.trim_end_matches(".rs");
+        if ["lib", "main", "cli"].contains(&room) {
+            continue;
+        }
+        assert!(
+            RULES.iter().any(|(r, _)| *r == room),
+            "src/{name} is not placed in RULES (and docs/ARCHITECTURE.md)"
+        );
+    }
+}
+
+#[test]
+fn nothing_but_the_command_line_uses_the_command_line_or_the_dashboard() {
+    let src = common::root().join("src");
+    for (room, _) in RULES {
+        let used = used_by(&src, room);
+        assert!(!used.contains("cli"), "{room} uses cli");
+        assert!(!used.contains("tui") || *room == "tui", "{room} uses tui");
+    }
+}
+
+#[test]
+fn plugins_depend_on_the_plugin_api_alone() {
+    let plugins = common::root().join("plugins");
+    for e in std::fs::read_dir(&plugins).unwrap() {
+        let manifest = e.unwrap().path().join("Cargo.toml");
+        let Ok(text) = std::fs::read_to_string(&manifest) else {
+            continue;
+        };
+        let deps: toml::Table = toml::from_str(&text).unwrap();
+        for section in ["dependencies", "dev-dependencies"] {
+            if let Some(t) = deps.get(section).and_then(|d| d.as_table()) {
+                assert!(
+                    !t.contains_key("snell"),
+                    "{}: a plugin must not depend on the host",
+                    manifest.display()
+                );
+            }
+        }
+    }
+}
