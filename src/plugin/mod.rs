@@ -395,13 +395,19 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
             h.table_size
         )));
     }
-    // SAFETY: the strings are static in the library, which stays loaded.
-    let s = |r: StrRef| unsafe { r.as_str() }.to_string();
+    // SAFETY: the strings are static in the library, which stays loaded;
+    // they are checked, not trusted, to be UTF-8 (a C or Zig plugin may
+    // hand over any bytes).
+    let s = |r: StrRef, what: &str| {
+        std::str::from_utf8(unsafe { r.as_bytes() })
+            .map(str::to_string)
+            .map_err(|e| incompatible(format!("its {what} is not UTF-8 ({e})")))
+    };
     let plugin = Plugin {
         kind,
-        name: s(h.name),
-        version: s(h.version),
-        description: s(h.description),
+        name: s(h.name, "name")?,
+        version: s(h.version, "version")?,
+        description: s(h.description, "description")?,
         abi: (major, minor),
         path: path.to_path_buf(),
         table: h.table,
@@ -418,11 +424,11 @@ pub struct Messages(pub String);
 extern "C" fn sink_write(ctx: *mut c_void, msg: StrRef) {
     // SAFETY: ctx is the `Messages` that made the sink, alive for the call;
     // the message is valid for the call.
-    let (m, s) = unsafe { (&mut *(ctx as *mut Messages), msg.as_str()) };
+    let (m, s) = unsafe { (&mut *(ctx as *mut Messages), msg.as_bytes()) };
     if !m.0.is_empty() {
         m.0.push_str("; ");
     }
-    m.0.push_str(s);
+    m.0.push_str(&String::from_utf8_lossy(s));
 }
 
 impl Messages {

@@ -75,6 +75,21 @@ impl StrRef {
         // SAFETY: upheld by the caller.
         unsafe { std::str::from_utf8_unchecked(std::slice::from_raw_parts(self.ptr, self.len)) }
     }
+
+    /// The bytes, for strings from the other side of the ABI, which may be
+    /// written in a language that does not promise UTF-8: check them with
+    /// [`std::str::from_utf8`] (or read them lossily) before use.
+    ///
+    /// # Safety
+    /// `ptr` must point to `len` readable bytes that outlive `'a` (or be
+    /// anything when `len` is 0).
+    pub unsafe fn as_bytes<'a>(self) -> &'a [u8] {
+        if self.len == 0 || self.ptr.is_null() {
+            return &[];
+        }
+        // SAFETY: upheld by the caller.
+        unsafe { std::slice::from_raw_parts(self.ptr, self.len) }
+    }
 }
 
 /// Where a plugin writes an error message; owned by the caller.
