@@ -7,9 +7,10 @@
 //! `wi` to the light): `η_o` is the index on `wo`'s side, `η_i` on `wi`'s.
 //! The transmission term is the radiance form of Walter's eq. 21,
 //! `|wi·m||wo·m| η_o² (1−F) D G / (|wi·N||wo·N| (η_i (wi·m) + η_o (wo·m))²)`,
-//! which satisfies `f(wo→wi)/η_i² = f(wi→wo)/η_o²`. (SEED-NOTES writes the
-//! numerator with the index of `wi`'s side; that is the adjoint, importance
-//! form, so this module follows the paper.) Beer's law is the integrator's.
+//! which satisfies `f(wo, wi)/η_o² = f(wi, wo)/η_i²`. (The seed's report
+//! writes the numerator with the index of `wi`'s side, the adjoint,
+//! importance form; this module follows the paper, see docs/model.md.)
+//! Beer's law is the integrator's.
 //!
 //! Lobes are chosen as the seed does, by `|Kd|`, `|Ks|`, `|Kt|`, each over
 //! their sum, so an absent lobe has probability exactly 0; the
@@ -93,8 +94,9 @@ impl Distribution for Phong {
         rational_g1((self.alpha / 2.0 + 1.0).sqrt() / t)
     }
     /// cos θm = u^(1/(α+2)): the density D(m) cos θm that `pdf` assumes.
-    /// (SEED-NOTES gives u^(1/(α+1)), which has density ∝ cos^α θm and
-    /// disagrees with the seed's own pdf; the chi-square test tells them apart.)
+    /// (The seed's report gives u^(1/(α+1)), which has density ∝ cos^α θm
+    /// and disagrees with its own pdf; the chi-square test tells them
+    /// apart. See docs/model.md.)
     fn sample_m(&self, u1: f32, u2: f32) -> V3 {
         spherical(u1.powf(1.0 / (self.alpha + 2.0)), 2.0 * PI * u2)
     }
