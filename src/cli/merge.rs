@@ -1,0 +1,39 @@
+//! `snell merge`: sum shard films and tone-map and export the result.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+/// The arguments of `snell merge`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// film files written by `snell run --shard`
+    #[arg(required = true)]
+    films: Vec<PathBuf>,
+    /// where to write the outputs
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// the pipeline the shards ran: its exports and tone map, and a check that the films belong to it
+    #[arg(long, value_name = "PIPELINE")]
+    pipeline: Option<PathBuf>,
+}
+
+/// Runs `snell merge`; returns the exit code.
+pub fn run(args: Args) -> i32 {
+    let Args {
+        films,
+        out,
+        pipeline,
+    } = args;
+    match crate::pipeline::merge::merge(&films, &out, pipeline.as_deref()) {
+        Ok(files) => {
+            for f in files {
+                say!("wrote {}", f.display());
+            }
+            0
+        }
+        Err(e) => {
+            esay!("error: {e}");
+            2
+        }
+    }
+}
