@@ -263,3 +263,30 @@ fn an_installed_snell_carries_its_plugins_and_finds_them_without_the_build_tree(
     // A second start reuses the written plugins.
     assert!(run(&["plugins"]).status.success());
 }
+
+#[test]
+fn plugins_lists_no_fixtures_and_an_invalid_library_with_its_reason() {
+    let dir = tempdir();
+    write(dir.path(), "libsnell_junk.so", "not a library");
+    let list = |strict: bool| {
+        let mut c = snell();
+        c.arg("plugins").env("SNELL_PLUGIN_PATH", dir.path());
+        if strict {
+            c.arg("--strict");
+        }
+        c.output().unwrap()
+    };
+    let o = list(false);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{text}");
+    assert!(!text.contains("test-"), "a test fixture is listed:\n{text}");
+    let junk = text
+        .lines()
+        .find(|l| l.contains("libsnell_junk.so"))
+        .expect(&text);
+    assert!(
+        junk.starts_with("invalid") && junk.contains("cannot load library"),
+        "{junk}"
+    );
+    assert_eq!(list(true).status.code(), Some(1));
+}

@@ -410,3 +410,31 @@ fn unwritable_outputs_are_refused_before_rendering() {
         "{e}"
     );
 }
+
+#[test]
+fn an_immutable_output_is_refused_before_rendering() {
+    let dir = tempdir();
+    let p = scene_pipeline(dir.path(), "s.scn", &room_scene(8, 8), 2, 8, 8, "diffuse");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let image = write(&out, "image.exr", "old");
+    let chattr = |flag: &str| {
+        std::process::Command::new("chattr")
+            .arg(flag)
+            .arg(&image)
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if !chattr("+i") {
+        eprintln!(
+            "skipped: chattr +i does not work here (not root, or the file system has no such flag)"
+        );
+        return;
+    }
+    let o = run_headless(&p, &out, &[]);
+    chattr("-i");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("image.exr cannot be replaced"), "{e}");
+    assert_eq!(std::fs::read_to_string(&image).unwrap(), "old");
+}

@@ -10,11 +10,14 @@ pub struct Args {
     /// also search this directory
     #[arg(long = "dir", value_name = "DIR")]
     dirs: Vec<PathBuf>,
+    /// exit 1 if a library on the path is not a valid plugin
+    #[arg(long)]
+    strict: bool,
 }
 
 /// Runs `snell plugins`; returns the exit code.
 pub fn run(args: Args) -> i32 {
-    let Args { dirs } = args;
+    let Args { dirs, strict } = args;
 
     let dirs = plugin::search_dirs(&dirs);
     let found = plugin::discover(&dirs);
@@ -47,5 +50,6 @@ pub fn run(args: Args) -> i32 {
             .collect::<Vec<_>>()
             .join(":")
     );
-    if failed { 1 } else { 0 }
+    // An invalid library is listed with its reason; only --strict fails on it.
+    if failed && strict { 1 } else { 0 }
 }

@@ -565,6 +565,14 @@ pub fn check_outputs(
                     f.display()
                 )));
             }
+            // An immutable file (chattr +i) has no read-only bit but cannot
+            // be replaced; opening it for writing fails the same way.
+            if let Err(e) = std::fs::OpenOptions::new().append(true).open(&f) {
+                return Err(fail(format!(
+                    "{} cannot be replaced ({e}): make it writable (chattr -i if immutable), or use another --out",
+                    f.display()
+                )));
+            }
         }
     }
     Ok(())
