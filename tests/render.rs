@@ -438,3 +438,24 @@ fn an_immutable_output_is_refused_before_rendering() {
     assert!(e.contains("image.exr cannot be replaced"), "{e}");
     assert_eq!(std::fs::read_to_string(&image).unwrap(), "old");
 }
+
+#[test]
+fn a_stop_asked_of_one_run_does_not_stop_the_next() {
+    use snell::pipeline::Pipeline;
+    use snell::pipeline::run::{self, RunOptions};
+    use std::sync::atomic::Ordering;
+    let dir = tempdir();
+    let file = scene_pipeline(dir.path(), "s.scn", &room_scene(8, 8), 3, 8, 8, "diffuse");
+    let p = Pipeline::load(&file, &[]).unwrap();
+    // Each run has its own controls: a stop asked of one is not left over.
+    let stopped = RunOptions::default();
+    stopped.controls.stop.store(true, Ordering::Relaxed);
+    let r = run::run(&p, &stopped, &mut Quiet).unwrap();
+    assert!(r.stopped && r.passes == 1, "{r:?}");
+    let next = RunOptions {
+        fresh: true,
+        ..RunOptions::default()
+    };
+    let r = run::run(&p, &next, &mut Quiet).unwrap();
+    assert!(!r.stopped && r.passes == 3, "{r:?}");
+}

@@ -91,8 +91,9 @@ pub fn run(args: Args) -> i32 {
         time_budget,
         out,
         allow_plugin_path,
+        stop: Default::default(),
     };
-    install_stop_handler(true);
+    install_stop_handler(true, &opts.stop);
     if let Err(e) = set_threads(threads) {
         esay!("error: {e}");
         return 2;

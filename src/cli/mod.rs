@@ -103,9 +103,8 @@ pub fn main() -> i32 {
 /// then checkpoints and exports); a second one exits at once (the last
 /// checkpoint stays). SIGHUP is ignored: a render whose terminal or SSH
 /// session goes away carries on and finishes.
-fn install_stop_handler(announce: bool) {
+fn install_stop_handler(announce: bool, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-    let stop = crate::pipeline::run::stop_flag();
     for sig in [SIGINT, SIGTERM] {
         // Registered first, so it sees the flag before this signal sets it:
         // exits only on the second signal.

@@ -85,9 +85,10 @@ pub fn run(args: Args) -> i32 {
         display_server,
         shard,
         aov_previews: false,
+        controls: run::Controls::default(),
     };
     let interactive = std::io::stdout().is_terminal() && !headless;
-    install_stop_handler(!interactive);
+    install_stop_handler(!interactive, &opts.controls.stop);
     let result = set_threads(threads).map(|()| {
         let hint = format!("integrator {} · brdf {}", p.integrator.spec, p.brdf.spec);
         // The dashboard in a terminal; plain lines when piped, with

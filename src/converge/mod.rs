@@ -57,6 +57,8 @@ pub struct Options {
     pub out: Option<PathBuf>,
     /// allow plugins given by a path
     pub allow_plugin_path: bool,
+    /// set (by Ctrl-C) to stop after the current pass
+    pub stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 /// Why a convergence run failed.
@@ -188,7 +190,7 @@ struct Run<'a> {
 /// calling `measure(pass, seconds, film, last)` after each pass.
 fn render_measured(
     p: &Pipeline,
-    allow_plugin_path: bool,
+    opts: &Options,
     run: Run,
     log: &mut dyn FnMut(&str),
     measure: &mut dyn FnMut(u32, f64, &Film, bool),
@@ -201,7 +203,7 @@ fn render_measured(
         fail,
     } = run;
     let ro = RunOptions {
-        allow_plugin_path,
+        allow_plugin_path: opts.allow_plugin_path,
         ..RunOptions::default()
     };
     let prep = run::prepare(p, &ro, &mut Forward(log)).map_err(|e| fail(e.to_string()))?;
@@ -227,7 +229,7 @@ fn render_measured(
         },
         shard: render::Shard::WHOLE,
     };
-    let stop = run::stop_flag();
+    let stop = opts.stop.clone();
     let mut seconds = 0.0;
     render::render(&job, &mut film, 0, &mut |s, film| {
         seconds += s.pass_time.as_secs_f64();
@@ -321,13 +323,7 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
                 size: None,
                 fail: &ConvergeError::Reference,
             };
-            let film = render_measured(
-                &base,
-                opts.allow_plugin_path,
-                run,
-                log,
-                &mut |_, _, _, _| {},
-            )?;
+            let film = render_measured(&base, opts, run, log, &mut |_, _, _, _| {})?;
             let rgb = film.mean_rgb();
             let path = out.join("reference.exr");
             export::write_exr(&path, film.width, film.height, &rgb)?;
@@ -375,22 +371,16 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
             size: Some(((rw, rh), format!("variant `{}`", v.name))),
             fail: &fail,
         };
-        let film = render_measured(
-            &p,
-            opts.allow_plugin_path,
-            run,
-            log,
-            &mut |pass, seconds, film, last| {
-                let rgb = film.mean_rgb();
-                samples.push(Sample {
-                    spp: pass,
-                    seconds,
-                    errors: Errors::of(&rgb, &ref_rgb),
-                    flip: flip_pass(pass, last)
-                        .then(|| metrics::flip(&rgb, &ref_rgb, rw, rh, &p.tonemap)),
-                });
-            },
-        )?;
+        let film = render_measured(&p, opts, run, log, &mut |pass, seconds, film, last| {
+            let rgb = film.mean_rgb();
+            samples.push(Sample {
+                spp: pass,
+                seconds,
+                errors: Errors::of(&rgb, &ref_rgb),
+                flip: flip_pass(pass, last)
+                    .then(|| metrics::flip(&rgb, &ref_rgb, rw, rh, &p.tonemap)),
+            });
+        })?;
         if let Some(last) = samples.last() {
             log(&format!(
                 "  {} passes in {:.2} s: RMSE {:.4e}, relMSE {:.4e}, FLIP {:.4}",

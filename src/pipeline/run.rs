@@ -16,8 +16,8 @@ use crate::scene::{Scene, SceneError};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 /// The stages of a pipeline.
@@ -100,20 +100,16 @@ impl RunError {
     }
 }
 
-/// Set by Ctrl-C or SIGTERM (or the dashboard's `q`): the render stops
-/// after the current pass, then checkpoints and exports what it has.
-pub fn stop_flag() -> Arc<AtomicBool> {
-    static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
-    STOP.get_or_init(|| Arc::new(AtomicBool::new(false)))
-        .clone()
-}
-
-/// Set by the dashboard's `s`: after the current pass every export is also
-/// written as a snapshot (`name-pass0042.png`).
-pub fn snapshot_flag() -> Arc<AtomicBool> {
-    static SNAP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
-    SNAP.get_or_init(|| Arc::new(AtomicBool::new(false)))
-        .clone()
+/// What a run's controller may ask of it between passes, one set per run
+/// (so a second run in the same process starts with nothing asked).
+#[derive(Clone, Debug, Default)]
+pub struct Controls {
+    /// set by Ctrl-C or SIGTERM (or the dashboard's `q`): the render stops
+    /// after the current pass, then checkpoints and exports what it has
+    pub stop: Arc<AtomicBool>,
+    /// set by the dashboard's `s`: after the current pass every export is
+    /// also written as a snapshot (`name-pass0042.png`), and the flag clears
+    pub snapshot: Arc<AtomicBool>,
 }
 
 /// Fastest refresh of a tev display server.
@@ -151,6 +147,8 @@ pub struct RunOptions {
     pub allow_plugin_path: bool,
     /// render albedo and normals previews first (the dashboard's `v` channels)
     pub aov_previews: bool,
+    /// stop and snapshot requests for this run
+    pub controls: Controls,
 }
 
 /// AOV passes per preview channel: enough to average the pixel jitter.
@@ -982,8 +980,8 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     let mut status = status::Status::default();
     let name = p.file.display().to_string();
     let mut stopped = false;
-    let stop_requested = stop_flag();
-    let snapshot_requested = snapshot_flag();
+    let stop_requested = opts.controls.stop.clone();
+    let snapshot_requested = opts.controls.snapshot.clone();
     let t = Instant::now();
     let job = Job {
         world: &prep.world,

@@ -36,6 +36,7 @@ const PREVIEW_EVERY: Duration = Duration::from_millis(250);
 struct ChannelObserver {
     tx: Sender<Event>,
     paused: Arc<AtomicBool>,
+    stop: Arc<AtomicBool>,
     last_preview: Option<Instant>,
 }
 
@@ -68,8 +69,7 @@ impl Observer for ChannelObserver {
         });
         let _ = self.tx.send(Event::Pass(*stats, preview));
         // Paused: wait here, between passes, until resumed or stopped.
-        let stop = run::stop_flag();
-        while self.paused.load(Ordering::Relaxed) && !stop.load(Ordering::Relaxed) {
+        while self.paused.load(Ordering::Relaxed) && !self.stop.load(Ordering::Relaxed) {
             std::thread::sleep(Duration::from_millis(50));
         }
         Control::Continue
@@ -127,13 +127,14 @@ pub fn run(
     d.plugins = plugins_hint.to_string();
     let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
     let paused = Arc::new(AtomicBool::new(false));
-    let stop = run::stop_flag();
+    let stop = opts.controls.stop.clone();
     let result = std::thread::scope(|scope| {
         let paused_r = paused.clone();
         let worker = scope.spawn(move || {
             let mut obs = ChannelObserver {
                 tx,
                 paused: paused_r,
+                stop: opts.controls.stop.clone(),
                 last_preview: None,
             };
             // The dashboard also offers albedo and normals as channels.
@@ -186,7 +187,7 @@ pub fn run(
                             KeyCode::Char('t') => d.next_operator(),
                             KeyCode::Char('v') => d.next_channel(),
                             KeyCode::Char('s') => {
-                                run::snapshot_flag().store(true, Ordering::Relaxed);
+                                opts.controls.snapshot.store(true, Ordering::Relaxed);
                                 d.log.push("snapshot after this pass".into());
                             }
                             KeyCode::Char('?') => d.help = !d.help,
