@@ -872,6 +872,19 @@ mod tests {
     }
 
     #[test]
+    fn the_help_names_every_preview_channel() {
+        let mut d = dashboard();
+        d.help = true;
+        let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        t.draw(|f| draw(f, &mut d)).unwrap();
+        let s = text(&t);
+        assert!(
+            s.contains("v   preview channel: beauty / standard error / albedo / normals"),
+            "{s}"
+        );
+    }
+
+    #[test]
     fn keys_change_the_display_transform_and_resizing_relayouts() {
         let mut d = dashboard();
         d.next_operator();
