@@ -202,24 +202,36 @@ pub fn test_plugin_dir() -> PathBuf {
     PathBuf::from(env!("SNELL_TEST_PLUGIN_DIR"))
 }
 
-/// Plugin names the libraries in `dirs` are named for (`libsnell_NAME.so`).
-fn installed_names(dirs: &[PathBuf]) -> Vec<String> {
+/// The plugin libraries in `dir` (files named `libsnell_NAME.so`), sorted,
+/// each with the plugin name its file is named for.
+fn library_files(dir: &Path) -> Vec<(PathBuf, String)> {
     let (prefix, suffix) = (
         format!("{}snell_", std::env::consts::DLL_PREFIX),
         std::env::consts::DLL_SUFFIX,
     );
-    dirs.iter()
-        .filter_map(|d| std::fs::read_dir(d).ok())
-        .flatten()
-        .flatten()
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut files: Vec<(PathBuf, String)> = entries
         .filter_map(|e| {
-            let n = e.file_name().into_string().ok()?;
-            Some(
-                n.strip_prefix(&prefix)?
-                    .strip_suffix(suffix)?
-                    .replace('_', "-"),
-            )
+            let path = e.ok()?.path();
+            let name = path.file_name()?.to_str()?;
+            let name = name
+                .strip_prefix(&prefix)?
+                .strip_suffix(suffix)?
+                .replace('_', "-");
+            Some((path, name))
         })
+        .collect();
+    files.sort();
+    files
+}
+
+/// Plugin names the libraries in `dirs` are named for.
+fn installed_names(dirs: &[PathBuf]) -> Vec<String> {
+    dirs.iter()
+        .flat_map(|d| library_files(d))
+        .map(|(_, name)| name)
         .collect()
 }
 
@@ -290,24 +302,8 @@ pub fn find(
 pub fn discover(dirs: &[PathBuf]) -> Vec<Result<Plugin, PluginError>> {
     let mut seen = std::collections::HashSet::new();
     let mut out = Vec::new();
-    let (prefix, suffix) = (
-        format!("{}snell_", std::env::consts::DLL_PREFIX),
-        std::env::consts::DLL_SUFFIX,
-    );
     for d in dirs {
-        let Ok(entries) = std::fs::read_dir(d) else {
-            continue;
-        };
-        let mut files: Vec<PathBuf> = entries
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.starts_with(&prefix) && n.ends_with(suffix))
-            })
-            .collect();
-        files.sort();
-        for f in files {
+        for (f, _) in library_files(d) {
             if seen.insert(f.file_name().map(|n| n.to_os_string())) {
                 out.push(load(&f));
             }
