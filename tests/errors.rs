@@ -5,7 +5,6 @@
 
 mod common;
 use common::*;
-use snell::pipeline::Pipeline;
 use std::path::Path;
 
 const GOOD: &str = r#"[pipeline]
@@ -21,13 +20,6 @@ exposure = 0.0
 [[export]]
 path = "a.png"
 "#;
-
-fn err(text: &str, sets: &[&str]) -> String {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    Pipeline::parse(text, Path::new("dir/p.toml"), &sets)
-        .unwrap_err()
-        .to_string()
-}
 
 /// `snell ARGS…`: (exit code, stdout, stderr).
 fn run(args: &[&str], dir: &Path) -> (Option<i32>, String, String) {
@@ -50,18 +42,18 @@ fn a_value_from_set_is_blamed_on_the_argument_not_the_file() {
         ),
         ("render.passes=0", "render.passes must be"),
     ] {
-        let e = err(GOOD, &[set]);
+        let e = parse_error(GOOD, &[set]);
         assert!(e.starts_with(&format!("--set {set}: ")), "{e}");
         assert!(e.contains(says) && !e.contains("p.toml"), "{e}");
     }
     // The same value written in the file names the file and its line.
-    let e = err(&GOOD.replace("exposure = 0.0", "exposure = inf"), &[]);
+    let e = parse_error(&GOOD.replace("exposure = 0.0", "exposure = inf"), &[]);
     assert!(e.starts_with("dir/p.toml:10: tonemap.exposure"), "{e}");
 }
 
 #[test]
 fn schema_errors_use_the_users_words() {
-    let e = err(GOOD, &["render=3"]);
+    let e = parse_error(GOOD, &["render=3"]);
     assert!(
         e.starts_with("--set render=3:") && e.contains("expected a table of keys"),
         "{e}"
@@ -71,14 +63,14 @@ fn schema_errors_use_the_users_words() {
 
 #[test]
 fn typos_get_the_nearest_name() {
-    let e = err(&GOOD.replace("passes = 2", "pases = 2"), &[]);
+    let e = parse_error(&GOOD.replace("passes = 2", "pases = 2"), &[]);
     assert!(e.contains("did you mean `passes`?"), "{e}");
-    let e = err(GOOD, &["tonemap.operator=acse"]);
+    let e = parse_error(GOOD, &["tonemap.operator=acse"]);
     assert!(e.contains("did you mean `aces`?"), "{e}");
-    let e = err(GOOD, &["render.integrater=path"]);
+    let e = parse_error(GOOD, &["render.integrater=path"]);
     assert!(e.contains("did you mean `integrator`?"), "{e}");
     // Nothing near: no suggestion, just the list.
-    let e = err(GOOD, &["tonemap.operator=filmic"]);
+    let e = parse_error(GOOD, &["tonemap.operator=filmic"]);
     assert!(
         e.contains("expected one of") && !e.contains("did you mean"),
         "{e}"

@@ -16,13 +16,6 @@ passes = 4
 path = "a.png"
 "#;
 
-fn err(text: &str, sets: &[&str]) -> String {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    Pipeline::parse(text, Path::new("dir/p.toml"), &sets)
-        .unwrap_err()
-        .to_string()
-}
-
 #[test]
 fn good_pipeline_resolves_paths_relative_to_the_file() {
     let p = Pipeline::parse(GOOD, Path::new("dir/p.toml"), &[]).unwrap();
@@ -35,10 +28,10 @@ fn good_pipeline_resolves_paths_relative_to_the_file() {
 
 #[test]
 fn unknown_key_names_file_line_and_key() {
-    let e = err(&GOOD.replace("passes = 4", "passes = 4\npases = 5"), &[]);
+    let e = parse_error(&GOOD.replace("passes = 4", "passes = 4\npases = 5"), &[]);
     assert!(e.starts_with("dir/p.toml:7:"), "{e}");
     assert!(e.contains("unknown field `pases`"), "{e}");
-    let e = err(&format!("{GOOD}[colour]\nx = 1\n"), &[]);
+    let e = parse_error(&format!("{GOOD}[colour]\nx = 1\n"), &[]);
     assert!(e.contains("dir/p.toml:9") && e.contains("`colour`"), "{e}");
 }
 
@@ -54,7 +47,7 @@ fn sampler_defaults_to_sobol_and_names_a_wrong_one() {
     )
     .unwrap();
     assert_eq!(p.sampler, SamplerKind::Independent);
-    let e = err(
+    let e = parse_error(
         &GOOD.replace("passes = 4", "passes = 4\nsampler = \"halton\""),
         &[],
     );
@@ -66,32 +59,32 @@ fn sampler_defaults_to_sobol_and_names_a_wrong_one() {
 
 #[test]
 fn wrong_type_and_missing_key() {
-    let e = err(&GOOD.replace("passes = 4", "passes = \"many\""), &[]);
+    let e = parse_error(&GOOD.replace("passes = 4", "passes = \"many\""), &[]);
     assert!(
         e.starts_with("dir/p.toml:6:") && e.contains("invalid type"),
         "{e}"
     );
-    let e = err(&GOOD.replace("passes = 4\n", ""), &[]);
+    let e = parse_error(&GOOD.replace("passes = 4\n", ""), &[]);
     assert!(e.contains("missing field `passes`"), "{e}");
-    let e = err(&GOOD.replace("passes = 4", "passes = 0"), &[]);
+    let e = parse_error(&GOOD.replace("passes = 4", "passes = 0"), &[]);
     assert!(
         e.starts_with("dir/p.toml:6:") && e.contains("render.passes must be"),
         "{e}"
     );
-    let e = err(&GOOD.replace("a.png", "a.tiff"), &[]);
+    let e = parse_error(&GOOD.replace("a.png", "a.tiff"), &[]);
     assert!(
         e.starts_with("dir/p.toml:8:") && e.contains("unknown format"),
         "{e}"
     );
-    let e = err("[load\nscene = 1", &[]);
+    let e = parse_error("[load\nscene = 1", &[]);
     assert!(e.starts_with("dir/p.toml:1:"), "{e}");
 }
 
 #[test]
 fn resource_limits_fail_early() {
-    let e = err(&GOOD.replace("passes = 4", "passes = 1000000000"), &[]);
+    let e = parse_error(&GOOD.replace("passes = 4", "passes = 1000000000"), &[]);
     assert!(e.contains("render.passes must be 1..="), "{e}");
-    let e = err(
+    let e = parse_error(
         &GOOD.replace("passes = 4", "passes = 4\nwidth = 100000\nheight = 100000"),
         &[],
     );
@@ -117,21 +110,21 @@ fn overrides_replace_and_add_keys() {
 
 #[test]
 fn override_errors_name_the_override() {
-    let e = err(GOOD, &["render.passes=\"x\""]);
+    let e = parse_error(GOOD, &["render.passes=\"x\""]);
     assert!(
         e.contains("--set render.passes=\"x\"") && e.contains("invalid type"),
         "{e}"
     );
-    let e = err(GOOD, &["render.pases=3"]);
+    let e = parse_error(GOOD, &["render.pases=3"]);
     assert!(
         e.contains("--set render.pases=3") && e.contains("unknown field"),
         "{e}"
     );
-    let e = err(GOOD, &["render.passes=0"]);
+    let e = parse_error(GOOD, &["render.passes=0"]);
     assert!(e.contains("--set render.passes=0"), "{e}");
-    let e = err(GOOD, &["render.passes"]);
+    let e = parse_error(GOOD, &["render.passes"]);
     assert!(e.contains("expected KEY=VALUE"), "{e}");
-    let e = err(GOOD, &["render.passes.x=1"]);
+    let e = parse_error(GOOD, &["render.passes.x=1"]);
     assert!(e.contains("is not a table"), "{e}");
 }
 
@@ -223,7 +216,7 @@ fn exports_can_snapshot_chosen_passes() {
         assert!(dir.path().join(f).is_file(), "{f} missing");
     }
     assert!(!dir.path().join("out/a.png").exists());
-    let e = err(
+    let e = parse_error(
         &GOOD.replace("path = \"a.png\"", "path = \"a.png\"\nat_passes = [2, 9]"),
         &[],
     );

@@ -101,6 +101,14 @@ pub fn render_prepared(path: &Path, sets: &[&str]) -> (run::Prepared, Film, u64,
     (prep, film, dropped, census)
 }
 
+/// The error of pipeline `text`, read as `dir/p.toml`, with overrides `sets`.
+pub fn parse_error(text: &str, sets: &[&str]) -> String {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Pipeline::parse(text, Path::new("dir/p.toml"), &sets)
+        .unwrap_err()
+        .to_string()
+}
+
 /// The `snell` binary built for these tests.
 pub fn snell() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_snell"))
