@@ -67,7 +67,7 @@ fn apply(d: &mut Dashboard, s: &Status) {
 const NO_DIR_WAIT: Duration = Duration::from_secs(10);
 
 /// Why there is no status to show yet, in words that say what to do.
-fn waiting_for(dir: &Path) -> String {
+fn waiting_for(dir: &Path, error: &str) -> String {
     if !dir.exists() {
         return format!(
             "{} does not exist: waiting {}s for a render to create it (give a render's --out, or its pipeline's output_dir)",
@@ -76,18 +76,16 @@ fn waiting_for(dir: &Path) -> String {
         );
     }
     let path = dir.join(status::STATUS_FILE);
-    match std::fs::read_to_string(&path) {
-        Err(_) => format!(
+    if !path.exists() {
+        format!(
             "waiting for {}: no render has written it yet (a `snell run` with this output directory writes it every few seconds)",
             path.display()
-        ),
-        Ok(_) => match status::read(dir) {
-            Err(e) => format!(
-                "waiting for {} to be rewritten: it is not a status record ({e})",
-                path.display()
-            ),
-            Ok(_) => String::new(),
-        },
+        )
+    } else {
+        format!(
+            "waiting for {} to be rewritten: it is not a status record ({error})",
+            path.display()
+        )
     }
 }
 
@@ -141,11 +139,12 @@ fn wait_plain(dir: &Path) -> Option<Status> {
     let started = Instant::now();
     let mut said = false;
     loop {
-        if let Ok(s) = status::read(dir) {
-            return Some(s);
-        }
+        let error = match status::read(dir) {
+            Ok(s) => return Some(s),
+            Err(e) => e,
+        };
         if !said {
-            eprintln!("{}", waiting_for(dir));
+            eprintln!("{}", waiting_for(dir, &error));
             said = true;
         }
         if started.elapsed() > NO_DIR_WAIT {
@@ -167,13 +166,14 @@ fn wait_interactive(dir: &Path, terminal: &mut ratatui::DefaultTerminal) -> Resu
     use ratatui::widgets::{Block, Borders, Paragraph, Wrap};
     let started = Instant::now();
     loop {
-        if let Ok(s) = status::read(dir) {
-            return Ok(s);
-        }
+        let error = match status::read(dir) {
+            Ok(s) => return Ok(s),
+            Err(e) => e,
+        };
         if !dir.exists() && started.elapsed() > NO_DIR_WAIT {
             return Err(2);
         }
-        let why = waiting_for(dir);
+        let why = waiting_for(dir, &error);
         let _ = terminal.draw(|f| {
             let area = f.area();
             let body = ratatui::layout::Rect::new(
