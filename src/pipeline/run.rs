@@ -1119,7 +1119,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     status.pipeline = name.clone();
     status.pass = shard.owned(passes);
     status.passes = shard.owned(p.passes);
-    status.shard = status::shard_name(shard);
+    status.shard = shard.label();
     status.eta_s = 0.0;
     (status.width, status.height) = (film.width, film.height);
     status::write(&out_dir, &status, &film, &p.tonemap)?;

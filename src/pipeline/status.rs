@@ -81,18 +81,9 @@ impl Status {
             width: film.width,
             height: film.height,
             updated_unix: now(),
-            shard: shard_name(s.shard),
+            shard: s.shard.label(),
             tonemap: String::new(),
         }
-    }
-}
-
-/// `I/N` for a shard, empty for the whole render.
-pub fn shard_name(s: crate::render::Shard) -> String {
-    if s == crate::render::Shard::WHOLE {
-        String::new()
-    } else {
-        format!("{}/{}", s.index, s.count)
     }
 }
 

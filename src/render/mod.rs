@@ -163,12 +163,20 @@ impl Shard {
         n.saturating_sub(self.index).div_ceil(self.count)
     }
 
-    /// ` (shard I/N)` for a shard, nothing for the whole render.
-    pub fn suffix(&self) -> String {
+    /// `I/N` for a shard, empty for the whole render.
+    pub fn label(&self) -> String {
         if *self == Shard::WHOLE {
             String::new()
         } else {
-            format!(" (shard {}/{})", self.index, self.count)
+            format!("{}/{}", self.index, self.count)
+        }
+    }
+
+    /// ` (shard I/N)` for a shard, nothing for the whole render.
+    pub fn suffix(&self) -> String {
+        match self.label() {
+            l if l.is_empty() => l,
+            l => format!(" (shard {l})"),
         }
     }
 }
