@@ -4,9 +4,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use snell::plugin::{self, Kind, OwnedParams};
+use snell_microfacet::{Fresnel, Ggx, Microfacet, Sampling};
 use snell_plugin::abi::{MaterialParams, U3};
 use snell_plugin::brdf::BrdfHandle;
-use snell_plugin::microfacet::{Fresnel, Ggx, Microfacet, Sampling};
 use snell_plugin::{Rgb, Sampler, V3};
 use std::hint::black_box;
 

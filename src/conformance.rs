@@ -1,11 +1,11 @@
-//! `snell brdf`: the conformance battery of `snell_plugin::conformance`, run
+//! `snell brdf`: the conformance battery of `snell-brdf-test`, run
 //! on a BRDF plugin through its C ABI, plus one-off `eval` and `sample`
 //! queries that print JSON.
 
 use crate::plugin::{BrdfInstance, OwnedParams, Plugin};
+use snell_brdf_test::{self as conformance, Config, Row, Subject};
 use snell_plugin::abi::{GltfMaterialC, MaterialParams, U3};
 use snell_plugin::brdf::{BrdfHandle, BrdfSample, Lobes};
-use snell_plugin::conformance::{self, Config, Row, Subject};
 use snell_plugin::{Rgb, V3};
 
 /// Material keys of `--param`; every other key is a plugin option.

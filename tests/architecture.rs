@@ -132,3 +132,43 @@ fn plugins_depend_on_the_plugin_api_alone() {
         }
     }
 }
+
+/// `snell-plugin` is the ABI, its safe layer, shared math and the sampler
+/// contract: no material model or test kit grows back into it, and shipped
+/// plugins carry the test kit only into their tests.
+#[test]
+fn the_plugin_api_stays_lean() {
+    let plugins = common::root().join("plugins");
+    let api: toml::Table =
+        toml::from_str(&std::fs::read_to_string(plugins.join("api/Cargo.toml")).unwrap()).unwrap();
+    let deps: Vec<&String> = api["dependencies"].as_table().unwrap().keys().collect();
+    assert_eq!(
+        deps,
+        ["sobol_burley"],
+        "snell-plugin depends on the sampler's crate alone"
+    );
+    let sources: Vec<String> = std::fs::read_dir(plugins.join("api/src"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    for gone in ["microfacet.rs", "conformance.rs", "colormap.rs"] {
+        assert!(
+            !sources.iter().any(|s| s == gone),
+            "plugins/api/src/{gone} belongs in its own crate"
+        );
+    }
+    for e in std::fs::read_dir(&plugins).unwrap() {
+        let manifest = e.unwrap().path().join("Cargo.toml");
+        let Ok(text) = std::fs::read_to_string(&manifest) else {
+            continue;
+        };
+        let t: toml::Table = toml::from_str(&text).unwrap();
+        if let Some(d) = t.get("dependencies").and_then(|d| d.as_table()) {
+            assert!(
+                !d.contains_key("snell-brdf-test"),
+                "{}: the test kit is a dev-dependency",
+                manifest.display()
+            );
+        }
+    }
+}

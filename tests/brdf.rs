@@ -188,6 +188,22 @@ fn out_of_tree_plugin_builds_checks_and_renders() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Its own unit test runs the battery on the Rust type (snell-brdf-test).
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let t = std::process::Command::new(cargo)
+        .args(["test", "--release", "--locked", "--manifest-path"])
+        .arg(root().join("plugins/examples/tinted/Cargo.toml"))
+        .arg("--target-dir")
+        .arg(target.path())
+        .env_remove("RUSTC_WORKSPACE_WRAPPER")
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&t.stdout);
+    assert!(
+        t.status.success() && out.contains("1 passed"),
+        "{out}{}",
+        String::from_utf8_lossy(&t.stderr)
+    );
     let lib_dir = target.path().join("release");
     let lib = lib_dir.join(snell::plugin::file_name("tinted"));
     assert!(lib.is_file());

@@ -206,7 +206,7 @@ pub fn error_map(
     let bytes: Vec<u8> = err
         .iter()
         .flat_map(|&e| {
-            let c = snell_plugin::colormap::heat(e / scale.max(f32::MIN_POSITIVE));
+            let c = snell_colormap::heat(e / scale.max(f32::MIN_POSITIVE));
             [c.r, c.g, c.b].map(|v| (v * 255.0 + 0.5) as u8)
         })
         .collect();

@@ -25,12 +25,9 @@
 
 pub mod abi;
 pub mod brdf;
-pub mod colormap;
-pub mod conformance;
 pub mod host;
 pub mod integrator;
 pub mod math;
-pub mod microfacet;
 pub mod params;
 pub mod sampler;
 pub mod sampling;

@@ -30,6 +30,14 @@ impl<'a> Params<'a> {
         }
     }
 
+    /// No options at all: what a plugin's own tests hand to `create`.
+    pub fn none() -> Params<'static> {
+        Params {
+            list: &[],
+            used: Vec::new(),
+        }
+    }
+
     fn find(&mut self, key: &str) -> Option<&'a Param> {
         let i = self
             .list

@@ -1,19 +1,57 @@
-//! BRDF plugin `ggx`: the seed's material with the GGX (Trowbridge–Reitz)
-//! distribution — Kd/π + micro-facet reflection + micro-facet transmission
-//! (Walter et al. 2007). See `snell_plugin::microfacet` for the model.
+//! BRDF plugin `ggx`: the seed's material with the GGX (Trowbridge–Reitz) distribution —
+//! `f = Kd/π + D G F / (4 |wi·N| |wo·N|) + transmission` (Walter et al. 2007).
+//! The model, its conventions and its sampling are in `snell-microfacet`
+//! and docs/model.md.
 //!
-//! Options: `fresnel = "schlick" | "dielectric"` (default schlick, the seed),
-//! `roughness = a` (default from the Phong exponent: a = sqrt(2/(alpha+2))),
-//! `sampling = "vndf" | "seed"` (default vndf: visible normals, Heitz 2018;
-//! 2.8× lower variance per sample on the seed scene).
+//! | parameter (scene material) | meaning | range |
+//! |---|---|---|
+//! | `Kd` | diffuse reflectance (Lambert) | finite, ≥ 0 |
+//! | `Ks` | specular reflectance; Schlick's F0 | finite, ≥ 0 |
+//! | `Kt` | transmittance of the interface | finite, ≥ 0 |
+//! | `alpha` | Phong exponent; unused when `roughness` is set, else a = √(2/(alpha+2)) | ≥ 0 |
+//! | `ior` | index of refraction inside | > 0 |
+//!
+//! | option (`[materials.params]`) | values | default |
+//! |---|---|---|
+//! | `fresnel` | `"schlick"` (the seed) or `"dielectric"` (exact, unpolarised) | `"schlick"` |
+//! | `roughness` | GGX width a (≥ 0) | √(2/(alpha+2)) |
+//! | `sampling` | `"vndf"` (visible normals, Heitz 2018: 2.8× lower variance per sample on the seed scene) or `"seed"` (D(m) cos θm) | `"vndf"` |
+//!
+//! A roughness below `SMOOTH_A` (1e-4) is a perfect mirror and smooth
+//! refraction, sampled exactly.
 
-use snell_plugin::microfacet::{Ggx, Sampling};
+use snell_microfacet::{Ggx, Microfacet, Sampling};
+use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
 
-snell_plugin::export_microfacet!(
-    GgxBrdf,
-    "ggx",
-    "seed material: Kd/pi + GGX reflection and transmission (Walter 2007)",
-    Ggx,
-    Sampling::Vndf,
-    |a, _| Ggx { a }
-);
+/// The seed's micro-facet material over the GGX (Trowbridge–Reitz) distribution.
+pub struct GgxBrdf(Microfacet<Ggx>);
+
+impl Brdf for GgxBrdf {
+    const NAME: &'static str = "ggx";
+    const DESCRIPTION: &'static str =
+        "seed material: Kd/pi + GGX reflection and transmission (Walter 2007)";
+    const OPTIONS: &'static [&'static str] = snell_microfacet::OPTIONS;
+
+    fn create(m: &MaterialParams, options: &mut Params) -> Result<Self, String> {
+        // `create` hands over the roughness a and the Phong exponent alpha, one derived from the other.
+        Microfacet::create(m, options, Sampling::Vndf, |a, _alpha| Ggx { a }).map(GgxBrdf)
+    }
+
+    fn lobes(&self) -> Lobes {
+        self.0.lobes()
+    }
+
+    fn eval(&self, wo: V3, wi: V3) -> Rgb {
+        self.0.eval(wo, wi)
+    }
+
+    fn pdf(&self, wo: V3, wi: V3) -> f32 {
+        self.0.pdf(wo, wi)
+    }
+
+    fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample> {
+        self.0.sample(wo, u)
+    }
+}
+
+export_brdf!(GgxBrdf);

@@ -8,8 +8,8 @@
 //! `specular = 1`; the coat's `specular` factor scales F and so E). Tables
 //! are made once per ior (to 1e-4) and shared by every material using it.
 
+use snell_microfacet::{Distribution, Ggx, SMOOTH_A, fresnel_dielectric};
 use snell_plugin::V3;
-use snell_plugin::microfacet::{Distribution, Ggx, SMOOTH_A, fresnel_dielectric};
 use std::sync::Mutex;
 
 const N_COS: usize = 32;

@@ -43,11 +43,11 @@
 pub mod albedo;
 
 use albedo::CoatAlbedo;
-use snell_plugin::brdf::{GltfBrdf, GltfMaterial, Texel};
-use snell_plugin::microfacet::{
+use snell_microfacet::{
     Distribution, Ggx, SMOOTH_A, fresnel_dielectric, refract, refraction_half, refraction_jacobian,
     refraction_term,
 };
+use snell_plugin::brdf::{GltfBrdf, GltfMaterial, Texel};
 use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_gltf_brdf};
 use std::f32::consts::FRAC_1_PI;

@@ -61,7 +61,7 @@ impl Integrator for Heatmap {
         if self.raw {
             Rgb::new(n, n, n)
         } else {
-            snell_plugin::colormap::heat(n / self.max)
+            snell_colormap::heat(n / self.max)
         }
     }
 }

@@ -67,3 +67,41 @@ impl Brdf for Tinted {
 }
 
 export_brdf!(Tinted);
+
+/// The battery `snell brdf tinted check` runs through the ABI, run here on
+/// the Rust type: chi-square sampling, pdf normalisation, consistency,
+/// energy and reciprocity from every outgoing direction of the grid.
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use snell_brdf_test::{Config, run, wo_grid};
+
+    #[test]
+    fn tinted_passes_the_conformance_battery() {
+        let mut options = Params::none();
+        let material = MaterialParams {
+            kd: Rgb::splat(0.8),
+            ks: Rgb::BLACK,
+            alpha: 0.0,
+            kt: Rgb::BLACK,
+            ior: 1.0,
+            attenuation: Rgb::WHITE,
+        };
+        let brdf = Tinted::create(&material, &mut options).unwrap();
+        let grid = wo_grid();
+        let cfg = Config {
+            samples: 200_000,
+            chi2_tests: grid.len(),
+            ior: 1.0,
+            energy_conserving: true,
+        };
+        let mut ran = 0;
+        for (label, wo) in grid {
+            for row in run(&brdf, label, wo, &cfg) {
+                assert!(row.pass, "{} {}: {} ({})", row.test, row.setting, row.statistic, row.threshold);
+                ran += usize::from(!row.skipped);
+            }
+        }
+        assert!(ran > 0, "the battery checked nothing");
+    }
+}

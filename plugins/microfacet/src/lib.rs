@@ -19,9 +19,13 @@
 //! so that the glass's own reflection is sampled even when `Ks = 0`. `pdf` is
 //! always the full mixture, and `sample`'s weight is `f |cos| / pdf`.
 
-use crate::brdf::{BrdfSample, Lobes, MaterialParams};
-use crate::math::{Rgb, V3};
-use crate::params::Params;
+// Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+#![warn(missing_docs)]
+
+use snell_plugin::Params;
+use snell_plugin::{BrdfSample, Lobes, MaterialParams};
+use snell_plugin::{Rgb, V3};
 use std::f32::consts::{FRAC_1_PI, PI};
 
 /// A micro-facet normal distribution with its Smith shadowing term.
@@ -228,7 +232,7 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
 /// A cosine-distributed direction on `wo`'s side of the surface.
 #[inline]
 fn lambert_direction(wo: V3, u: [f32; 3]) -> V3 {
-    let mut wi = crate::sampling::cosine_hemisphere(u[0], u[1]);
+    let mut wi = snell_plugin::sampling::cosine_hemisphere(u[0], u[1]);
     if wo.z < 0.0 {
         wi.z = -wi.z;
     }
@@ -783,48 +787,10 @@ impl<D: Distribution> Microfacet<D> {
     }
 }
 
-/// Defines and exports a BRDF plugin `$ty` named `$name`: the seed's
-/// material over distribution `$dist`, built by `$make(a, alpha)`, with
-/// `$sampling` as the default micro-normal sampling.
-#[macro_export]
-macro_rules! export_microfacet {
-    ($ty:ident, $name:literal, $desc:literal, $dist:ty, $sampling:expr, $make:expr) => {
-        /// The seed's micro-facet material with this plugin's distribution.
-        pub struct $ty($crate::microfacet::Microfacet<$dist>);
-
-        impl $crate::Brdf for $ty {
-            const NAME: &'static str = $name;
-            const DESCRIPTION: &'static str = $desc;
-            const OPTIONS: &'static [&'static str] = $crate::microfacet::OPTIONS;
-
-            fn create(
-                m: &$crate::MaterialParams,
-                options: &mut $crate::Params,
-            ) -> Result<Self, String> {
-                $crate::microfacet::Microfacet::create(m, options, $sampling, $make).map($ty)
-            }
-            fn lobes(&self) -> $crate::Lobes {
-                self.0.lobes()
-            }
-            fn eval(&self, wo: $crate::V3, wi: $crate::V3) -> $crate::Rgb {
-                self.0.eval(wo, wi)
-            }
-            fn pdf(&self, wo: $crate::V3, wi: $crate::V3) -> f32 {
-                self.0.pdf(wo, wi)
-            }
-            fn sample(&self, wo: $crate::V3, u: [f32; 3]) -> Option<$crate::BrdfSample> {
-                self.0.sample(wo, u)
-            }
-        }
-
-        $crate::export_brdf!($ty);
-    };
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::conformance::{self, Config, Subject};
+    use snell_brdf_test::{self as conformance, Config, Subject};
 
     impl<D: Distribution> Subject for Microfacet<D> {
         fn eval(&self, wo: V3, wi: V3) -> Rgb {
@@ -1067,7 +1033,7 @@ mod tests {
                     attenuation: Rgb::WHITE,
                 };
                 for fresnel in [Fresnel::Schlick, Fresnel::Dielectric] {
-                    let empty = crate::abi::ParamList {
+                    let empty = snell_plugin::abi::ParamList {
                         ptr: std::ptr::null(),
                         len: 0,
                     };
@@ -1293,7 +1259,7 @@ mod tests {
                     ),
                 ),
             ] {
-                let mut rng = crate::sampler::Sampler::for_pixel(4, 4, 4);
+                let mut rng = snell_plugin::sampler::Sampler::for_pixel(4, 4, 4);
                 let (mut hits, mut n) = (0, 0);
                 for _ in 0..10_000 {
                     let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
@@ -1342,7 +1308,7 @@ mod tests {
                 Sampling::Vndf,
             )
         };
-        let mut rng = crate::sampler::Sampler::for_pixel(5, 5, 5);
+        let mut rng = snell_plugin::sampler::Sampler::for_pixel(5, 5, 5);
         for ior in [1.0, 0.7, 1.5] {
             let m = glass(ior);
             for wo in [

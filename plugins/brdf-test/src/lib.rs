@@ -5,10 +5,18 @@
 //! It sees a BRDF only through [`Subject`] (eval, pdf, sample), so the same
 //! battery runs on a plugin through the C ABI (`snell brdf … check`) and on
 //! the model code directly (unit tests).
+//!
+//! Plugin authors add it as a dev-dependency and run [`run`] over
+//! [`wo_grid`] on their material in a unit test (see the template in
+//! `plugins/examples/tinted`).
 
-use crate::brdf::{BrdfSample, Lobes};
-use crate::math::{Rgb, V3};
-use crate::sampler::Sampler;
+// Negated comparisons (`!(x > bound)`) are deliberate: they also fail on NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+#![warn(missing_docs)]
+
+use snell_plugin::Sampler;
+use snell_plugin::{BrdfSample, Lobes};
+use snell_plugin::{Rgb, V3};
 use std::f64::consts::PI;
 
 /// What the battery calls.
@@ -19,6 +27,20 @@ pub trait Subject {
     fn pdf(&self, wo: V3, wi: V3) -> f32;
     /// a sample
     fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample>;
+}
+
+/// A plugin's own [`Brdf`](snell_plugin::Brdf) is a subject as it is, so a
+/// plugin's unit tests run the battery on it before it is ever built.
+impl<B: snell_plugin::Brdf> Subject for B {
+    fn eval(&self, wo: V3, wi: V3) -> Rgb {
+        snell_plugin::Brdf::eval(self, wo, wi)
+    }
+    fn pdf(&self, wo: V3, wi: V3) -> f32 {
+        snell_plugin::Brdf::pdf(self, wo, wi)
+    }
+    fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample> {
+        snell_plugin::Brdf::sample(self, wo, u)
+    }
 }
 
 /// One line of the report.

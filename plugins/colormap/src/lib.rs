@@ -1,7 +1,9 @@
 //! The false-colour ramp shared by heat maps: the BVH-cost AOV and the
 //! error maps of `snell converge`.
 
-use crate::math::Rgb;
+#![warn(missing_docs)]
+
+use snell_plugin::Rgb;
 
 /// Black, blue, green, yellow, red at `x` = 0, ¼, ½, ¾, 1 (clamped; NaN is black).
 pub fn heat(x: f32) -> Rgb {
