@@ -98,7 +98,11 @@ mod tests {
         let mut ran = 0;
         for (label, wo) in grid {
             for row in run(&brdf, label, wo, &cfg) {
-                assert!(row.pass, "{} {}: {} ({})", row.test, row.setting, row.statistic, row.threshold);
+                assert!(
+                    row.pass,
+                    "{} {}: {} ({})",
+                    row.test, row.setting, row.statistic, row.threshold
+                );
                 ran += usize::from(!row.skipped);
             }
         }
