@@ -33,6 +33,7 @@ const FIXTURES: &[&str] = &[
     "snell-test-half-lambert",
     "snell-test-panicky",
     "snell-test-wrong-abi",
+    "snell-test-wrong-contract",
     "snell-test-wrong-pdf",
 ];
 

@@ -58,6 +58,15 @@ fn wrong_kind_missing_and_wrong_abi_are_clear_errors() {
         snell_plugin::ABI_MINOR
     );
     assert!(e.contains("ABI v99.3") && e.contains(&ours), "{e}");
+    // Same layout, but other random numbers or ray origins: refused too.
+    let e = plugin::find("test-wrong-contract", Kind::Brdf, &dirs(), false)
+        .unwrap_err()
+        .to_string();
+    let ours = format!("this snell's is {}", snell_plugin::abi::CONTRACT);
+    assert!(
+        e.contains("contract 99") && e.contains(&ours) && e.contains("rebuild"),
+        "{e}"
+    );
 }
 
 #[test]

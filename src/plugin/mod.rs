@@ -367,13 +367,26 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
             abi::ABI_MINOR
         )));
     }
-    // SAFETY: same major version, so the header layout is the one we know.
+    // SAFETY: same major version, so the header layout is the one we know
+    // (up to the fields its minor version has, checked next).
     let h: &PluginHeader = unsafe { &*header };
-    if (h.header_size as usize) < std::mem::size_of::<PluginHeader>() {
+    let size = if minor >= 5 {
+        std::mem::size_of::<PluginHeader>()
+    } else {
+        std::mem::offset_of!(PluginHeader, contract)
+    };
+    if (h.header_size as usize) < size {
         return Err(incompatible(format!(
-            "header is {} bytes, expected {}",
-            h.header_size,
-            std::mem::size_of::<PluginHeader>()
+            "header is {} bytes, expected {size}",
+            h.header_size
+        )));
+    }
+    // Before v1.5 a header ends before `contract`: those plugins were built to contract 1.
+    let contract = if minor >= 5 { h.contract } else { 1 };
+    if contract != abi::CONTRACT {
+        return Err(incompatible(format!(
+            "built to sampler and ray-offset contract {contract}, but this snell's is {}: its random numbers or shadow-ray origins would differ from the host's; rebuild the plugin against this snell's snell-plugin",
+            abi::CONTRACT
         )));
     }
     let kind = match h.kind {

@@ -22,8 +22,23 @@ pub const ABI_MAJOR: u32 = 1;
 /// [`HostApi::trace_cost`]; v1.2 appended the Sobol fields to [`SamplerC`];
 /// v1.3 added [`HostApi::environment`] and environment light samples, whose
 /// `tmax` is infinite; v1.4 let a BRDF table end in a [`BrdfTableGltf`]:
-/// glTF's own material model and per-hit texture values).
-pub const ABI_MINOR: u32 = 4;
+/// glTF's own material model and per-hit texture values; v1.5 appended
+/// [`PluginHeader::contract`]).
+pub const ABI_MINOR: u32 = 5;
+/// The version of what both sides of the ABI compute and must agree on to
+/// the bit, beyond the layouts above: the sampler's streams (the kinds
+/// [`SAMPLER_INDEPENDENT`] and [`SAMPLER_SOBOL`]: PCG32, and Owen-scrambled
+/// Sobol with Burley's padding, continued per block of 2¹⁶ points, as
+/// `sampler.rs` defines them) and [`crate::host::spawn_origin`], by which
+/// the host aims the shadow rays a plugin asks for. Changing either bumps
+/// this and [`ABI_MINOR`]; a host refuses a plugin of another contract,
+/// since its images would silently differ. Plugins older than v1.5 carry
+/// none and were built to contract 1.
+pub const CONTRACT: u32 = 1;
+/// [`SamplerC::kind`] of independent numbers (PCG32).
+pub const SAMPLER_INDEPENDENT: u32 = 0;
+/// [`SamplerC::kind`] of Owen-scrambled Sobol points.
+pub const SAMPLER_SOBOL: u32 = 1;
 /// First field of every header: "SNELLPLG" in little-endian bytes.
 pub const MAGIC: u64 = u64::from_le_bytes(*b"SNELLPLG");
 /// Name of the exported entry function (NUL-terminated for `dlsym`).
@@ -132,6 +147,8 @@ pub struct PluginHeader {
     pub table_size: u32,
     /// a [`BrdfTable`] or an [`IntegratorTable`]
     pub table: *const c_void,
+    /// (v1.5) the [`CONTRACT`] the plugin was built to
+    pub contract: u32,
 }
 
 /// A header in a `static`: raw pointers to other statics are safe to share.
@@ -162,6 +179,7 @@ impl StaticHeader {
             description: StrRef::new(description),
             table_size: table_size as u32,
             table,
+            contract: CONTRACT,
         })
     }
 }
@@ -464,7 +482,8 @@ pub struct SamplerC {
     pub index: u32,
     /// (v1.2) requests drawn so far
     pub set: u32,
-    /// (v1.2) 1: Sobol, 0: independent
+    /// (v1.2) [`SAMPLER_SOBOL`] or [`SAMPLER_INDEPENDENT`]; a plugin
+    /// refuses any other kind rather than draw other numbers than the host
     pub kind: u32,
 }
 

@@ -1,7 +1,8 @@
 //! The safe side of an integrator plugin: the [`Integrator`] trait and its C shims.
 
 use crate::abi::{
-    self, ErrorSink, HostApi, IntegratorTable, ParamList, STATUS_OK, STATUS_PANIC, SamplerC, Status,
+    self, ErrorSink, HostApi, IntegratorTable, ParamList, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
+    SamplerC, Status,
 };
 use crate::host::Host;
 use crate::math::{Ray, Rgb};
@@ -62,16 +63,23 @@ extern "C" fn li_shim<T: Integrator>(
         // SAFETY: the host passes valid pointers for the duration of the call,
         // and `p` came from `create_shim::<T>`.
         let (this, host, ray, sc) = unsafe { (&*(p as *const T), &*host, *ray, &mut *sampler) };
-        let mut s = Sampler::from_c(*sc);
+        let mut s = Sampler::from_c(*sc)?;
         let l = this.li(&Host::new(host), ray, &mut s);
         *sc = s.to_c();
-        l
+        Ok::<Rgb, u32>(l)
     }));
     match r {
-        Ok(l) => {
+        Ok(Ok(l)) => {
             // SAFETY: `out` is valid for writing.
             unsafe { *out = l };
             STATUS_OK
+        }
+        Ok(Err(kind)) => {
+            err.report(&format!(
+                "the host asked for sampler kind {kind}, which this plugin (contract {}) does not draw; rebuild it against the host's snell-plugin",
+                crate::abi::CONTRACT
+            ));
+            STATUS_ERROR
         }
         Err(p) => {
             err.report(&panic_message(&*p));

@@ -16,7 +16,7 @@
 //! 2¹⁶ points; later passes continue in a fresh independent scramble per
 //! block of 2¹⁶, so any pass count stays unbiased.
 
-use crate::abi::{SamplerC, U3};
+use crate::abi::{SAMPLER_INDEPENDENT, SAMPLER_SOBOL, SamplerC, U3};
 use sobol_burley::parts::{hash, owen_scramble_rev, sobol_rev};
 use std::sync::OnceLock;
 
@@ -60,8 +60,6 @@ fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// `ABI` code of [`SamplerKind::Sobol`] in [`SamplerC::kind`].
-const KIND_SOBOL: u32 = 1;
 /// Points in one Sobol block.
 const SOBOL_BITS: u32 = 16;
 
@@ -246,27 +244,29 @@ impl Sampler {
             index: self.index,
             set: self.set,
             kind: match self.kind {
-                SamplerKind::Sobol => KIND_SOBOL,
-                SamplerKind::Independent => 0,
+                SamplerKind::Sobol => SAMPLER_SOBOL,
+                SamplerKind::Independent => SAMPLER_INDEPENDENT,
             },
         }
     }
 
-    /// A stream from its ABI form.
-    pub fn from_c(c: SamplerC) -> Sampler {
-        Sampler {
+    /// A stream from its ABI form; a kind this build does not know is
+    /// refused (as `Err(kind)`), never drawn as some other numbers.
+    pub fn from_c(c: SamplerC) -> Result<Sampler, u32> {
+        let kind = match c.kind {
+            SAMPLER_SOBOL => SamplerKind::Sobol,
+            SAMPLER_INDEPENDENT => SamplerKind::Independent,
+            k => return Err(k),
+        };
+        Ok(Sampler {
             state: c.state,
             inc: c.inc | 1,
             seed: c.seed,
             index: c.index,
             set: c.set,
-            kind: if c.kind == KIND_SOBOL {
-                SamplerKind::Sobol
-            } else {
-                SamplerKind::Independent
-            },
+            kind,
             index_rev: block_rev(c.index),
-        }
+        })
     }
 }
 
@@ -337,6 +337,15 @@ mod tests {
         }
     }
 
+    /// A kind from a newer contract is refused by name, not drawn as
+    /// independent numbers.
+    #[test]
+    fn an_unknown_kind_is_refused() {
+        let mut c = Sampler::new(SamplerKind::Sobol, 1, 2, 3).to_c();
+        c.kind = 7;
+        assert_eq!(Sampler::from_c(c).err(), Some(7));
+    }
+
     /// Past the 2¹⁶ points of one sequence, and across pixels, the numbers
     /// stay uniform (mean within 5 standard errors of 1/2) and the ABI form
     /// round-trips.
@@ -347,7 +356,7 @@ mod tests {
         for i in 0..n {
             let mut s = Sampler::new(SamplerKind::Sobol, 3, i % 97, (1 << 16) - 20_000 + i);
             s.next_2d();
-            let mut t = Sampler::from_c(s.to_c());
+            let mut t = Sampler::from_c(s.to_c()).unwrap();
             let u = t.next_f32();
             assert_eq!(u, s.next_f32());
             sum += u as f64;

@@ -14,6 +14,7 @@ static HEADER: StaticHeader = StaticHeader(PluginHeader {
     description: StrRef::new("test fixture: built for ABI v99"),
     table_size: 0,
     table: std::ptr::null(),
+    contract: abi::CONTRACT,
 });
 
 /// The entry point, with a header from the future.
