@@ -2,7 +2,8 @@
 //! on a BRDF plugin through its C ABI, plus one-off `eval` and `sample`
 //! queries that print JSON.
 
-use crate::plugin::{BrdfInstance, OwnedParams, Plugin};
+use crate::plugin::{BrdfInstance, OwnedParams, Plugin, PluginError};
+use crate::report::Failure;
 use snell_brdf_test::{self as conformance, Config, Row, Subject};
 use snell_plugin::abi::{GltfMaterialC, MaterialParams, U3};
 use snell_plugin::brdf::{BrdfHandle, BrdfSample, Lobes};
@@ -209,7 +210,11 @@ fn parse_rgb(key: &str, v: &str) -> Result<Rgb, String> {
 }
 
 /// Splits `--param KEY=VALUE` into material overrides and plugin options.
-pub fn parse_params(params: &[String]) -> Result<(Option<MaterialParams>, OwnedParams), String> {
+pub fn parse_params(params: &[String]) -> Result<(Option<MaterialParams>, OwnedParams), BrdfError> {
+    split_params(params).map_err(BrdfError::Argument)
+}
+
+fn split_params(params: &[String]) -> Result<(Option<MaterialParams>, OwnedParams), String> {
     let mut m = mat(0.5, 0.0, 0.0, 0.0, 1.5);
     let mut any_material = false;
     let mut options = toml::Table::new();
@@ -254,12 +259,46 @@ pub fn parse_params(params: &[String]) -> Result<(Option<MaterialParams>, OwnedP
     Ok((any_material.then_some(m), options))
 }
 
+/// Why a query or check could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BrdfError {
+    /// a `--param`, `--wo`, `--wi` or `--u` the plugin cannot take
+    #[error("{0}")]
+    Argument(String),
+    /// the plugin rejected the material or its options
+    #[error(transparent)]
+    Plugin(#[from] PluginError),
+    /// the plugin panicked (caught at the boundary)
+    #[error("the plugin panicked in {0}")]
+    Panicked(&'static str),
+    /// a sample's weight is NaN or infinite
+    #[error("a sample at wo {wo:?}, u {u:?} has weight {weight}")]
+    NotFinite {
+        /// outgoing direction
+        wo: V3,
+        /// the uniforms
+        u: [f32; 3],
+        /// its largest channel
+        weight: f32,
+    },
+}
+
+impl BrdfError {
+    /// A bad argument or a rejected material is input; a panic or a NaN is the plugin failing.
+    pub fn failure(&self) -> Failure {
+        match self {
+            BrdfError::Argument(_) | BrdfError::Plugin(_) => Failure::Input,
+            BrdfError::Panicked(_) | BrdfError::NotFinite { .. } => Failure::Running,
+        }
+    }
+}
+
 fn instance(
     plugin: &Plugin,
     m: &MaterialParams,
     options: &OwnedParams,
-) -> Result<BrdfInstance, String> {
-    plugin.create_brdf(m, options).map_err(|e| e.to_string())
+) -> Result<BrdfInstance, BrdfError> {
+    Ok(plugin.create_brdf(m, options)?)
 }
 
 /// The instance a parameter set describes (glTF's entry where it has one).
@@ -267,13 +306,13 @@ fn set_instance(
     plugin: &Plugin,
     set: &ParamSet,
     options: &OwnedParams,
-) -> Result<BrdfInstance, String> {
+) -> Result<BrdfInstance, BrdfError> {
     match set
         .gltf
         .as_ref()
         .and_then(|g| plugin.create_brdf_gltf(&set.material, g, options))
     {
-        Some(r) => r.map_err(|e| e.to_string()),
+        Some(r) => Ok(r?),
         None => instance(plugin, &set.material, options),
     }
 }
@@ -291,7 +330,7 @@ pub fn check(
     sets: &[ParamSet],
     options: &OwnedParams,
     samples: usize,
-) -> Result<Vec<Row>, String> {
+) -> Result<Vec<Row>, BrdfError> {
     let wos = conformance::wo_grid();
     let mut rows = Vec::new();
     for set in sets {
@@ -341,7 +380,7 @@ pub fn weight_profile(
     plugin: &Plugin,
     m: &MaterialParams,
     options: &OwnedParams,
-) -> Result<WeightProfile, String> {
+) -> Result<WeightProfile, BrdfError> {
     let inst = instance(plugin, m, options)?;
     let s = ViaAbi(handle(&inst));
     let (mut largest_weight, mut largest_albedo) = (0.0f32, 0.0f32);
@@ -367,7 +406,7 @@ pub fn weight_profile(
                 let Some(smp) = s.sample(wo, u) else { continue };
                 let w = smp.weight.max_channel() * conformance::flux_factor(wo, smp.wi, m.ior);
                 if !w.is_finite() {
-                    return Err(format!("a sample at wo {wo:?}, u {u:?} has weight {w}"));
+                    return Err(BrdfError::NotFinite { wo, u, weight: w });
                 }
                 largest_weight = largest_weight.max(w);
                 if midpoint {
@@ -393,7 +432,7 @@ pub fn directional_albedo(
     options: &OwnedParams,
     cos_o: f32,
     n: usize,
-) -> Result<[f64; 3], String> {
+) -> Result<[f64; 3], BrdfError> {
     let inst = instance(plugin, m, options)?;
     let s = ViaAbi(handle(&inst));
     let wo = V3::new((1.0 - cos_o * cos_o).max(0.0).sqrt(), 0.0, cos_o);
@@ -444,23 +483,27 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// A direction argument, normalised: zero has no direction to normalise.
-fn direction(s: &str, what: &str) -> Result<V3, String> {
+fn direction(s: &str, what: &str) -> Result<V3, BrdfError> {
     let v = v3(s, what)?;
     if v.x == 0.0 && v.y == 0.0 && v.z == 0.0 {
-        return Err(format!("{what} {s}: a direction cannot be zero"));
+        return Err(BrdfError::Argument(format!(
+            "{what} {s}: a direction cannot be zero"
+        )));
     }
     Ok(v.normalize())
 }
 
-fn v3(s: &str, what: &str) -> Result<V3, String> {
+fn v3(s: &str, what: &str) -> Result<V3, BrdfError> {
     let xs: Vec<f32> = s
         .split(',')
         .map(|x| x.trim().parse::<f32>())
         .collect::<Result<_, _>>()
-        .map_err(|_| format!("{what} {s}: expected X,Y,Z"))?;
+        .map_err(|_| BrdfError::Argument(format!("{what} {s}: expected X,Y,Z")))?;
     match xs[..] {
         [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(V3::new(x, y, z)),
-        _ => Err(format!("{what} {s}: expected three finite numbers X,Y,Z")),
+        _ => Err(BrdfError::Argument(format!(
+            "{what} {s}: expected three finite numbers X,Y,Z"
+        ))),
     }
 }
 
@@ -483,16 +526,12 @@ pub fn eval(
     options: &OwnedParams,
     wo: &str,
     wi: &str,
-) -> Result<String, String> {
+) -> Result<String, BrdfError> {
     let (wo, wi) = (direction(wo, "--wo")?, direction(wi, "--wi")?);
     let inst = instance(plugin, m, options)?;
     let h = handle(&inst);
-    let f = h
-        .eval(wo, wi)
-        .map_err(|_| "the plugin panicked in eval".to_string())?;
-    let pdf = h
-        .pdf(wo, wi)
-        .map_err(|_| "the plugin panicked in pdf".to_string())?;
+    let f = h.eval(wo, wi).map_err(|_| BrdfError::Panicked("eval"))?;
+    let pdf = h.pdf(wo, wi).map_err(|_| BrdfError::Panicked("pdf"))?;
     Ok(format!(
         "{{\"f\":{},\"pdf\":{}}}",
         json_rgb(f),
@@ -524,11 +563,13 @@ pub fn sample(
     options: &OwnedParams,
     wo: &str,
     u: &str,
-) -> Result<String, String> {
+) -> Result<String, BrdfError> {
     let wo = direction(wo, "--wo")?;
     let u = v3(u, "--u")?;
     if [u.x, u.y, u.z].iter().any(|x| !(0.0..1.0).contains(x)) {
-        return Err("--u: each of U1,U2,U3 must be in [0, 1)".into());
+        return Err(BrdfError::Argument(
+            "--u: each of U1,U2,U3 must be in [0, 1)".into(),
+        ));
     }
     let inst = instance(plugin, m, options)?;
     match handle(&inst)
@@ -540,7 +581,7 @@ pub fn sample(
                 u3: u.z,
             },
         )
-        .map_err(|_| "the plugin panicked in sample".to_string())?
+        .map_err(|_| BrdfError::Panicked("sample"))?
     {
         Some(s) => Ok(format!(
             "{{\"wi\":[{},{},{}],\"weight\":{},\"pdf\":{},\"lobe\":\"{}\"}}",

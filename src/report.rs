@@ -3,6 +3,16 @@
 
 use std::time::Duration;
 
+/// Which row of the exit-code table an error belongs to (the command line
+/// turns it into the code, in one place).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// bad input, found before anything is rendered (exit 2)
+    Input,
+    /// a failure while running: a plugin failed, an output could not be written (exit 1)
+    Running,
+}
+
 /// `1h02m03s`, `4m05s`, `6.7s`.
 pub fn fmt_duration(d: Duration) -> String {
     let s = d.as_secs_f64();

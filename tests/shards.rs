@@ -111,6 +111,22 @@ fn merge_refuses_films_that_do_not_belong_together() {
     assert!(
         o.status.success() && String::from_utf8_lossy(&o.stderr).contains("merged 1 of 2 shards")
     );
+    // Films that fit but an output that cannot be written: a failure while running (1), not bad input.
+    let blocked = dir.path().join("blocked");
+    std::fs::write(&blocked, "a file where the output directory should be").unwrap();
+    let o = snell()
+        .arg("merge")
+        .arg(&f0)
+        .arg("--out")
+        .arg(&blocked)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let o = snell()
         .arg("run")
         .arg(&p)

@@ -1,5 +1,6 @@
 //! `snell bench`: measure load, BVH build, traversal, end-to-end speed and memory on the bench scenes.
 
+use super::exit;
 use super::set_threads;
 use std::io::Write;
 use std::path::PathBuf;
@@ -56,15 +57,15 @@ pub fn run(args: Args) -> i32 {
         .filter(|&(w, h)| w > 0 && h > 0 && w <= 16384 && h <= 16384);
     let Some(size) = size else {
         esay!("error: --size must be WxH, e.g. 320x240");
-        return 2;
+        return exit::input();
     };
     if spp == 0 || rays == 0 {
         esay!("error: --spp and --rays must be at least 1");
-        return 2;
+        return exit::input();
     }
     if let Err(e) = set_threads(threads) {
         esay!("error: {e}");
-        return 2;
+        return exit::input();
     }
     let mut opts = crate::bench::Options {
         spp,
@@ -93,11 +94,11 @@ pub fn run(args: Args) -> i32 {
         return match crate::bench::scaling(&dir, &opts, &mut |l| esay!("{l}")) {
             Ok(csv) => {
                 say!("{csv}wrote {}", dir.join("scaling.png").display());
-                0
+                exit::DONE
             }
             Err(e) => {
                 esay!("error: {e}");
-                2
+                exit::input()
             }
         };
     }
@@ -107,7 +108,7 @@ pub fn run(args: Args) -> i32 {
             Ok(f) => figs.push(f),
             Err(e) => {
                 esay!("error: {s}: {e}");
-                return 2;
+                return exit::input();
             }
         }
     }
@@ -119,7 +120,7 @@ pub fn run(args: Args) -> i32 {
     } else {
         say!("{}", crate::bench::table(&figs));
     }
-    0
+    exit::DONE
 }
 
 /// The CPU's model name, where /proc tells.

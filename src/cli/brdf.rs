@@ -1,6 +1,8 @@
 //! `snell brdf`: check a BRDF plugin, or query it: `check`, `eval`, `sample`.
 
+use super::exit;
 use crate::plugin;
+use crate::report::Failure;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -66,14 +68,14 @@ pub fn run(args: Args) -> i32 {
         Ok(p) => p,
         Err(e) => {
             esay!("error: {e}");
-            return 2;
+            return exit::input();
         }
     };
     let (material, options) = match crate::conformance::parse_params(&params) {
         Ok(x) => x,
         Err(e) => {
             esay!("error: {e}");
-            return 2;
+            return exit::input();
         }
     };
     let m = material.unwrap_or(crate::conformance::default_sets()[1].material);
@@ -100,25 +102,29 @@ pub fn run(args: Args) -> i32 {
                         failed,
                         skipped
                     );
-                    if failed > 0 { 1 } else { 0 }
+                    if failed > 0 {
+                        exit::of(Failure::Running)
+                    } else {
+                        exit::DONE
+                    }
                 })
             }
             BrdfAction::Eval { wo, wi } => crate::conformance::eval(&p, &m, &options, &wo, &wi)
                 .map(|j| {
                     say!("{j}");
-                    0
+                    exit::DONE
                 }),
             BrdfAction::Sample { wo, u } => crate::conformance::sample(&p, &m, &options, &wo, &u)
                 .map(|j| {
                     say!("{j}");
-                    0
+                    exit::DONE
                 }),
         };
     match result {
         Ok(code) => code,
         Err(e) => {
             esay!("error: {e}");
-            2
+            exit::of(e.failure())
         }
     }
 }

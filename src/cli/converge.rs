@@ -1,6 +1,6 @@
 //! `snell converge`: compare variants of a pipeline by error against time: CSV, plot, heat maps, report.
 
-use super::{install_stop_handler, set_threads};
+use super::{exit, install_stop_handler, set_threads};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -61,7 +61,7 @@ pub fn run(args: Args) -> i32 {
         Ok(t) => t,
         Err(e) => {
             esay!("error: --time-budget: {e}");
-            return 2;
+            return exit::input();
         }
     };
     let mut variants: Vec<_> = integrator
@@ -77,7 +77,7 @@ pub fn run(args: Args) -> i32 {
             Ok(v) => variants.push(v),
             Err(e) => {
                 esay!("error: --variant {v}: {e}");
-                return 2;
+                return exit::input();
             }
         }
     }
@@ -96,25 +96,22 @@ pub fn run(args: Args) -> i32 {
     install_stop_handler(true, &opts.stop);
     if let Err(e) = set_threads(threads) {
         esay!("error: {e}");
-        return 2;
+        return exit::input();
     }
     match crate::converge::converge(&opts, &mut |line| say!("{line}")) {
         Ok(o) => {
             for f in &o.files {
                 say!("wrote {}", f.display());
             }
-            0
+            exit::DONE
         }
         Err(crate::converge::ConvergeError::Stopped) => {
             esay!("stopped");
-            130
+            exit::STOPPED
         }
         Err(e) => {
             esay!("error: {e}");
-            match e {
-                crate::converge::ConvergeError::Export(_) => 1,
-                _ => 2,
-            }
+            exit::of(e.failure())
         }
     }
 }

@@ -1,5 +1,6 @@
 //! `snell merge`: sum shard films and tone-map and export the result.
 
+use super::exit;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -25,15 +26,23 @@ pub fn run(args: Args) -> i32 {
         pipeline,
     } = args;
     match crate::pipeline::merge::merge(&films, &out, pipeline.as_deref()) {
-        Ok(files) => {
-            for f in files {
+        Ok(m) => {
+            if m.shards.len() as u32 != m.count {
+                esay!(
+                    "warning: merged {} of {} shards ({:?}); the image holds only their passes",
+                    m.shards.len(),
+                    m.count,
+                    m.shards
+                );
+            }
+            for f in m.files {
                 say!("wrote {}", f.display());
             }
-            0
+            exit::DONE
         }
         Err(e) => {
             esay!("error: {e}");
-            2
+            exit::of(e.failure())
         }
     }
 }

@@ -42,6 +42,29 @@ const EXIT_CODES: &str = "Exit codes:
   130  stopped by `q` in the dashboard, Ctrl-C or SIGTERM after the current pass: the
        checkpoint and outputs hold every finished pass, and `--resume` continues";
 
+/// The exit codes of [`EXIT_CODES`], decided here alone.
+mod exit {
+    use crate::report::Failure;
+
+    /// done
+    pub const DONE: i32 = 0;
+    /// stopped after a pass (`q`, Ctrl-C, SIGTERM)
+    pub const STOPPED: i32 = 130;
+
+    /// The code of an error of kind `f`.
+    pub fn of(f: Failure) -> i32 {
+        match f {
+            Failure::Input => 2,
+            Failure::Running => 1,
+        }
+    }
+
+    /// Bad input (an argument, a pipeline, a scene).
+    pub fn input() -> i32 {
+        of(Failure::Input)
+    }
+}
+
 /// snell: a physically based path tracer driven by TOML pipelines.
 #[derive(Parser, Debug)]
 #[command(name = "snell", version, about, after_help = EXIT_CODES)]
@@ -84,7 +107,11 @@ pub fn main() -> i32 {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
-            return if e.use_stderr() { 2 } else { 0 };
+            return if e.use_stderr() {
+                exit::input()
+            } else {
+                exit::DONE
+            };
         }
     };
     match cli.command {

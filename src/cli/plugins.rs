@@ -1,6 +1,8 @@
 //! `snell plugins`: list the plugins on the search path.
 
+use super::exit;
 use crate::plugin;
+use crate::report::Failure;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -51,5 +53,9 @@ pub fn run(args: Args) -> i32 {
             .join(":")
     );
     // An invalid library is listed with its reason; only --strict fails on it.
-    if failed && strict { 1 } else { 0 }
+    if failed && strict {
+        exit::of(Failure::Running)
+    } else {
+        exit::DONE
+    }
 }

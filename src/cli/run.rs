@@ -1,7 +1,8 @@
 //! `snell run`: run a pipeline: load, build the BVH, render, tone-map, export.
 
-use super::{LogObserver, install_stop_handler, load_pipeline, set_threads};
+use super::{LogObserver, exit, install_stop_handler, load_pipeline, set_threads};
 use crate::pipeline::run::{self, RunOptions};
+use crate::report::Failure;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
@@ -70,11 +71,11 @@ pub fn run(args: Args) -> i32 {
         Ok(s) => s,
         Err(e) => {
             esay!("error: {e}");
-            return 2;
+            return exit::input();
         }
     };
     let Some(p) = load_pipeline(&pipeline, &sets) else {
-        return 2;
+        return exit::input();
     };
     let opts = RunOptions {
         out,
@@ -121,7 +122,7 @@ pub fn run(args: Args) -> i32 {
                     p.passes,
                     command_with("--resume")
                 );
-                return 130;
+                return exit::STOPPED;
             }
             if let Some(e) = report.failure {
                 esay!("error: {e}");
@@ -129,17 +130,17 @@ pub fn run(args: Args) -> i32 {
                     "{} passes completed before the failure: {held}",
                     report.passes
                 );
-                return 1;
+                return exit::of(Failure::Running);
             }
-            0
+            exit::DONE
         }
         Ok(Err(e)) => {
             esay!("error: {e}");
-            e.exit_code()
+            exit::of(e.failure())
         }
         Err(e) => {
             esay!("error: {e}");
-            2
+            exit::input()
         }
     }
 }

@@ -1,6 +1,6 @@
 //! `snell validate`: check a pipeline, its scene and its plugins without rendering.
 
-use super::{LogObserver, load_pipeline};
+use super::{LogObserver, exit, load_pipeline};
 use crate::pipeline::run::{self, RunOptions};
 use std::io::Write;
 use std::path::PathBuf;
@@ -27,7 +27,7 @@ pub fn run(args: Args) -> i32 {
     } = args;
 
     let Some(p) = load_pipeline(&pipeline, &sets) else {
-        return 2;
+        return exit::input();
     };
     let opts = RunOptions {
         allow_plugin_path,
@@ -35,7 +35,7 @@ pub fn run(args: Args) -> i32 {
     };
     if let Err(e) = run::check_outputs(&p, &p.output_dir, false) {
         esay!("error: {e}");
-        return e.exit_code();
+        return exit::of(e.failure());
     }
     let mut obs = LogObserver::new(std::io::stdout().lock());
     match run::prepare(&p, &opts, &mut obs) {
@@ -50,12 +50,12 @@ pub fn run(args: Args) -> i32 {
                 prep.plugins.join(", "),
                 crate::pipeline::memory::Footprint::of(&prep)
             );
-            0
+            exit::DONE
         }
         Err(e) => {
             drop(obs);
             esay!("error: {e}");
-            e.exit_code()
+            exit::of(e.failure())
         }
     }
 }

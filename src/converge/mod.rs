@@ -86,6 +86,16 @@ pub enum ConvergeError {
     Stopped,
 }
 
+impl ConvergeError {
+    /// A failed write is a failure while running; the rest is found before the variants render.
+    pub fn failure(&self) -> crate::report::Failure {
+        match self {
+            ConvergeError::Export(_) => crate::report::Failure::Running,
+            _ => crate::report::Failure::Input,
+        }
+    }
+}
+
 /// One variant's result.
 #[derive(Clone, Debug)]
 pub struct VariantResult {

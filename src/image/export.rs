@@ -25,6 +25,21 @@ impl Format {
     }
 }
 
+/// Writes `rgb` (`width` × `height`, linear) as `format`; PNG through `tonemap`.
+pub fn write(
+    format: Format,
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgb: &[[f32; 3]],
+    tonemap: &ToneMap,
+) -> Result<(), WriteError> {
+    match format {
+        Format::Exr => write_exr(path, width, height, rgb),
+        Format::Png => write_png(path, width, height, rgb, tonemap),
+    }
+}
+
 /// Writes linear RGB to an EXR file (f32 channels).
 pub fn write_exr(path: &Path, width: u32, height: u32, rgb: &[[f32; 3]]) -> Result<(), WriteError> {
     atomic_write(path, |tmp| {

@@ -106,10 +106,12 @@ pub fn available() -> Option<u64> {
 /// Refuses a render whose footprint exceeds the memory available (exit 2).
 pub fn check(fp: &Footprint, width: u32, height: u32) -> Result<(), RunError> {
     match available() {
-        Some(have) if fp.total() > have => Err(RunError::Input(format!(
-            "a {width} × {height} render needs {fp}, but the machine has {} available: lower render.width and render.height",
-            fmt_bytes(have)
-        ))),
+        Some(have) if fp.total() > have => Err(RunError::TooBig {
+            width,
+            height,
+            need: *fp,
+            have,
+        }),
         _ => Ok(()),
     }
 }

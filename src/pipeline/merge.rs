@@ -5,42 +5,78 @@
 //! each shard's partial sums, and floating-point addition is not
 //! associative. (The f32 images agree except for rare 1-ulp roundings.)
 
-use super::Pipeline;
 use super::run::{self, CHECKPOINT_FILE};
+use super::{Pipeline, PipelineError};
+use crate::files::WriteError;
 use crate::image::export::{self, Format};
 use crate::image::tonemap::{Operator, ToneMap};
 use crate::render::checkpoint;
+use crate::report::Failure;
 use crate::scene::Scene;
+use crate::scene::SceneError;
 use std::path::{Path, PathBuf};
+
+/// Why shard films could not be merged.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// a film cannot be read
+    #[error(transparent)]
+    Film(#[from] checkpoint::CheckpointError),
+    /// the films are not shards of one render
+    #[error("{0}")]
+    Mismatch(String),
+    /// the pipeline given cannot be loaded
+    #[error(transparent)]
+    Pipeline(#[from] PipelineError),
+    /// its scene cannot be loaded
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// the films were rendered from another pipeline
+    #[error("the films were not rendered from {} (its scene, plugins or seed differ)", .0.display())]
+    NotFrom(PathBuf),
+    /// an output cannot be written
+    #[error(transparent)]
+    Write(#[from] WriteError),
+}
+
+impl MergeError {
+    /// Films or a pipeline that do not fit are input; a write that fails is a failure.
+    pub fn failure(&self) -> Failure {
+        match self {
+            MergeError::Write(_) => Failure::Running,
+            _ => Failure::Input,
+        }
+    }
+}
+
+/// What a merge wrote.
+#[derive(Debug)]
+pub struct Merged {
+    /// the files written
+    pub files: Vec<PathBuf>,
+    /// the shard indices the films hold
+    pub shards: Vec<u32>,
+    /// shards the render was split into
+    pub count: u32,
+}
 
 /// Merges `films` into `out`; with `pipeline`, checks the films belong to it
 /// and uses its exports, else writes `merged.exr` and an ACES `merged.png`.
-/// Returns the files written.
-pub fn merge(
-    films: &[PathBuf],
-    out: &Path,
-    pipeline: Option<&Path>,
-) -> Result<Vec<PathBuf>, String> {
+/// Returns the files written and the shards merged.
+pub fn merge(films: &[PathBuf], out: &Path, pipeline: Option<&Path>) -> Result<Merged, MergeError> {
     let loaded = films
         .iter()
-        .map(|f| {
-            checkpoint::read(f)
-                .map(|(film, meta)| (f.display().to_string(), film, meta))
-                .map_err(|e| e.to_string())
-        })
+        .map(|f| checkpoint::read(f).map(|(film, meta)| (f.display().to_string(), film, meta)))
         .collect::<Result<Vec<_>, _>>()?;
     let count = loaded.first().map(|(_, _, m)| m.shard.count).unwrap_or(1);
-    let (film, meta, shards) = checkpoint::merge(loaded)?;
+    let (film, meta, shards) = checkpoint::merge(loaded).map_err(MergeError::Mismatch)?;
     let mut files = Vec::new();
     let (exports, tonemap): (Vec<(PathBuf, Format)>, ToneMap) = match pipeline {
         Some(pf) => {
-            let p = Pipeline::load(pf, &[]).map_err(|e| e.to_string())?;
-            let scene = Scene::load(&p.scene).map_err(|e| e.to_string())?;
+            let p = Pipeline::load(pf, &[])?;
+            let scene = Scene::load(&p.scene)?;
             if run::config_hash(&scene, &p) != meta.config_hash || p.seed != meta.seed {
-                return Err(format!(
-                    "the films were not rendered from {} (its scene, plugins or seed differ)",
-                    pf.display()
-                ));
+                return Err(MergeError::NotFrom(pf.to_path_buf()));
             }
             let ex = p
                 .exports
@@ -64,25 +100,19 @@ pub fn merge(
     let rgb = film.mean_rgb();
     for (name, format) in exports {
         let path = out.join(name);
-        match format {
-            Format::Exr => export::write_exr(&path, film.width, film.height, &rgb),
-            Format::Png => export::write_png(&path, film.width, film.height, &rgb, &tonemap),
-        }
-        .map_err(|e| e.to_string())?;
+        export::write(format, &path, film.width, film.height, &rgb, &tonemap)?;
         files.push(path);
     }
     // With every shard present the sum is the whole render: save it as a
     // checkpoint, so `snell run … --resume` can extend it.
     if shards.len() as u32 == count {
         let path = out.join(CHECKPOINT_FILE);
-        checkpoint::save(&path, &film, &meta).map_err(|e| e.to_string())?;
+        checkpoint::save(&path, &film, &meta)?;
         files.push(path);
-    } else {
-        eprintln!(
-            "warning: merged {} of {count} shards ({:?}); the image holds only their passes",
-            shards.len(),
-            shards
-        );
     }
-    Ok(files)
+    Ok(Merged {
+        files,
+        shards,
+        count,
+    })
 }

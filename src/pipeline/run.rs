@@ -5,13 +5,14 @@
 
 use super::status;
 use super::{Pipeline, PluginChoice};
-use crate::image::export::{self, Format};
+use crate::image::export;
 use crate::plugin::{self, IntegratorInstance, Kind, OwnedParams, Plugin, PluginError};
 use crate::render::camera::PixelCamera;
 use crate::render::checkpoint;
 use crate::render::film::Film;
 use crate::render::world::{World, WorldSummary};
 use crate::render::{self, Control, Job, PassStats, Shard};
+use crate::report::Failure;
 use crate::scene::{Scene, SceneError};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -76,26 +77,113 @@ pub enum RunError {
     /// the scene is malformed
     #[error(transparent)]
     Scene(#[from] SceneError),
-    /// a plugin is missing, incompatible or rejected its options
-    #[error("{0}")]
-    Plugin(String),
+    /// the pipeline names a scene that cannot be read
+    #[error("{at}: cannot read scene `{}`: {source}", path.display())]
+    SceneUnreadable {
+        /// the pipeline's line and key
+        at: String,
+        /// the scene file
+        path: PathBuf,
+        /// why
+        source: std::io::Error,
+    },
+    /// a plugin is missing or incompatible, or rejected its options
+    #[error("{at}: {source}")]
+    Plugin {
+        /// where the pipeline chose it (and for which material)
+        at: String,
+        /// what went wrong (boxed: it is large, and rare)
+        source: Box<PluginError>,
+    },
+    /// plugin options that cannot cross the ABI
+    #[error("{at}: {msg}")]
+    PluginOptions {
+        /// the pipeline's options table
+        at: String,
+        /// what is wrong with them
+        msg: String,
+    },
+    /// an integrator too old for the pipeline's environment light
+    #[error("integrator `{name}` was built for plugin ABI v{}.{}, which has no environment light (v1.3): rebuild it, or remove [environment]", abi.0, abi.1)]
+    NoEnvironment {
+        /// the integrator
+        name: String,
+        /// its ABI version
+        abi: (u32, u32),
+    },
+    /// the environment map cannot be used
+    #[error(transparent)]
+    Environment(#[from] super::environment::EnvironmentError),
+    /// `[camera]` gives no view
+    #[error(
+        "[camera]: from {from} and to {to} must differ, and up {up:?} must not point along the view"
+    )]
+    Camera {
+        /// eye
+        from: glam::Vec3,
+        /// target
+        to: glam::Vec3,
+        /// up
+        up: [f32; 3],
+    },
+    /// a size of zero or beyond the limit
+    #[error("image size {width} × {height} is out of range")]
+    ImageSize {
+        /// pixels across
+        width: u32,
+        /// pixels down
+        height: u32,
+    },
+    /// the render does not fit the memory left
+    #[error("a {width} × {height} render needs {need}, but the machine has {} available: lower render.width and render.height", crate::report::fmt_bytes(*have))]
+    TooBig {
+        /// pixels across
+        width: u32,
+        /// pixels down
+        height: u32,
+        /// what it needs
+        need: super::memory::Footprint,
+        /// bytes available
+        have: u64,
+    },
+    /// the outputs cannot be written
+    #[error("output directory {}: {what}", dir.display())]
+    Outputs {
+        /// the output directory
+        dir: PathBuf,
+        /// what is wrong
+        what: String,
+    },
+    /// the run would replace a checkpoint's passes
+    #[error("{} {what}: this run would replace it; {advice}", checkpoint.display())]
+    WouldReplace {
+        /// the checkpoint
+        checkpoint: PathBuf,
+        /// what it holds
+        what: String,
+        /// the commands to resume or start over
+        advice: String,
+    },
+    /// `--resume` found no checkpoint of this render
+    #[error(transparent)]
+    Checkpoint(#[from] checkpoint::CheckpointError),
     /// the render stopped because a plugin failed
     #[error(transparent)]
     Render(#[from] render::RenderError),
     /// an output could not be written
     #[error(transparent)]
     Export(#[from] crate::files::WriteError),
-    /// other bad input
-    #[error("{0}")]
-    Input(String),
+    /// a bug: the render thread panicked
+    #[error("the render thread panicked")]
+    Panicked,
 }
 
 impl RunError {
-    /// Exit code: 2 for bad input, 1 for failures while running.
-    pub fn exit_code(&self) -> i32 {
+    /// Bad input (found before rendering), or a failure while running.
+    pub fn failure(&self) -> Failure {
         match self {
-            RunError::Scene(_) | RunError::Plugin(_) | RunError::Input(_) => 2,
-            RunError::Render(_) | RunError::Export(_) => 1,
+            RunError::Render(_) | RunError::Export(_) | RunError::Panicked => Failure::Running,
+            _ => Failure::Input,
         }
     }
 }
@@ -491,23 +579,29 @@ fn override_camera(
         },
         Vec3::from_array,
     );
-    crate::scene::Camera::look_at(from, to, Vec3::from_array(spec.up), ry).ok_or_else(|| {
-        RunError::Input(format!(
-            "[camera]: from {from} and to {to} must differ, and up {:?} must not point along the view",
-            spec.up
-        ))
+    crate::scene::Camera::look_at(from, to, Vec3::from_array(spec.up), ry).ok_or(RunError::Camera {
+        from,
+        to,
+        up: spec.up,
     })
 }
 
 fn plugin_params(choice: &PluginChoice) -> Result<OwnedParams, RunError> {
-    OwnedParams::from_table(&choice.params)
-        .map_err(|m| RunError::Plugin(format!("{}: {m}", choice.params_at)))
+    OwnedParams::from_table(&choice.params).map_err(|msg| RunError::PluginOptions {
+        at: choice.params_at.clone(),
+        msg,
+    })
 }
 
-fn plugin_error(choice: &PluginChoice, e: PluginError) -> RunError {
-    match e {
-        PluginError::Failed { .. } => RunError::Plugin(format!("{}: {e}", choice.params_at)),
-        e => RunError::Plugin(format!("{}: {e}", choice.spec_at)),
+/// A plugin's error, blamed on its options if it rejected them, else on the line that chose it.
+fn plugin_error(choice: &PluginChoice, source: PluginError) -> RunError {
+    let at = match source {
+        PluginError::Failed { .. } => choice.params_at.clone(),
+        _ => choice.spec_at.clone(),
+    };
+    RunError::Plugin {
+        at,
+        source: Box::new(source),
     }
 }
 
@@ -520,8 +614,10 @@ pub fn check_outputs(
     out_dir: &std::path::Path,
     create: bool,
 ) -> Result<(), RunError> {
-    let fail =
-        |what: String| RunError::Input(format!("output directory {}: {what}", out_dir.display()));
+    let fail = |what: String| RunError::Outputs {
+        dir: out_dir.to_path_buf(),
+        what,
+    };
     if out_dir.exists() && !out_dir.is_dir() {
         return Err(fail(
             "exists and is not a directory (use another --out)".into(),
@@ -584,12 +680,12 @@ pub fn prepare(
 ) -> Result<Prepared, RunError> {
     let t = Instant::now();
     // A scene that is not there is the pipeline's mistake: name its line.
-    if let Err(e) = std::fs::metadata(&p.scene) {
-        return Err(RunError::Input(format!(
-            "{}: cannot read scene `{}`: {e}",
-            p.scene_at,
-            p.scene.display()
-        )));
+    if let Err(source) = std::fs::metadata(&p.scene) {
+        return Err(RunError::SceneUnreadable {
+            at: p.scene_at.clone(),
+            path: p.scene.clone(),
+            source,
+        });
     }
     let mut scene = Scene::load(&p.scene)?;
     if let Some(both) = p.two_sided_lights {
@@ -616,9 +712,7 @@ pub fn prepare(
         ((None, None), None) => (640, 480),
     };
     if width == 0 || height == 0 || width as u64 * height as u64 > super::MAX_PIXELS {
-        return Err(RunError::Input(format!(
-            "image size {width} × {height} is out of range"
-        )));
+        return Err(RunError::ImageSize { width, height });
     }
     // Render in camera-relative coordinates (see `Scene::recenter`).
     let cam = scene
@@ -712,7 +806,10 @@ pub fn prepare(
     .map_err(|(i, e)| {
         let choice = &loaded[per_surface[i].expect("only materials have plugins")].0;
         match plugin_error(choice, e) {
-            RunError::Plugin(m) => RunError::Plugin(format!("material `{}`: {m}", scene.names[i])),
+            RunError::Plugin { at, source } => RunError::Plugin {
+                at: format!("material `{}`: {at}", scene.names[i]),
+                source,
+            },
             other => other,
         }
     })?;
@@ -730,13 +827,12 @@ pub fn prepare(
         // Before v1.3 an integrator cannot see the environment it would
         // be handed light samples of: its MIS weights would be wrong.
         if integrator_plugin.abi < (1, 3) {
-            let (major, minor) = integrator_plugin.abi;
-            return Err(RunError::Plugin(format!(
-                "integrator `{}` was built for plugin ABI v{major}.{minor}, which has no environment light (v1.3): rebuild it, or remove [environment]",
-                integrator_plugin.name
-            )));
+            return Err(RunError::NoEnvironment {
+                name: integrator_plugin.name.clone(),
+                abi: integrator_plugin.abi,
+            });
         }
-        let env = super::environment::load(spec).map_err(RunError::Input)?;
+        let env = super::environment::load(spec)?;
         world.set_environment(env);
     }
     let summary = world.summary();
@@ -834,19 +930,6 @@ impl Watchdog {
     }
 }
 
-fn write(
-    format: Format,
-    path: &std::path::Path,
-    film: &Film,
-    rgb: &[[f32; 3]],
-    p: &Pipeline,
-) -> Result<(), crate::files::WriteError> {
-    match format {
-        Format::Exr => export::write_exr(path, film.width, film.height, rgb),
-        Format::Png => export::write_png(path, film.width, film.height, rgb, &p.tonemap),
-    }
-}
-
 /// Refuses a run that would throw away an earlier run's passes in
 /// `ck_path`: an unfinished render of this very pipeline (a forgotten
 /// `--resume`), or a render holding more passes than this run will make.
@@ -900,10 +983,11 @@ fn refuse_losing(
     } else {
         String::new()
     };
-    Err(RunError::Input(format!(
-        "{} {what}: this run would replace it; {resume}start over with {fresh}",
-        ck_path.display()
-    )))
+    Err(RunError::WouldReplace {
+        checkpoint: ck_path.to_path_buf(),
+        what,
+        advice: format!("{resume}start over with {fresh}"),
+    })
 }
 
 /// Runs the whole pipeline.
@@ -927,8 +1011,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     let hash = prep.config_hash;
     let (mut film, first_pass) = if opts.resume {
         let (film, meta) = checkpoint::load(&ck_path, prep.width, prep.height, p.seed, hash)
-            .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))
-            .map_err(|e| RunError::Input(e.to_string()))?;
+            .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))?;
         obs.warning(&format!(
             "resuming after pass {} from {}",
             meta.passes_done,
@@ -1010,7 +1093,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             let rgb = f.mean_rgb();
             for e in due {
                 let path = out_dir.join(e.snapshot_path(s.pass));
-                match write(e.format, &path, f, &rgb, p) {
+                match export::write(e.format, &path, f.width, f.height, &rgb, &p.tonemap) {
                     Ok(()) => files.push(path),
                     Err(err) => {
                         snapshot_error = Some(err);
@@ -1160,7 +1243,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         .filter(|e| e.at_passes.is_empty() && shard == Shard::WHOLE && !keep)
     {
         let path = out_dir.join(&e.path);
-        write(e.format, &path, &film, &rgb, p)?;
+        export::write(e.format, &path, film.width, film.height, &rgb, &p.tonemap)?;
         files.push(path);
     }
     obs.stage_done(

@@ -200,9 +200,7 @@ pub fn run(
                 }
             }
         }
-        worker
-            .join()
-            .unwrap_or_else(|_| Err(RunError::Input("the render thread panicked".into())))
+        worker.join().unwrap_or(Err(RunError::Panicked))
     });
     ratatui::restore();
     Ok(result)
