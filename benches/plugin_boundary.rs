@@ -4,10 +4,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use snell::plugin::{self, Kind, OwnedParams};
-use snell_microfacet::{Fresnel, Ggx, Microfacet, Sampling};
+use snell_microfacet::{Ggx, Microfacet, Sampling};
 use snell_plugin::abi::{MaterialParams, U3};
 use snell_plugin::brdf::BrdfHandle;
-use snell_plugin::{Rgb, Sampler, V3};
+use snell_plugin::{Params, Rgb, Sampler, V3};
 use std::hint::black_box;
 
 fn boundary(c: &mut Criterion) {
@@ -25,20 +25,9 @@ fn boundary(c: &mut Criterion) {
         table: inst.table,
         inst: inst.inst,
     };
-    let (nd, ns, nt) = (m.kd.norm(), m.ks.norm(), m.kt.norm());
-    let sum = nd + ns + nt;
-    let direct = Microfacet {
-        kd: m.kd,
-        ks: m.ks,
-        ior: m.ior,
-        dist: Ggx {
-            a: (2.0f32 / 52.0).sqrt(),
-        },
-        fresnel: Fresnel::Schlick,
-        sampling: Sampling::Vndf,
-        p: [nd / sum, ns / sum, nt / sum],
-        smooth: false,
-    };
+    // What the ggx plugin's `create` builds, without the dylib around it.
+    let direct = Microfacet::create(&m, &mut Params::none(), Sampling::Vndf, |a, _| Ggx { a })
+        .expect("the ggx model");
     let mut rng = Sampler::for_pixel(1, 2, 3);
     let dirs: Vec<(V3, V3, U3)> = (0..1024)
         .map(|_| {

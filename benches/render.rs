@@ -10,7 +10,7 @@ use snell::render::{self, Control, Job};
 use std::path::Path;
 
 /// The default pipeline at 160 × 120 with `extra` overrides, prepared.
-fn prepared(extra: &[String]) -> Prepared {
+fn prepared(extra: &[String]) -> (Pipeline, Prepared) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/cornell.toml");
     let mut sets = vec![
         "render.width=160".to_string(),
@@ -18,25 +18,22 @@ fn prepared(extra: &[String]) -> Prepared {
     ];
     sets.extend_from_slice(extra);
     let p = Pipeline::load(&file, &sets).expect("pipeline");
-    run::prepare(&p, &RunOptions::default(), &mut Quiet).expect("prepare")
+    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).expect("prepare");
+    (p, prep)
 }
 
 /// One pass of `prep`.
-fn job(prep: &Prepared) -> Job<'_> {
+fn job<'a>(p: &Pipeline, prep: &'a Prepared) -> Job<'a> {
     Job {
-        world: &prep.world,
-        camera: prep.camera,
-        integrator: &prep.integrator,
         seed: 1,
-        sampler: Default::default(),
         passes: 1,
-        shard: snell::render::Shard::WHOLE,
+        ..prep.job(p)
     }
 }
 
 fn cornell(c: &mut Criterion) {
-    let prep = prepared(&[]);
-    let job = job(&prep);
+    let (p, prep) = prepared(&[]);
+    let job = job(&p, &prep);
     let mut group = c.benchmark_group("cornell");
     group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
     group.sample_size(20);
@@ -66,8 +63,8 @@ fn diffuse_scene_with_transmission_plugins(c: &mut Criterion) {
     let mut group = c.benchmark_group("diffuse_room_by_brdf");
     group.sample_size(20);
     for brdf in ["diffuse", "ggx"] {
-        let prep = prepared(&[format!("materials.brdf=\"{brdf}\"")]);
-        let job = job(&prep);
+        let (p, prep) = prepared(&[format!("materials.brdf=\"{brdf}\"")]);
+        let job = job(&p, &prep);
         group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
         group.bench_function(brdf, |b| {
             b.iter(|| {

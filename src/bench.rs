@@ -10,6 +10,7 @@
 
 use crate::geometry::{RayPre, offset_at, sphere};
 use crate::pipeline::Pipeline;
+use crate::pipeline::builder::Builder;
 use crate::pipeline::run::{self, Observer, RunOptions, Stage};
 use crate::render::film::Film;
 use crate::render::{self, Control, Job};
@@ -292,17 +293,15 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
     } else {
         "diffuse"
     };
-    let pipeline = format!(
-        "[load]\nscene = {:?}\n[bvh]\nquality = \"{}\"\n[render]\nintegrator = \"{}\"\npasses = {}\nwidth = {}\nheight = {}\n[materials]\nbrdf = \"{brdf}\"\n[[export]]\npath = \"x.exr\"\n",
-        file.to_str().ok_or("scene path is not UTF-8")?,
-        format!("{:?}", opts.quality).to_lowercase(),
-        opts.integrator,
-        opts.spp,
-        opts.size.0,
-        opts.size.1
-    );
-    let pfile = tmp.join("bench.toml");
-    std::fs::write(&pfile, pipeline).map_err(|e| e.to_string())?;
+    let pfile = Builder::new(&file)
+        .set("bvh.quality", format!("{:?}", opts.quality).to_lowercase())
+        .set("render.integrator", opts.integrator.as_str())
+        .set("render.passes", opts.spp)
+        .size(opts.size.0, opts.size.1)
+        .set("materials.brdf", brdf)
+        .export("x.exr")
+        .write(tmp.join("bench.toml"))
+        .map_err(|e| e.to_string())?;
     let p = Pipeline::load(&pfile, &[]).map_err(|e| e.to_string())?;
     let mut stages = LoadTime(0.0);
     let prep = run::prepare(&p, &RunOptions::default(), &mut stages).map_err(|e| e.to_string())?;
@@ -363,13 +362,9 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
     // End to end: the integrator through the plugin ABI.
     let mut film = Film::new(width, height);
     let job = Job {
-        world: w,
-        camera: prep.camera,
-        integrator: &prep.integrator,
         seed: 1,
-        sampler: p.sampler,
         passes: opts.spp,
-        shard: render::Shard::WHOLE,
+        ..prep.job(&p)
     };
     let (mut secs, mut rays, mut samples) = (0.0, 0u64, 0u64);
     render::render(&job, &mut film, 0, &mut |s, _| {

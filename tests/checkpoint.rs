@@ -17,7 +17,7 @@ fn setup(dir: &Path) -> std::path::PathBuf {
         dir,
         "p.toml",
         &pipeline_text("s.scn", 6, 32, 24, "diffuse")
-            .replace("[load]", "checkpoint_every = 2\n[load]"),
+            .replace("[pipeline]\n", "[pipeline]\ncheckpoint_every = 2\n"),
     )
 }
 

@@ -98,20 +98,20 @@ fn quad_pipeline(
     env: f32,
     brdf: &str,
 ) -> PathBuf {
-    let materials = if brdf.is_empty() {
-        String::new()
-    } else {
-        format!("[materials]\nbrdf = \"{brdf}\"\n")
-    };
-    let text = format!(
-        "[load]\nscene = \"{}\"\n[render]\nintegrator = \"{integrator}\"\npasses = {passes}\nwidth = 32\nheight = 32\n{materials}[environment]\ncolor = [{env}, {env}, {env}]\n[[export]]\npath = \"image.exr\"\n",
-        scene.display()
-    );
-    write(
-        dir,
-        &format!("{}.toml", scene.file_stem().unwrap().to_string_lossy()),
-        &text,
-    )
+    let mut b = Builder::new(scene)
+        .set("render.integrator", integrator)
+        .set("render.passes", passes)
+        .size(32, 32)
+        .set("environment.color", vec![env, env, env])
+        .export("image.exr");
+    if !brdf.is_empty() {
+        b = b.set("materials.brdf", brdf);
+    }
+    b.write(dir.join(format!(
+        "{}.toml",
+        scene.file_stem().unwrap().to_string_lossy()
+    )))
+    .unwrap()
 }
 
 /// Pixel region of quadrant `q` away from its edges (texels blend across

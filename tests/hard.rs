@@ -67,11 +67,14 @@ fn render_scene(
     sets: &[&str],
 ) -> Rendered {
     let dir = tempdir();
-    let text = format!(
-        "[load]\nscene = {:?}\n[render]\nintegrator = \"{integrator}\"\npasses = {passes}\nseed = 3\n[materials]\nbrdf = \"{brdf}\"\n[[export]]\npath = \"image.exr\"\n",
-        scene.to_str().unwrap()
-    );
-    let p = write(dir.path(), "p.toml", &text);
+    let p = Builder::new(scene)
+        .set("render.integrator", integrator)
+        .set("render.passes", passes)
+        .set("render.seed", 3u32)
+        .set("materials.brdf", brdf)
+        .export("image.exr")
+        .write(dir.path().join("p.toml"))
+        .unwrap();
     let (film, dropped, census) = render_census(&p, sets);
     Rendered {
         film,

@@ -105,10 +105,15 @@ fn unknown_plugin_options_are_errors_naming_the_table() {
     let o = snell().arg("validate").arg(&p).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
+    let line = 1 + std::fs::read_to_string(&p)
+        .unwrap()
+        .lines()
+        .position(|l| l == "[render.params]")
+        .unwrap();
     assert!(
         e.contains("unknown option `miss`")
             && e.contains("[render.params]")
-            && e.contains("p.toml:14"),
+            && e.contains(&format!("p.toml:{line}")),
         "{e}"
     );
     let p = scene_and_pipeline(

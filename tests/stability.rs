@@ -89,14 +89,16 @@ fn sweep(brdf: &str, fresnels: &[&str], roughnesses: &[f64]) {
                         "screen 8 8\ncamera 0 0 3 0.4\nlight 1 1 1\nsphere 0 0 0 10\nbrdf {kd} {kd} {kd} {ks} {ks} {ks} 0 {kt} {kt} {kt} {ior}\nsphere 0 0 0 1\n"
                     );
                     write(dir.path(), "s.scn", &scene);
-                    let mut text = format!(
-                        "[load]\nscene = \"s.scn\"\n[render]\npasses = 8\nseed = 5\n[render.params]\nmax_depth = {MAX_DEPTH}\n[materials]\nbrdf = \"{brdf}\"\n[materials.params]\n"
-                    );
+                    let mut b = Builder::new("s.scn")
+                        .set("render.passes", 8u32)
+                        .set("render.seed", 5u32)
+                        .set("render.params.max_depth", MAX_DEPTH)
+                        .set("materials.brdf", brdf)
+                        .export("image.exr");
                     for (k, v) in &options {
-                        text += &format!("{k} = {v}\n");
+                        b = b.set(&format!("materials.params.{k}"), v.clone());
                     }
-                    text += "[[export]]\npath = \"image.exr\"\n";
-                    let p = write(dir.path(), "p.toml", &text);
+                    let p = b.write(dir.path().join("p.toml")).unwrap();
                     let (_, dropped, census) = render_census(&p, &[]);
                     let heft =
                         profile.largest_weight as f64 / (profile.largest_albedo as f64).max(1e-3);

@@ -227,17 +227,13 @@ fn render_measured(
     }
     let mut film = Film::new(prep.width, prep.height);
     let job = Job {
-        world: &prep.world,
-        camera: prep.camera,
-        integrator: &prep.integrator,
         seed,
-        sampler: p.sampler,
         passes: if budget.is_some() {
             crate::pipeline::MAX_PASSES
         } else {
             passes
         },
-        shard: render::Shard::WHOLE,
+        ..prep.job(p)
     };
     let stop = opts.stop.clone();
     let mut seconds = 0.0;

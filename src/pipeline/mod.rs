@@ -1,6 +1,7 @@
 //! Pipeline files: the TOML schema, `--set` overrides, validation with
 //! errors that name file, line and key, and the stage runner.
 
+pub mod builder;
 pub mod environment;
 pub mod memory;
 pub mod merge;

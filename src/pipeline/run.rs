@@ -276,13 +276,9 @@ fn aov_previews(
             }
         };
         let job = Job {
-            world: &prep.world,
-            camera: prep.camera,
             integrator: &inst,
-            seed: p.seed,
-            sampler: p.sampler,
             passes: AOV_PASSES,
-            shard: Shard::WHOLE,
+            ..prep.job(p)
         };
         let mut film = Film::new(prep.width, prep.height);
         match render::render(&job, &mut film, 0, &mut |_, _| Control::Continue) {
@@ -313,6 +309,23 @@ pub struct Prepared {
     pub summary: WorldSummary,
     /// names of the plugins in use
     pub plugins: Vec<String>,
+}
+
+impl Prepared {
+    /// The render of `p` on this world: all its passes, the whole image.
+    /// Callers that render otherwise (fewer passes, another integrator, a
+    /// shard) override those fields: `Job { passes: 4, ..prep.job(p) }`.
+    pub fn job<'a>(&'a self, p: &Pipeline) -> Job<'a> {
+        Job {
+            world: &self.world,
+            camera: self.camera,
+            integrator: &self.integrator,
+            seed: p.seed,
+            sampler: p.sampler,
+            passes: p.passes,
+            shard: Shard::WHOLE,
+        }
+    }
 }
 
 /// What a finished run produced.
@@ -1067,13 +1080,8 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     let snapshot_requested = opts.controls.snapshot.clone();
     let t = Instant::now();
     let job = Job {
-        world: &prep.world,
-        camera: prep.camera,
-        integrator: &prep.integrator,
-        seed: p.seed,
-        sampler: p.sampler,
-        passes: p.passes,
         shard,
+        ..prep.job(p)
     };
     let mut dropped = 0;
     let mut census = None;

@@ -3,9 +3,10 @@
 #![allow(dead_code)]
 
 use snell::pipeline::Pipeline;
+pub use snell::pipeline::builder::Builder;
 use snell::pipeline::run::{self, RunOptions};
 use snell::render::film::{Census, Film};
-use snell::render::{self, Control, Job};
+use snell::render::{self, Control};
 use std::path::{Path, PathBuf};
 
 pub use snell::pipeline::run::Quiet;
@@ -39,23 +40,17 @@ pub fn scene_pipeline(
 
 /// A pipeline for `scene` with the test fixtures on the plugin path.
 pub fn pipeline_text(scene: &str, passes: u32, w: u32, h: u32, brdf: &str) -> String {
-    format!(
-        r#"[pipeline]
-output_dir = "out"
-plugin_dirs = ["{}"]
-[load]
-scene = "{scene}"
-[render]
-passes = {passes}
-width = {w}
-height = {h}
-[materials]
-brdf = "{brdf}"
-[[export]]
-path = "image.exr"
-"#,
-        snell::plugin::test_plugin_dir().display()
-    )
+    let fixtures = snell::plugin::test_plugin_dir()
+        .to_string_lossy()
+        .into_owned();
+    Builder::new(scene)
+        .set("pipeline.output_dir", "out")
+        .set("pipeline.plugin_dirs", vec![fixtures])
+        .set("render.passes", passes)
+        .size(w, h)
+        .set("materials.brdf", brdf)
+        .export("image.exr")
+        .text()
 }
 
 /// Loads the pipeline at `path` and renders it to a film in this process.
@@ -82,15 +77,7 @@ pub fn render_prepared(path: &Path, sets: &[&str]) -> (run::Prepared, Film, u64,
     let prep =
         run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap_or_else(|e| panic!("{e}"));
     let mut film = Film::new(prep.width, prep.height);
-    let job = Job {
-        world: &prep.world,
-        camera: prep.camera,
-        integrator: &prep.integrator,
-        seed: p.seed,
-        sampler: p.sampler,
-        passes: p.passes,
-        shard: snell::render::Shard::WHOLE,
-    };
+    let job = prep.job(&p);
     let (mut dropped, mut census) = (0, Census::default());
     render::render(&job, &mut film, 0, &mut |s, _| {
         dropped = s.dropped_total;
