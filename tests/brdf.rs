@@ -9,7 +9,7 @@ fn brdf(args: &[&str]) -> (i32, String, String) {
     let o = snell()
         .arg("brdf")
         .args(args)
-        .env("SNELL_PLUGIN_PATH", snell::plugin::test_plugin_dir())
+        .env("SNELL_PLUGIN_PATH", test_plugin_dir())
         .output()
         .unwrap();
     (

@@ -6,7 +6,7 @@ use common::*;
 use snell::plugin::{self, Kind};
 
 fn dirs() -> Vec<std::path::PathBuf> {
-    plugin::search_dirs(&[plugin::test_plugin_dir()])
+    plugin::search_dirs(&[test_plugin_dir()])
 }
 
 #[test]
@@ -72,7 +72,7 @@ fn wrong_kind_missing_and_wrong_abi_are_clear_errors() {
 #[test]
 fn explicit_paths_need_permission_outside_the_search_path() {
     let tmp = tempdir();
-    let src = plugin::test_plugin_dir().join(plugin::file_name("test-half-lambert"));
+    let src = test_plugin_dir().join(plugin::file_name("test-half-lambert"));
     let copy = tmp.path().join(plugin::file_name("test-half-lambert"));
     std::fs::copy(&src, &copy).unwrap();
     let spec = copy.to_str().unwrap();

@@ -117,10 +117,10 @@ pub fn run(args: Args) -> i32 {
             };
             if report.stopped {
                 esay!(
-                    "stopped after pass {} of {}: {held}; continue with `{}`",
+                    "stopped after pass {} of {}: {held}; continue with `{} --resume`",
                     report.passes,
                     p.passes,
-                    command_with("--resume")
+                    opts.command
                 );
                 return exit::STOPPED;
             }
@@ -146,9 +146,11 @@ pub fn run(args: Args) -> i32 {
 }
 
 /// The command as the user typed it, each argument shell-quoted where it
-/// needs to be, for messages that say what to run next.
+/// needs to be, without `--resume` or `--fresh`: messages that say what to
+/// run next add the one they mean.
 fn command_line() -> String {
     std::env::args()
+        .filter(|a| a != "--resume" && a != "--fresh")
         .enumerate()
         .map(|(i, a)| {
             let a = if i == 0 { "snell".to_string() } else { a };
@@ -163,17 +165,6 @@ fn command_line() -> String {
         })
         .collect::<Vec<_>>()
         .join(" ")
-}
-
-/// The command as typed, with `flag` (`--resume`) in place of `--resume`
-/// or `--fresh`: the exact line to run next.
-fn command_with(flag: &str) -> String {
-    let line = command_line();
-    let kept: Vec<&str> = line
-        .split(' ')
-        .filter(|a| *a != "--resume" && *a != "--fresh")
-        .collect();
-    format!("{} {flag}", kept.join(" "))
 }
 
 /// The shard from `--shard I/N` or `--shard-from-env VAR --shards N`.

@@ -222,7 +222,7 @@ pub struct RunOptions {
     /// start over even where the output directory's checkpoint holds
     /// passes this run would lose
     pub fresh: bool,
-    /// the command line that started the run, for the message that refuses
+    /// the command line that started the run, less `--resume` and `--fresh`, for the message that refuses
     /// a forgotten `--resume` (empty: none is quoted)
     pub command: String,
     /// stream the image to a tev viewer at `host:port`

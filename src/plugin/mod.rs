@@ -197,11 +197,6 @@ fn extract_embedded(root: &Path) -> std::io::Result<PathBuf> {
     Ok(dir)
 }
 
-/// Directory of the test-fixture plugins built with this snell (tests only).
-pub fn test_plugin_dir() -> PathBuf {
-    PathBuf::from(env!("SNELL_TEST_PLUGIN_DIR"))
-}
-
 /// The plugin libraries in `dir` (files named `libsnell_NAME.so`), sorted,
 /// each with the plugin name its file is named for.
 fn library_files(dir: &Path) -> Vec<(PathBuf, String)> {

@@ -38,11 +38,15 @@ pub fn scene_pipeline(
     write(dir, "p.toml", &pipeline_text(name, passes, w, h, brdf))
 }
 
+/// The test fixture plugins (`plugins/testing`), built by build.rs beside
+/// the shipped ones but never on snell's own search path.
+pub fn test_plugin_dir() -> PathBuf {
+    PathBuf::from(env!("SNELL_TEST_PLUGIN_DIR"))
+}
+
 /// A pipeline for `scene` with the test fixtures on the plugin path.
 pub fn pipeline_text(scene: &str, passes: u32, w: u32, h: u32, brdf: &str) -> String {
-    let fixtures = snell::plugin::test_plugin_dir()
-        .to_string_lossy()
-        .into_owned();
+    let fixtures = test_plugin_dir().to_string_lossy().into_owned();
     Builder::new(scene)
         .set("pipeline.output_dir", "out")
         .set("pipeline.plugin_dirs", vec![fixtures])
