@@ -362,29 +362,47 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
             abi::ABI_MINOR
         )));
     }
-    // SAFETY: same major version, so the header layout is the one we know
-    // (up to the fields its minor version has, checked next).
-    let h: &PluginHeader = unsafe { &*header };
+    // The header is read field by field through the raw pointer, never as a
+    // `&PluginHeader`: an older plugin's static header is shorter than ours.
     let size = if minor >= 5 {
         std::mem::size_of::<PluginHeader>()
     } else {
         std::mem::offset_of!(PluginHeader, contract)
     };
-    if (h.header_size as usize) < size {
+    // SAFETY: same major version, so the fields before `contract` are laid
+    // out as ours; `header_size` is one of them.
+    let header_size = unsafe { (*header).header_size } as usize;
+    if header_size < size {
         return Err(incompatible(format!(
-            "header is {} bytes, expected {size}",
-            h.header_size
+            "header is {header_size} bytes, expected {size}"
         )));
     }
+    // SAFETY: the header holds `size` bytes (checked above).
+    let (kind, name, version, description, table_size, table) = unsafe {
+        let h = header;
+        (
+            (*h).kind,
+            (*h).name,
+            (*h).version,
+            (*h).description,
+            (*h).table_size,
+            (*h).table,
+        )
+    };
     // Before v1.5 a header ends before `contract`: those plugins were built to contract 1.
-    let contract = if minor >= 5 { h.contract } else { 1 };
+    // SAFETY: read only where the header is long enough to hold it (v1.5, checked above).
+    let contract = if minor >= 5 {
+        unsafe { (*header).contract }
+    } else {
+        1
+    };
     if contract != abi::CONTRACT {
         return Err(incompatible(format!(
             "built to sampler and ray-offset contract {contract}, but this snell's is {}: its random numbers or shadow-ray origins would differ from the host's; rebuild the plugin against this snell's snell-plugin",
             abi::CONTRACT
         )));
     }
-    let kind = match h.kind {
+    let kind = match kind {
         KIND_BRDF => Kind::Brdf,
         KIND_INTEGRATOR => Kind::Integrator,
         k => return Err(incompatible(format!("unknown plugin kind {k}"))),
@@ -393,10 +411,9 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
         Kind::Brdf => std::mem::size_of::<BrdfTable>(),
         Kind::Integrator => std::mem::size_of::<IntegratorTable>(),
     };
-    if h.table.is_null() || (h.table_size as usize) < want {
+    if table.is_null() || (table_size as usize) < want {
         return Err(incompatible(format!(
-            "function table is {} bytes, expected {want}",
-            h.table_size
+            "function table is {table_size} bytes, expected {want}"
         )));
     }
     // SAFETY: the strings are static in the library, which stays loaded;
@@ -409,13 +426,13 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
     };
     let plugin = Plugin {
         kind,
-        name: s(h.name, "name")?,
-        version: s(h.version, "version")?,
-        description: s(h.description, "description")?,
+        name: s(name, "name")?,
+        version: s(version, "version")?,
+        description: s(description, "description")?,
         abi: (major, minor),
         path: path.to_path_buf(),
-        table: h.table,
-        table_size: h.table_size as usize,
+        table,
+        table_size: table_size as usize,
     };
     libs.insert(key, plugin.clone());
     Ok(plugin)

@@ -504,3 +504,57 @@ pub struct IntegratorTable {
         err: ErrorSink,
     ) -> Status,
 }
+
+/// What [`CONTRACT`] 1 computes, pinned: a change to the sampler's streams
+/// or to `spawn_origin` fails here, and is a new contract (bump
+/// [`CONTRACT`] and [`ABI_MINOR`]), never a silent change both sides must
+/// happen to share.
+#[cfg(test)]
+mod contract {
+    use super::*;
+    use crate::sampler::{Sampler, SamplerKind};
+
+    /// The first numbers of one stream of each kind, to the bit.
+    const SOBOL: [u32; 4] = [1052657464, 1038495312, 1061388130, 1063263376];
+    const INDEPENDENT: [u32; 4] = [1063676599, 1049450870, 1045656200, 1058517448];
+
+    #[test]
+    fn contract_1_draws_these_numbers() {
+        assert_eq!(CONTRACT, 1, "a new contract pins its own numbers here");
+        for (kind, want) in [
+            (SamplerKind::Sobol, SOBOL),
+            (SamplerKind::Independent, INDEPENDENT),
+        ] {
+            let mut s = Sampler::new(kind, 7, 1234, 5);
+            let (a, b) = s.next_2d();
+            let got = [a, b, s.next_f32(), s.next_f32()].map(f32::to_bits);
+            assert_eq!(got, want, "{kind:?}: {:?}", got.map(f32::from_bits));
+        }
+    }
+
+    #[test]
+    fn contract_1_spawns_rays_off_the_geometric_normal() {
+        let hit = HitC {
+            t: 1.0,
+            p: V3::new(1.0, 2.0, 3.0),
+            ng: V3::new(0.0, 0.6, 0.8),
+            ns: V3::new(0.0, 0.0, 1.0),
+            offset: 1e-3,
+            le: Rgb::BLACK,
+            attenuation: Rgb::WHITE,
+            light: u32::MAX,
+            prim: 0,
+            bsdf: BsdfRef {
+                table: std::ptr::null(),
+                inst: std::ptr::null(),
+                lobes: 0,
+            },
+        };
+        // Out along +ng for a direction on its side, in along −ng otherwise
+        // (the shading normal plays no part), by `offset` exactly.
+        let out = crate::host::spawn_origin(&hit, V3::new(0.0, 0.0, 1.0));
+        let inside = crate::host::spawn_origin(&hit, V3::new(0.0, -1.0, 0.0));
+        assert_eq!(out, hit.p + hit.ng * 1e-3);
+        assert_eq!(inside, hit.p + hit.ng * -1e-3);
+    }
+}
