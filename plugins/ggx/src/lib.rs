@@ -55,3 +55,44 @@ impl Brdf for GgxBrdf {
 }
 
 export_brdf!(GgxBrdf);
+
+/// The battery `snell brdf ggx check` runs through the ABI, run on this
+/// file's own `create`: a wrong distribution or default here fails it even
+/// where the shared model's own tests pass.
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use snell_brdf_test::{Config, run, wo_grid};
+
+    #[test]
+    fn ggx_passes_the_conformance_battery() {
+        let glass = MaterialParams {
+            kd: Rgb::splat(0.1),
+            ks: Rgb::splat(0.3),
+            alpha: 50.0,
+            kt: Rgb::splat(0.6),
+            ior: 1.5,
+            attenuation: Rgb::WHITE,
+        };
+        let brdf = GgxBrdf::create(&glass, &mut Params::none()).unwrap();
+        let grid = wo_grid();
+        let cfg = Config {
+            samples: 200_000,
+            chi2_tests: grid.len(),
+            ior: glass.ior,
+            energy_conserving: false,
+        };
+        let mut ran = 0;
+        for (label, wo) in grid {
+            for row in run(&brdf, label, wo, &cfg) {
+                assert!(
+                    row.pass,
+                    "{} {}: {} ({})",
+                    row.test, row.setting, row.statistic, row.threshold
+                );
+                ran += usize::from(!row.skipped);
+            }
+        }
+        assert!(ran > 0, "the battery checked nothing");
+    }
+}

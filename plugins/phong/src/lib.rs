@@ -14,7 +14,7 @@
 //! | option (`[materials.params]`) | values | default |
 //! |---|---|---|
 //! | `fresnel` | `"schlick"` (the seed) or `"dielectric"` (exact, unpolarised) | `"schlick"` |
-//! | `roughness` | a width a (≥ 0) that sets alpha = 2/a² − 2 | the material's alpha |
+//! | `roughness` | a width a (≥ 0) that sets alpha = 2/a² − 2 (a ≥ 1 gives alpha = 0, the roughest Phong lobe) | the material's alpha |
 //! | `sampling` | `"seed"` only (cos θm = u^(1/(alpha+2)), the density D(m) cos θm) | `"seed"` |
 //!
 //! A roughness below `SMOOTH_A` (1e-4) is a perfect mirror and smooth
@@ -55,3 +55,44 @@ impl Brdf for PhongBrdf {
 }
 
 export_brdf!(PhongBrdf);
+
+/// The battery `snell brdf phong check` runs through the ABI, run on this
+/// file's own `create`: a wrong distribution or default here fails it even
+/// where the shared model's own tests pass.
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use snell_brdf_test::{Config, run, wo_grid};
+
+    #[test]
+    fn phong_passes_the_conformance_battery() {
+        let glass = MaterialParams {
+            kd: Rgb::splat(0.1),
+            ks: Rgb::splat(0.3),
+            alpha: 50.0,
+            kt: Rgb::splat(0.6),
+            ior: 1.5,
+            attenuation: Rgb::WHITE,
+        };
+        let brdf = PhongBrdf::create(&glass, &mut Params::none()).unwrap();
+        let grid = wo_grid();
+        let cfg = Config {
+            samples: 200_000,
+            chi2_tests: grid.len(),
+            ior: glass.ior,
+            energy_conserving: false,
+        };
+        let mut ran = 0;
+        for (label, wo) in grid {
+            for row in run(&brdf, label, wo, &cfg) {
+                assert!(
+                    row.pass,
+                    "{} {}: {} ({})",
+                    row.test, row.setting, row.statistic, row.threshold
+                );
+                ran += usize::from(!row.skipped);
+            }
+        }
+        assert!(ran > 0, "the battery checked nothing");
+    }
+}

@@ -1,7 +1,13 @@
 //! BRDF plugin `tinted`: Lambertian reflection times a tint — the template
 //! for writing a BRDF plugin with the safe API (no `unsafe`).
 //!
-//! Options: `tint = 1.0` (scales Kd).
+//! | parameter (scene material) | meaning | range |
+//! |---|---|---|
+//! | `Kd` | diffuse reflectance, before the tint | finite, ≥ 0 |
+//!
+//! | option (`[materials.params]`) | meaning | values | default |
+//! |---|---|---|---|
+//! | `tint` | scales Kd | [0, 1] | 1 |
 
 use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
