@@ -14,7 +14,7 @@ use crate::pipeline::builder::Builder;
 use crate::pipeline::run::{self, Observer, RunOptions, Stage};
 use crate::render::film::Film;
 use crate::render::{self, Control, Job};
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneError};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -178,10 +178,62 @@ fn shared_mesh() -> Option<PathBuf> {
     p.is_file().then_some(p)
 }
 
+/// Why a bench scene could not be measured.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// a scene name that is none of the bench scenes and no file
+    #[error("{0}")]
+    Scene(String),
+    /// the mesh or scene cannot be loaded
+    #[error(transparent)]
+    Load(#[from] SceneError),
+    /// the bench pipeline or its temporary files
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// the file or directory
+        path: PathBuf,
+        /// why
+        source: std::io::Error,
+    },
+    /// the bench pipeline does not load
+    #[error(transparent)]
+    Pipeline(#[from] crate::pipeline::PipelineError),
+    /// preparing the render
+    #[error(transparent)]
+    Run(#[from] run::RunError),
+    /// the render failed
+    #[error(transparent)]
+    Render(#[from] render::RenderError),
+    /// the CSV or the plot cannot be written
+    #[error(transparent)]
+    Write(#[from] crate::files::WriteError),
+}
+
+impl BenchError {
+    /// A scene or pipeline that does not load is input; the rest fails while running.
+    pub fn failure(&self) -> crate::report::Failure {
+        match self {
+            BenchError::Scene(_) | BenchError::Load(_) | BenchError::Pipeline(_) => {
+                crate::report::Failure::Input
+            }
+            BenchError::Run(e) => e.failure(),
+            _ => crate::report::Failure::Running,
+        }
+    }
+}
+
+/// `e` on `path`, as a bench error.
+fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
+    move |source| BenchError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
 /// A scene file around a mesh: the mesh scaled to unit size on a floor
 /// under a sphere light, framed by the camera.
-fn mesh_scene(dir: &Path, mesh: &Path, size: (u32, u32)) -> Result<PathBuf, String> {
-    let scene = Scene::load(mesh).map_err(|e| e.to_string())?;
+fn mesh_scene(dir: &Path, mesh: &Path, size: (u32, u32)) -> Result<PathBuf, BenchError> {
+    let scene = Scene::load(mesh)?;
     let (lo, hi) = scene.bounds();
     let ext = (hi - lo).max_element().max(1e-12);
     let s = 1.6 / ext;
@@ -200,16 +252,16 @@ fn mesh_scene(dir: &Path, mesh: &Path, size: (u32, u32)) -> Result<PathBuf, Stri
         floor - 0.1
     );
     let p = dir.join("mesh-bench.scn");
-    std::fs::write(&p, text).map_err(|e| e.to_string())?;
+    std::fs::write(&p, text).map_err(io_at(&p))?;
     Ok(p)
 }
 
 /// The scene file for a bench scene name (writing generated files into `dir`).
-fn scene_file(name: &str, dir: &Path, size: (u32, u32)) -> Result<(String, PathBuf), String> {
+fn scene_file(name: &str, dir: &Path, size: (u32, u32)) -> Result<(String, PathBuf), BenchError> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let generated = |n: usize| -> Result<PathBuf, String> {
+    let generated = |n: usize| -> Result<PathBuf, BenchError> {
         let obj = dir.join(format!("bumpy-{n}.obj"));
-        std::fs::write(&obj, bumpy_sphere_obj(n)).map_err(|e| e.to_string())?;
+        std::fs::write(&obj, bumpy_sphere_obj(n)).map_err(io_at(&obj))?;
         mesh_scene(dir, &obj, size)
     };
     Ok(match name {
@@ -220,20 +272,20 @@ fn scene_file(name: &str, dir: &Path, size: (u32, u32)) -> Result<(String, PathB
             None => ("mesh (generated 200k)".into(), generated(200_000)?),
         },
         g if g.starts_with("gen:") => {
-            let n: usize = g[4..]
-                .parse()
-                .map_err(|_| format!("`{g}`: expected gen:TRIANGLES, e.g. gen:100000"))?;
+            let n: usize = g[4..].parse().map_err(|_| {
+                BenchError::Scene(format!("`{g}`: expected gen:TRIANGLES, e.g. gen:100000"))
+            })?;
             (g.into(), generated(n.max(8))?)
         }
         file => {
             let p = PathBuf::from(file);
             if !p.is_file() {
-                return Err(format!(
+                return Err(BenchError::Scene(format!(
                     "unknown bench scene `{file}` (room, transmission, mesh, gen:N or a scene file)"
-                ));
+                )));
             }
             // The bench pipeline lives in a temporary directory.
-            let p = std::fs::canonicalize(&p).map_err(|e| format!("{file}: {e}"))?;
+            let p = std::fs::canonicalize(&p).map_err(io_at(&p))?;
             (file.into(), p)
         }
     })
@@ -285,7 +337,11 @@ fn replay(accel: &crate::accel::Accel, rays: &[render::host::Traced]) -> f64 {
 }
 
 /// Measures one scene.
-pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Figures, String> {
+pub fn measure(
+    name: &str,
+    opts: &Options,
+    log: &mut dyn FnMut(&str),
+) -> Result<Figures, BenchError> {
     let tmp = tempdir()?;
     let (label, file) = scene_file(name, &tmp, opts.size)?;
     let brdf = if label == "transmission" {
@@ -301,10 +357,10 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         .set("materials.brdf", brdf)
         .export("x.exr")
         .write(tmp.join("bench.toml"))
-        .map_err(|e| e.to_string())?;
-    let p = Pipeline::load(&pfile, &[]).map_err(|e| e.to_string())?;
+        .map_err(io_at(&tmp))?;
+    let p = Pipeline::load(&pfile, &[])?;
     let mut stages = LoadTime(0.0);
-    let prep = run::prepare(&p, &RunOptions::default(), &mut stages).map_err(|e| e.to_string())?;
+    let prep = run::prepare(&p, &RunOptions::default(), &mut stages)?;
     let load_s = stages.0;
     let w = &prep.world;
     let stats = w.accel.stats;
@@ -372,8 +428,7 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
         rays += s.rays;
         samples += s.samples;
         Control::Continue
-    })
-    .map_err(|e| e.to_string())?;
+    })?;
     // The same rays traced again alone: what this BVH allows the render
     // if shading, sampling and bookkeeping cost nothing.
     let traced = render::trace_log(&job, width as usize, height as usize, 0)?;
@@ -409,9 +464,9 @@ pub fn measure(name: &str, opts: &Options, log: &mut dyn FnMut(&str)) -> Result<
 }
 
 /// A temporary directory for generated scenes (removed after each scene).
-fn tempdir() -> Result<PathBuf, String> {
+fn tempdir() -> Result<PathBuf, BenchError> {
     let d = std::env::temp_dir().join(format!("snell-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&d).map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+    std::fs::create_dir_all(&d).map_err(io_at(&d))?;
     Ok(d)
 }
 
@@ -518,10 +573,14 @@ pub fn table(figs: &[Figures]) -> String {
 /// How cost grows: render time against pixels, spp and triangles, and
 /// BVH build time against triangles. Writes `scaling.csv` and
 /// `scaling.png` into `dir` and returns the CSV text.
-pub fn scaling(dir: &Path, base: &Options, log: &mut dyn FnMut(&str)) -> Result<String, String> {
+pub fn scaling(
+    dir: &Path,
+    base: &Options,
+    log: &mut dyn FnMut(&str),
+) -> Result<String, BenchError> {
     let mut csv = String::from("sweep,x,render_s,build_s,incoherent_mrays_s\n");
     let mut panels: Vec<crate::converge::plot::Panel> = Vec::new();
-    let mut run = |scene: &str, size: (u32, u32), spp: u32| -> Result<Figures, String> {
+    let mut run = |scene: &str, size: (u32, u32), spp: u32| -> Result<Figures, BenchError> {
         let opts = Options {
             scenes: vec![scene.into()],
             size,
@@ -580,14 +639,12 @@ pub fn scaling(dir: &Path, base: &Options, log: &mut dyn FnMut(&str)) -> Result<
         "time (s)".into(),
         vec![("render".into(), render), ("BVH build".into(), build)],
     ));
-    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(dir).map_err(io_at(dir))?;
     let csv_path = dir.join("scaling.csv");
     crate::files::atomic_write(&csv_path, |tmp| {
         std::fs::write(tmp, &csv).map_err(|e| e.to_string())
-    })
-    .map_err(|e| e.to_string())?;
-    crate::converge::plot::panels(&dir.join("scaling.png"), "snell bench --scaling", &panels)
-        .map_err(|e| e.to_string())?;
+    })?;
+    crate::converge::plot::panels(&dir.join("scaling.png"), "snell bench --scaling", &panels)?;
     Ok(csv)
 }
 

@@ -13,6 +13,29 @@ pub enum Failure {
     Running,
 }
 
+/// The exit codes, decided here alone (`snell --help` says what each means).
+pub mod exit {
+    use super::Failure;
+
+    /// done
+    pub const DONE: i32 = 0;
+    /// stopped after a pass (`q`, Ctrl-C, SIGTERM)
+    pub const STOPPED: i32 = 130;
+
+    /// The code of an error of kind `f`.
+    pub fn of(f: Failure) -> i32 {
+        match f {
+            Failure::Input => 2,
+            Failure::Running => 1,
+        }
+    }
+
+    /// Bad input (an argument, a pipeline, a scene).
+    pub fn input() -> i32 {
+        of(Failure::Input)
+    }
+}
+
 /// `1h02m03s`, `4m05s`, `6.7s`.
 pub fn fmt_duration(d: Duration) -> String {
     let s = d.as_secs_f64();

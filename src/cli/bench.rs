@@ -98,7 +98,7 @@ pub fn run(args: Args) -> i32 {
             }
             Err(e) => {
                 esay!("error: {e}");
-                exit::input()
+                exit::of(e.failure())
             }
         };
     }
@@ -108,7 +108,7 @@ pub fn run(args: Args) -> i32 {
             Ok(f) => figs.push(f),
             Err(e) => {
                 esay!("error: {s}: {e}");
-                return exit::input();
+                return exit::of(e.failure());
             }
         }
     }

@@ -29,6 +29,7 @@ mod run;
 mod validate;
 mod watch;
 
+use crate::report::exit;
 pub use log::LogObserver;
 
 /// What each exit code means, for every command's `--help`.
@@ -41,29 +42,6 @@ const EXIT_CODES: &str = "Exit codes:
        that would replace a checkpoint's passes (the message names --resume and --fresh)
   130  stopped by `q` in the dashboard, Ctrl-C or SIGTERM after the current pass: the
        checkpoint and outputs hold every finished pass, and `--resume` continues";
-
-/// The exit codes of [`EXIT_CODES`], decided here alone.
-mod exit {
-    use crate::report::Failure;
-
-    /// done
-    pub const DONE: i32 = 0;
-    /// stopped after a pass (`q`, Ctrl-C, SIGTERM)
-    pub const STOPPED: i32 = 130;
-
-    /// The code of an error of kind `f`.
-    pub fn of(f: Failure) -> i32 {
-        match f {
-            Failure::Input => 2,
-            Failure::Running => 1,
-        }
-    }
-
-    /// Bad input (an argument, a pipeline, a scene).
-    pub fn input() -> i32 {
-        of(Failure::Input)
-    }
-}
 
 /// snell: a physically based path tracer driven by TOML pipelines.
 #[derive(Parser, Debug)]
@@ -135,7 +113,7 @@ fn install_stop_handler(announce: bool, stop: &std::sync::Arc<std::sync::atomic:
     for sig in [SIGINT, SIGTERM] {
         // Registered first, so it sees the flag before this signal sets it:
         // exits only on the second signal.
-        let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, stop.clone());
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, exit::STOPPED, stop.clone());
         let _ = signal_hook::flag::register(sig, stop.clone());
     }
     // Said at once, not when the pass ends (a pass can take minutes); the

@@ -927,7 +927,8 @@ impl Watchdog {
                         pass + 1,
                         limit.as_secs_f64()
                     );
-                    std::process::exit(1);
+                    // A stuck plugin thread cannot be cancelled: only the process can end.
+                    std::process::exit(crate::report::exit::of(Failure::Running));
                 }
             }
         });

@@ -242,11 +242,15 @@ pub fn trace_log(
     width: usize,
     height: usize,
     pass: u32,
-) -> Result<Vec<host::Traced>, String> {
+) -> Result<Vec<host::Traced>, RenderError> {
     let api = SharedApi(host::logging_host_api(job.world));
     let mut out = vec![Rgb::BLACK; width * height];
     host::take_log();
-    render_band(job, &api, 0, width, pass, &mut out)?;
+    render_band(job, &api, 0, width, pass, &mut out).map_err(|message| RenderError {
+        pass: pass + 1,
+        plugin: job.integrator.name.clone(),
+        message,
+    })?;
     Ok(host::take_log())
 }
 

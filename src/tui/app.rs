@@ -169,7 +169,9 @@ pub fn run(
                         let ctrl_c = k.code == KeyCode::Char('c')
                             && k.modifiers.contains(KeyModifiers::CONTROL);
                         match k.code {
-                            _ if ctrl_c && d.stopping => std::process::exit(130),
+                            _ if ctrl_c && d.stopping => {
+                                std::process::exit(crate::report::exit::STOPPED)
+                            }
                             // Esc only closes the help: a reflex key must not end a render.
                             KeyCode::Esc => d.help = false,
                             _ if ctrl_c || k.code == KeyCode::Char('q') => {
