@@ -112,20 +112,51 @@ fn nothing_but_the_command_line_uses_the_command_line_or_the_dashboard() {
     }
 }
 
+/// Every manifest under `plugins/`, fixtures and the template included.
+fn plugin_manifests() -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    let mut dirs = vec![common::root().join("plugins")];
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let path = e.unwrap().path();
+            if path.is_dir()
+                && path
+                    .file_name()
+                    .is_some_and(|n| n != "target" && n != "src")
+            {
+                dirs.push(path);
+            } else if path.file_name().is_some_and(|n| n == "Cargo.toml") {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
 #[test]
 fn plugins_depend_on_the_plugin_api_alone() {
-    let plugins = common::root().join("plugins");
-    for e in std::fs::read_dir(&plugins).unwrap() {
-        let manifest = e.unwrap().path().join("Cargo.toml");
-        let Ok(text) = std::fs::read_to_string(&manifest) else {
-            continue;
-        };
+    let manifests = plugin_manifests();
+    assert!(manifests.len() > 20, "found only {manifests:?}");
+    for manifest in manifests {
+        let text = std::fs::read_to_string(&manifest).unwrap();
         let deps: toml::Table = toml::from_str(&text).unwrap();
-        for section in ["dependencies", "dev-dependencies"] {
-            if let Some(t) = deps.get(section).and_then(|d| d.as_table()) {
+        for section in ["dependencies", "dev-dependencies", "build-dependencies"] {
+            let Some(t) = deps.get(section).and_then(|d| d.as_table()) else {
+                continue;
+            };
+            for (name, spec) in t {
+                // A path dependency must stay among the plugin crates
+                // (however it is renamed): the host is the directory above.
+                let path = spec.get("path").and_then(|p| p.as_str());
+                let inside = path.is_none_or(|p| {
+                    let to = manifest.parent().unwrap().join(p);
+                    to.canonicalize()
+                        .is_ok_and(|to| to.starts_with(common::root().join("plugins")))
+                });
                 assert!(
-                    !t.contains_key("snell"),
-                    "{}: a plugin must not depend on the host",
+                    name != "snell" && inside,
+                    "{}: `{name}` reaches outside the plugin crates; a plugin must not depend on the host",
                     manifest.display()
                 );
             }
@@ -147,21 +178,30 @@ fn the_plugin_api_stays_lean() {
         ["sobol_burley"],
         "snell-plugin depends on the sampler's crate alone"
     );
-    let sources: Vec<String> = std::fs::read_dir(plugins.join("api/src"))
+    let mut sources: Vec<String> = std::fs::read_dir(plugins.join("api/src"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    for gone in ["microfacet.rs", "conformance.rs", "colormap.rs"] {
-        assert!(
-            !sources.iter().any(|s| s == gone),
-            "plugins/api/src/{gone} belongs in its own crate"
-        );
-    }
-    for e in std::fs::read_dir(&plugins).unwrap() {
-        let manifest = e.unwrap().path().join("Cargo.toml");
-        let Ok(text) = std::fs::read_to_string(&manifest) else {
-            continue;
-        };
+    sources.sort();
+    // A new module here is a new part of the ABI crate: decide it, then list it.
+    assert_eq!(
+        sources,
+        [
+            "abi.rs",
+            "brdf.rs",
+            "host.rs",
+            "integrator.rs",
+            "lib.rs",
+            "math.rs",
+            "params.rs",
+            "sampler.rs",
+            "sampling.rs",
+            "shim.rs"
+        ],
+        "plugins/api/src holds the ABI, its safe layer, shared math and the sampler; a model or a test kit is a crate of its own"
+    );
+    for manifest in plugin_manifests() {
+        let text = std::fs::read_to_string(&manifest).unwrap();
         let t: toml::Table = toml::from_str(&text).unwrap();
         if let Some(d) = t.get("dependencies").and_then(|d| d.as_table()) {
             assert!(

@@ -228,10 +228,12 @@ fn out_of_tree_plugin_builds_checks_and_renders() {
         "f.scn",
         "screen 16 16\ncamera 0 0 0 0.5\nlight 1 1 1\nbox -5 -5 -5 10 10 10\nbrdf 0.5 0.5 0.5 0 0 0 0\nsphere 0 0 -3 1\n",
     );
-    let text = pipeline_text("f.scn", 128, 16, 16, "tinted").replace(
-        "plugin_dirs = [",
-        &format!("plugin_dirs = [\"{}\", ", lib_dir.display()),
-    ) + "[materials.params]\ntint = 0.5\n";
+    let dirs =
+        [lib_dir.as_path(), test_plugin_dir().as_path()].map(|d| d.to_string_lossy().into_owned());
+    let text = pipeline("f.scn", 128, 16, 16, "tinted")
+        .set("pipeline.plugin_dirs", dirs.to_vec())
+        .set("materials.params.tint", 0.5)
+        .text();
     let p = write(dir.path(), "p.toml", &text);
     let film = render_film(&p, &[]);
     let (mean, se) = film.region_mean(6, 6, 10, 10, 0);

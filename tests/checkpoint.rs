@@ -16,8 +16,9 @@ fn setup(dir: &Path) -> std::path::PathBuf {
     write(
         dir,
         "p.toml",
-        &pipeline_text("s.scn", 6, 32, 24, "diffuse")
-            .replace("[pipeline]\n", "[pipeline]\ncheckpoint_every = 2\n"),
+        &pipeline("s.scn", 6, 32, 24, "diffuse")
+            .set("pipeline.checkpoint_every", 2u32)
+            .text(),
     )
 }
 

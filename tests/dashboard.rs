@@ -268,7 +268,7 @@ fn streams_the_image_to_a_tev_display_server() {
         .chunks_exact(4)
         .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
         .collect();
-    let (_, _, px) = snell::image::export::read_exr(&out.join("cornell.exr")).unwrap();
+    let (_, _, px) = snell::image::read::read_exr(&out.join("cornell.exr")).unwrap();
     let exr: Vec<f32> = px.iter().flatten().copied().collect();
     assert_eq!(floats, exr);
     // An unreachable viewer is a warning, not a failure.

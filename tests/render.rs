@@ -33,7 +33,7 @@ fn default_pipeline_renders_tiny_without_nan() {
         stdout.contains("wrote") && stdout.contains("cornell.png"),
         "{stdout}"
     );
-    let (w, h, px) = snell::image::export::read_exr(&out.join("cornell.exr")).unwrap();
+    let (w, h, px) = snell::image::read::read_exr(&out.join("cornell.exr")).unwrap();
     assert_eq!((w, h), (40, 30));
     assert!(
         px.iter()
@@ -247,7 +247,7 @@ fn nan_samples_are_dropped_counted_and_reported() {
         stdout.contains("dropped") && stdout.contains("NaN/Inf"),
         "{stdout}"
     );
-    let (_, _, px) = snell::image::export::read_exr(&dir.path().join("out/image.exr")).unwrap();
+    let (_, _, px) = snell::image::read::read_exr(&dir.path().join("out/image.exr")).unwrap();
     assert!(px.iter().flatten().all(|c| c.is_finite()));
     // Pixels that see the sphere lost every sample; the walls kept theirs (exactly 1).
     assert_eq!(px[0], [1.0; 3]);
@@ -348,7 +348,7 @@ fn wide_and_baseline_node_tests_render_the_same_bits() {
                 .output()
                 .unwrap();
             ok_stdout(&o);
-            snell::image::export::read_exr(&out.join(exr)).unwrap().2
+            snell::image::read::read_exr(&out.join(exr)).unwrap().2
         };
         let (base, wide) = (render("baseline"), render("auto"));
         assert!(base.iter().any(|p| p[0] > 0.0), "{pipeline}: black image");

@@ -72,8 +72,8 @@ fn shards_merge_to_the_single_render() {
         }
     }
     assert!(worst <= 1e-12, "merged film differs by {worst:e} relative");
-    let (_, _, pa) = snell::image::export::read_exr(&single.join("image.exr")).unwrap();
-    let (_, _, pb) = snell::image::export::read_exr(&merged.join("image.exr")).unwrap();
+    let (_, _, pa) = snell::image::read::read_exr(&single.join("image.exr")).unwrap();
+    let (_, _, pb) = snell::image::read::read_exr(&merged.join("image.exr")).unwrap();
     for (x, y) in pa.iter().flatten().zip(pb.iter().flatten()) {
         assert!((x - y).abs() <= 1e-6 * x.abs().max(1e-30), "{x} vs {y}");
     }

@@ -300,7 +300,7 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
     let (ref_rgb, (rw, rh), reference) = match opts.reference.clone().or(spec.reference.clone()) {
         Some(path) => {
             let (w, h, rgb) =
-                export::read_exr(&path).map_err(|e| ConvergeError::Reference(e.to_string()))?;
+                crate::image::read::read_exr(&path).map_err(ConvergeError::Reference)?;
             let source = path.display().to_string();
             (
                 rgb,

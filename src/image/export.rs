@@ -76,23 +76,3 @@ pub fn write_rgb8(path: &Path, width: u32, height: u32, bytes: &[u8]) -> Result<
         .map_err(|e| e.to_string())
     })
 }
-
-/// Reads an EXR file back as linear RGB (for tests and references).
-pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), WriteError> {
-    use exr::prelude::*;
-    let img = read_first_rgba_layer_from_file(
-        path,
-        |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
-        |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
-    )
-    .map_err(|e| WriteError {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    let size = img.layer_data.size;
-    Ok((
-        size.width() as u32,
-        size.height() as u32,
-        img.layer_data.channel_data.pixels.1,
-    ))
-}

@@ -12,6 +12,23 @@ pub struct LinearImage {
     pub pixels: Vec<[f32; 3]>,
 }
 
+/// Reads an OpenEXR file's first RGB(A) layer as linear RGB: width, height, pixels.
+pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>), String> {
+    use exr::prelude::*;
+    let img = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
+        |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
+    )
+    .map_err(|e| format!("{}: {e}", path.display()))?;
+    let size = img.layer_data.size;
+    Ok((
+        size.width() as u32,
+        size.height() as u32,
+        img.layer_data.channel_data.pixels.1,
+    ))
+}
+
 /// Reads `path` as linear RGB by its extension (`.exr` or `.hdr`).
 pub fn read_linear(path: &Path) -> Result<LinearImage, String> {
     let ext = path
@@ -20,8 +37,7 @@ pub fn read_linear(path: &Path) -> Result<LinearImage, String> {
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("exr") => {
-            let (width, height, pixels) =
-                super::export::read_exr(path).map_err(|e| e.message.clone())?;
+            let (width, height, pixels) = read_exr(path)?;
             Ok(LinearImage {
                 width,
                 height,
