@@ -46,6 +46,11 @@ pub fn test_plugin_dir() -> PathBuf {
 
 /// A pipeline for `scene` with the test fixtures on the plugin path.
 pub fn pipeline_text(scene: &str, passes: u32, w: u32, h: u32, brdf: &str) -> String {
+    pipeline(scene, passes, w, h, brdf).text()
+}
+
+/// [`pipeline_text`] as a builder, for tests that set more keys.
+pub fn pipeline(scene: &str, passes: u32, w: u32, h: u32, brdf: &str) -> Builder {
     let fixtures = test_plugin_dir().to_string_lossy().into_owned();
     Builder::new(scene)
         .set("pipeline.output_dir", "out")
@@ -54,7 +59,6 @@ pub fn pipeline_text(scene: &str, passes: u32, w: u32, h: u32, brdf: &str) -> St
         .size(w, h)
         .set("materials.brdf", brdf)
         .export("image.exr")
-        .text()
 }
 
 /// Loads the pipeline at `path` and renders it to a film in this process.
