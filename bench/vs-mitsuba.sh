@@ -9,6 +9,8 @@
 # Usage: bench/vs-mitsuba.sh [SCENE.scn ...]
 # Env:   SPP (256), RES (320x240), RUNS (3), REF_SPP (2048), VARIANT (llvm_ad_rgb),
 #        SAMPLER (snell's render.sampler: sobol, or independent as Mitsuba's),
+#        MI_SAMPLERS (Mitsuba samplers held against snell by efficiency:
+#        "independent multijitter orthogonal ldsampler"; empty to skip),
 #        OUT (output/vs-mitsuba), MITSUBA_ANCHOR (../shared/anchors/mitsuba)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -20,6 +22,7 @@ PY="$MITSUBA_VENV/bin/python"
 [ -x "$PY" ] || { echo "no Mitsuba virtualenv at $MITSUBA_VENV: run bash $ANCHOR/setup.sh" >&2; exit 1; }
 SPP="${SPP:-256}"; RES="${RES:-320x240}"; RUNS="${RUNS:-3}"; REF_SPP="${REF_SPP:-2048}"
 VARIANT="${VARIANT:-llvm_ad_rgb}"; SAMPLER="${SAMPLER:-sobol}"; OUT="${OUT:-$ROOT/output/vs-mitsuba}"
+MI_SAMPLERS="${MI_SAMPLERS-independent multijitter orthogonal ldsampler}"
 W="${RES%x*}"; H="${RES#*x}"
 mkdir -p "$OUT"
 (cd "$ROOT" && cargo build --release -q)
@@ -107,4 +110,28 @@ print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6
       mm = px / med(ms, k)
       printf "%s: the 2x target is %.4g samples/s. Ceilings: camera rays alone (depth integrator) %.4g samples/s = %.2fx mitsuba'"'"'s path tracer;\n", n, 2 * mm, c, c / mm
       printf "%s:   traversal alone (the path render'"'"'s %.2f rays/sample traced again at %.4g rays/s) %.4g samples/s = %.2fx mitsuba\n", n, r, tr, tb, tb / mm }'
+  # Against each of Mitsuba's samplers at the same spp, RUNS runs each:
+  # samples/s ratio, RMSE ratio, and efficiency 1/(MSE·time) relative to
+  # the sampler with the highest median efficiency (snell's medians from
+  # the runs above).
+  [ -n "$MI_SAMPLERS" ] || continue
+  : > "$d/samplers.txt"
+  for run in $(seq 1 "$RUNS"); do
+    for smp in $MI_SAMPLERS; do
+      m="$("$PY" "$ANCHOR/scn2mi.py" "$scene" "$SPP" "$VARIANT" "$d/mi-$smp-$run.exr" --res "$RES" \
+          --seed "$run" --ref "$d/ref.exr" --sampler "$smp" | tail -n 1)"
+      echo "$smp $(echo "$m" | sed -n 's/.*seconds=\([^ ]*\).*/\1/p') $(echo "$m" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p')" >> "$d/samplers.txt"
+    done
+  done
+  tail -n "$RUNS" "$d/runs.txt" | awk '{ print "snell", $3, $4 }' | cat - "$d/samplers.txt" | awk -v n="$name" -v spp="$SPP" -v px=$((W * H * SPP)) '
+    { k = ++cnt[$1]; t[$1, k] = $2; r[$1, k] = $3; if (!($1 in seen)) { seen[$1] = 1; order[++no] = $1 } }
+    function med(name, col,   i, j, x, b, k) { k = cnt[name]
+      for (i = 1; i <= k; i++) b[i] = (col == 1) ? t[name, i] : (col == 2) ? r[name, i] : 1 / (r[name, i] * r[name, i] * t[name, i])
+      for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { x = b[i]; b[i] = b[j]; b[j] = x }
+      return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
+    END { best = ""; for (i = 2; i <= no; i++) { s = order[i]; if (best == "" || med(s, 3) > med(best, 3)) best = s }
+      printf "%s: samplers at %d spp (medians of %d runs); efficiency 1/(MSE*t) relative to mitsuba %s, its best\n", n, spp, cnt["snell"], best
+      printf "%-22s %-22s %12s %10s %12s %12s\n", "scene", "renderer", "samples/s", "rmse", "efficiency", "relative"
+      for (i = 1; i <= no; i++) { s = order[i]
+        printf "%-22s %-22s %12.4g %10.4g %12.4g %12.2f\n", n, (s == "snell" ? "snell" : "mitsuba " s), px / med(s, 1), med(s, 2), med(s, 3), med(s, 3) / med(best, 3) } }'
 done
