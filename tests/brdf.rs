@@ -178,26 +178,21 @@ fn beers_law_through_an_index_matched_slab() {
 #[test]
 fn out_of_tree_plugin_builds_checks_and_renders() {
     let target = tempdir();
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let o = std::process::Command::new(cargo)
-        .args(["build", "--release", "--locked", "--manifest-path"])
-        .arg(root().join("plugins/examples/tinted/Cargo.toml"))
-        .arg("--target-dir")
-        .arg(target.path())
-        .env_remove("RUSTC_WORKSPACE_WRAPPER")
-        .output()
-        .unwrap();
+    // `cargo build` or `cargo test` of the template, on its own, into `target`.
+    let cargo = |command: &str| {
+        std::process::Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+            .args([command, "--release", "--locked", "--manifest-path"])
+            .arg(root().join("plugins/examples/tinted/Cargo.toml"))
+            .arg("--target-dir")
+            .arg(target.path())
+            .env_remove("RUSTC_WORKSPACE_WRAPPER")
+            .output()
+            .unwrap()
+    };
+    let o = cargo("build");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // Its own unit test runs the battery on the Rust type (snell-brdf-test).
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let t = std::process::Command::new(cargo)
-        .args(["test", "--release", "--locked", "--manifest-path"])
-        .arg(root().join("plugins/examples/tinted/Cargo.toml"))
-        .arg("--target-dir")
-        .arg(target.path())
-        .env_remove("RUSTC_WORKSPACE_WRAPPER")
-        .output()
-        .unwrap();
+    let t = cargo("test");
     let out = String::from_utf8_lossy(&t.stdout);
     assert!(
         t.status.success() && out.contains("1 passed"),

@@ -161,6 +161,24 @@ pub fn flux_factor(wo: V3, wi: V3, ior: f32) -> f32 {
     (ei / eo) * (ei / eo)
 }
 
+/// Runs the battery from every direction of [`wo_grid`] and panics, naming
+/// the test, on any failure, or when nothing could run: the whole test a
+/// plugin's own `cargo test` needs.
+#[track_caller]
+pub fn assert_conforms(s: &dyn Subject, cfg: &Config) {
+    let mut ran = 0;
+    for (label, wo) in wo_grid() {
+        for row in run(s, label, wo, cfg) {
+            assert!(
+                row.pass,
+                "{} {}: {} ({})",
+                row.test, row.setting, row.statistic, row.threshold
+            );
+            ran += usize::from(!row.skipped);
+        }
+    }
+    assert!(ran > 0, "the battery checked nothing");
+}
 /// Runs every test for one parameter set and direction; `label` names them.
 pub fn run(s: &dyn Subject, label: &str, wo: V3, cfg: &Config) -> Vec<Row> {
     let mut rows = Vec::new();

@@ -62,7 +62,7 @@ export_brdf!(PhongBrdf);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use snell_brdf_test::{Config, run, wo_grid};
+    use snell_brdf_test::{Config, assert_conforms, wo_grid};
 
     #[test]
     fn phong_passes_the_conformance_battery() {
@@ -75,24 +75,12 @@ mod tests {
             attenuation: Rgb::WHITE,
         };
         let brdf = PhongBrdf::create(&glass, &mut Params::none()).unwrap();
-        let grid = wo_grid();
         let cfg = Config {
             samples: 200_000,
-            chi2_tests: grid.len(),
+            chi2_tests: wo_grid().len(),
             ior: glass.ior,
             energy_conserving: false,
         };
-        let mut ran = 0;
-        for (label, wo) in grid {
-            for row in run(&brdf, label, wo, &cfg) {
-                assert!(
-                    row.pass,
-                    "{} {}: {} ({})",
-                    row.test, row.setting, row.statistic, row.threshold
-                );
-                ran += usize::from(!row.skipped);
-            }
-        }
-        assert!(ran > 0, "the battery checked nothing");
+        assert_conforms(&brdf, &cfg);
     }
 }
