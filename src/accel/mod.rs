@@ -28,6 +28,7 @@ use obvhs::{
     ray::Ray,
 };
 use rayon::prelude::*;
+use std::mem::size_of_val;
 use std::time::{Duration, Instant};
 
 /// BVH build presets, from quick previews to final renders.
@@ -88,7 +89,18 @@ pub struct Accel {
     scale: f32,
     /// the node test traversal uses
     simd: Simd,
+    /// whether traversal prefetches the nodes and leaves it will read next
+    /// (only where they outgrow the caches: see [`PREFETCH_BYTES`])
+    prefetch: bool,
 }
+
+/// Nodes and primitives beyond this many bytes outgrow a core's L2 cache
+/// (1–2 MiB on current x86-64), and traversal waits on memory: there,
+/// prefetching a node's hit children and leaves as soon as its test is done
+/// traced 1.3× the incoherent rays on igea (268k triangles, 12 MB). Below
+/// it everything is cached already and the prefetches only cost
+/// instructions (0.9× on the room's 2300 primitives).
+const PREFETCH_BYTES: usize = 1 << 20;
 
 /// The power of two that maps a scene of size `extent` to about 1024 units.
 fn bvh_scale(extent: f32) -> f32 {
@@ -168,6 +180,8 @@ impl Accel {
         // directly and the BVH's own index list is not kept.
         let order = std::mem::take(&mut bvh.primitive_indices);
         let prims: Vec<Prim> = order.par_iter().map(|&i| prims[i as usize]).collect();
+        let prefetch =
+            size_of_val(bvh.nodes.as_slice()) + size_of_val(prims.as_slice()) > PREFETCH_BYTES;
         let stats = BuildStats {
             primitives: prims.len(),
             nodes: bvh.nodes.len(),
@@ -182,6 +196,7 @@ impl Accel {
             stats,
             scale,
             simd: Simd::detect(),
+            prefetch,
         }
     }
 
@@ -203,7 +218,6 @@ impl Accel {
 
     /// Bytes held: BVH nodes, primitives, cylinders, the order map (if not yet taken).
     pub fn bytes(&self) -> usize {
-        use std::mem::size_of_val;
         size_of_val(self.bvh.nodes.as_slice())
             + size_of_val(self.prims.as_slice())
             + size_of_val(self.cylinders.as_slice())
@@ -216,9 +230,18 @@ impl Accel {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
             // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
-            return unsafe { self.closest_avx2::<false>(pre, tmax).0 };
+            return unsafe {
+                if self.prefetch {
+                    self.closest_avx2::<false, true>(pre, tmax).0
+                } else {
+                    self.closest_avx2::<false, false>(pre, tmax).0
+                }
+            };
         }
-        self.closest_impl::<false, false>(pre, tmax).0
+        if self.prefetch {
+            return self.closest_impl::<false, false, true>(pre, tmax).0;
+        }
+        self.closest_impl::<false, false, false>(pre, tmax).0
     }
 
     /// Like [`Accel::closest`], also counting the BVH nodes and primitives
@@ -227,9 +250,9 @@ impl Accel {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
             // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
-            return unsafe { self.closest_avx2::<true>(pre, tmax) };
+            return unsafe { self.closest_avx2::<true, false>(pre, tmax) };
         }
-        self.closest_impl::<true, false>(pre, tmax)
+        self.closest_impl::<true, false, false>(pre, tmax)
     }
 
     /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
@@ -239,9 +262,18 @@ impl Accel {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
             // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
-            return unsafe { self.occluded_avx2(pre, tmax) };
+            return unsafe {
+                if self.prefetch {
+                    self.occluded_avx2::<true>(pre, tmax)
+                } else {
+                    self.occluded_avx2::<false>(pre, tmax)
+                }
+            };
         }
-        self.occluded_impl::<false>(pre, tmax)
+        if self.prefetch {
+            return self.occluded_impl::<false, true>(pre, tmax);
+        }
+        self.occluded_impl::<false, false>(pre, tmax)
     }
 
     /// [`Accel::closest_impl`] compiled for AVX2, with the wide node test.
@@ -250,12 +282,12 @@ impl Accel {
     /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-    unsafe fn closest_avx2<const COUNT: bool>(
+    unsafe fn closest_avx2<const COUNT: bool, const PREFETCH: bool>(
         &self,
         pre: &RayPre,
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
-        self.closest_impl::<COUNT, true>(pre, tmax)
+        self.closest_impl::<COUNT, true, PREFETCH>(pre, tmax)
     }
 
     /// [`Accel::occluded_impl`] compiled for AVX2, with the wide node test.
@@ -264,14 +296,15 @@ impl Accel {
     /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-    unsafe fn occluded_avx2(&self, pre: &RayPre, tmax: f32) -> bool {
-        self.occluded_impl::<true>(pre, tmax)
+    unsafe fn occluded_avx2<const PREFETCH: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
+        self.occluded_impl::<true, PREFETCH>(pre, tmax)
     }
 
     /// Closest-hit traversal; counts the work only when `COUNT` (compiled
-    /// out of the render's queries), with the AVX2 node test when `WIDE`.
+    /// out of the render's queries), with the AVX2 node test when `WIDE`,
+    /// prefetching when `PREFETCH` (a constant, so cached scenes pay nothing).
     #[inline(always)]
-    fn closest_impl<const COUNT: bool, const WIDE: bool>(
+    fn closest_impl<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
         &self,
         pre: &RayPre,
         tmax: f32,
@@ -293,7 +326,11 @@ impl Accel {
                 if COUNT {
                     nodes += 1;
                 }
-                node_hits::<WIDE>(node, &ray, state.oct_inv4)
+                let hits = node_hits::<WIDE>(node, &ray, state.oct_inv4);
+                if PREFETCH {
+                    self.prefetch_next(node, hits);
+                }
+                hits
             },
             {
                 if COUNT {
@@ -313,9 +350,13 @@ impl Accel {
         (best, [nodes, tested])
     }
 
-    /// Any-hit traversal, with the AVX2 node test when `WIDE`.
+    /// Any-hit traversal, with the AVX2 node test when `WIDE`, prefetching when `PREFETCH`.
     #[inline(always)]
-    fn occluded_impl<const WIDE: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
+    fn occluded_impl<const WIDE: bool, const PREFETCH: bool>(
+        &self,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> bool {
         if self.bvh.nodes.is_empty() {
             return false;
         }
@@ -331,7 +372,13 @@ impl Accel {
                     self.bvh,
                     node,
                     state,
-                    node_hits::<WIDE>(node, &ray, state.oct_inv4),
+                    {
+                        let hits = node_hits::<WIDE>(node, &ray, state.oct_inv4);
+                        if PREFETCH {
+                            self.prefetch_next(node, hits);
+                        }
+                        hits
+                    },
                     {
                         if self.prims[state.primitive_id as usize]
                             .intersect(pre, t, &self.cylinders)
@@ -345,6 +392,44 @@ impl Accel {
             }
         }
         hit
+    }
+}
+
+impl Accel {
+    /// Asks for the memory traversal reads next, so the cache misses
+    /// overlap: when `hits` enters any inner child, all of `node`'s inner
+    /// children (they are contiguous; fetching only the hit ones, child by
+    /// child, traced 0.9× as fast on igea), and the primitives of the hit
+    /// leaves.
+    #[inline(always)]
+    fn prefetch_next(&self, node: &CwBvhNode, hits: u32) {
+        let _ = (node, hits);
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let fetch = |p: *const u8, bytes: usize| {
+                let mut a = p as usize & !63;
+                while a < p as usize + bytes {
+                    // SAFETY: prefetching never faults.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(a as *const i8) };
+                    a += 64;
+                }
+            };
+            if hits & 0xff00_0000 != 0 {
+                let base = node.child_base_idx as usize;
+                let n = (node.imask as u32).count_ones() as usize;
+                let nodes = &self.bvh.nodes[base..base + n];
+                fetch(nodes.as_ptr() as *const u8, std::mem::size_of_val(nodes));
+            }
+            let leaves = hits & 0x00ff_ffff;
+            if leaves != 0 {
+                let base = node.primitive_base_idx as usize;
+                let first = base + leaves.trailing_zeros() as usize;
+                let last = base + 31 - leaves.leading_zeros() as usize;
+                let prims = &self.prims[first..=last];
+                fetch(prims.as_ptr() as *const u8, std::mem::size_of_val(prims));
+            }
+        }
     }
 }
 
@@ -382,6 +467,41 @@ mod tests {
             assert!((hit.t - 2.0).abs() < 1e-5, "t = {}", hit.t);
             assert!(accel.occluded(&RayPre::new(o, -Vec3::Z), 3.0));
         }
+    }
+
+    /// A mesh that outgrows the caches is traversed with prefetching, and
+    /// finds the very hits the plain traversal finds (the prefetch reads
+    /// the children and leaves of every node it enters, at the mesh's edges
+    /// too).
+    #[test]
+    fn prefetching_traversal_finds_the_same_hits() {
+        let mut rng = snell_plugin::Sampler::for_pixel(5, 0, 0);
+        let mut r = || rng.next_f32();
+        let prims: Vec<Prim> = (0..40_000)
+            .map(|_| {
+                let c = Vec3::new(r(), r(), r()) * 2.0 - 1.0;
+                let e = |r: &mut dyn FnMut() -> f32| Vec3::new(r(), r(), r()) * 0.04 - 0.02;
+                Prim::Triangle([c + e(&mut r), c + e(&mut r), c + e(&mut r)])
+            })
+            .collect();
+        let accel = Accel::build(prims, vec![], Quality::Fast);
+        assert!(accel.prefetch, "{} bytes", accel.bytes());
+        let mut hits = 0;
+        for _ in 0..4000 {
+            let o = Vec3::new(r(), r(), r()) * 3.0 - 1.5;
+            let d = crate::geometry::sphere::uniform_direction(r(), r());
+            let pre = RayPre::new(o, d);
+            let tmax = if r() < 0.5 { f32::INFINITY } else { r() };
+            let want = accel.closest_impl::<false, false, false>(&pre, tmax).0;
+            let got = accel.closest_impl::<false, false, true>(&pre, tmax).0;
+            assert_eq!(got.map(|(i, h)| (i, h.t)), want.map(|(i, h)| (i, h.t)));
+            assert_eq!(
+                accel.occluded_impl::<false, true>(&pre, tmax),
+                accel.occluded_impl::<false, false>(&pre, tmax)
+            );
+            hits += want.is_some() as u32;
+        }
+        assert!(hits > 400 && hits < 3600, "{hits} of 4000 rays hit");
     }
 
     /// 3000 concentric spheres (one cluster for the build): a ray from the
