@@ -118,20 +118,25 @@ print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6
   : > "$d/samplers.txt"
   for run in $(seq 1 "$RUNS"); do
     for smp in $MI_SAMPLERS; do
+      # Mitsuba rounds the count up to what the sampler takes (orthogonal:
+      # the square of a prime, 256 -> 289) and warns: samples/s counts
+      # what it rendered.
       m="$("$PY" "$ANCHOR/scn2mi.py" "$scene" "$SPP" "$VARIANT" "$d/mi-$smp-$run.exr" --res "$RES" \
-          --seed "$run" --ref "$d/ref.exr" --sampler "$smp" | tail -n 1)"
-      echo "$smp $(echo "$m" | sed -n 's/.*seconds=\([^ ]*\).*/\1/p') $(echo "$m" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p')" >> "$d/samplers.txt"
+          --seed "$run" --ref "$d/ref.exr" --sampler "$smp" 2>&1)"
+      actual="$(echo "$m" | sed -n 's/.*round[a-z ]* to \([0-9]*\).*/\1/p' | tail -n 1)"
+      m="$(echo "$m" | tail -n 1)"
+      echo "$smp $(echo "$m" | sed -n 's/.*seconds=\([^ ]*\).*/\1/p') $(echo "$m" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p') ${actual:-$SPP}" >> "$d/samplers.txt"
     done
   done
-  tail -n "$RUNS" "$d/runs.txt" | awk '{ print "snell", $3, $4 }' | cat - "$d/samplers.txt" | awk -v n="$name" -v spp="$SPP" -v px=$((W * H * SPP)) '
-    { k = ++cnt[$1]; t[$1, k] = $2; r[$1, k] = $3; if (!($1 in seen)) { seen[$1] = 1; order[++no] = $1 } }
+  tail -n "$RUNS" "$d/runs.txt" | awk -v spp="$SPP" '{ print "snell", $3, $4, spp }' | cat - "$d/samplers.txt" | awk -v n="$name" -v spp="$SPP" -v px=$((W * H)) '
+    { k = ++cnt[$1]; t[$1, k] = $2; r[$1, k] = $3; c[$1] = $4; if (!($1 in seen)) { seen[$1] = 1; order[++no] = $1 } }
     function med(name, col,   i, j, x, b, k) { k = cnt[name]
       for (i = 1; i <= k; i++) b[i] = (col == 1) ? t[name, i] : (col == 2) ? r[name, i] : 1 / (r[name, i] * r[name, i] * t[name, i])
       for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { x = b[i]; b[i] = b[j]; b[j] = x }
       return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
     END { best = ""; for (i = 2; i <= no; i++) { s = order[i]; if (best == "" || med(s, 3) > med(best, 3)) best = s }
       printf "%s: samplers at %d spp (medians of %d runs); efficiency 1/(MSE*t) relative to mitsuba %s, its best\n", n, spp, cnt["snell"], best
-      printf "%-22s %-22s %12s %10s %12s %12s\n", "scene", "renderer", "samples/s", "rmse", "efficiency", "relative"
+      printf "%-22s %-22s %6s %12s %10s %12s %12s\n", "scene", "renderer", "spp", "samples/s", "rmse", "efficiency", "relative"
       for (i = 1; i <= no; i++) { s = order[i]
-        printf "%-22s %-22s %12.4g %10.4g %12.4g %12.2f\n", n, (s == "snell" ? "snell" : "mitsuba " s), px / med(s, 1), med(s, 2), med(s, 3), med(s, 3) / med(best, 3) } }'
+        printf "%-22s %-22s %6d %12.4g %10.4g %12.4g %12.2f\n", n, (s == "snell" ? "snell" : "mitsuba " s), c[s], px * c[s] / med(s, 1), med(s, 2), med(s, 3), med(s, 3) / med(best, 3) } }'
 done
