@@ -6,8 +6,8 @@
 //! battery runs on a plugin through the C ABI (`snell brdf … check`) and on
 //! the model code directly (unit tests).
 //!
-//! Plugin authors add it as a dev-dependency and run [`run`] over
-//! [`wo_grid`] on their material in a unit test (see the template in
+//! Plugin authors add it as a dev-dependency and call [`assert_conforms`]
+//! on their material in a unit test (see the template in
 //! `plugins/examples/tinted`).
 
 // Negated comparisons (`!(x > bound)`) are deliberate: they also fail on NaN.
@@ -16,7 +16,7 @@
 
 use snell_plugin::Sampler;
 use snell_plugin::{BrdfSample, Lobes};
-use snell_plugin::{Rgb, V3};
+use snell_plugin::{MaterialParams, Rgb, V3};
 use std::f64::consts::PI;
 
 /// What the battery calls.
@@ -71,6 +71,35 @@ pub struct Config {
     pub ior: f32,
     /// whether albedo must stay ≤ 1.01
     pub energy_conserving: bool,
+}
+
+impl Config {
+    /// The settings of a plugin's own test of material `m`: 200 000
+    /// samples per chi-square test, one test per direction of [`wo_grid`],
+    /// `m`'s index of refraction.
+    pub fn for_material(m: &MaterialParams, energy_conserving: bool) -> Config {
+        Config {
+            samples: 200_000,
+            chi2_tests: wo_grid().len(),
+            ior: m.ior,
+            energy_conserving,
+        }
+    }
+}
+
+/// The material the micro-facet plugins test their own `create` on: a
+/// rough coated glass with every lobe on (diffuse 0.1, specular 0.3 at
+/// exponent 50, transmission 0.6, ior 1.5), so a wrong distribution,
+/// default or lobe weight in any of them fails.
+pub fn coated_glass() -> MaterialParams {
+    MaterialParams {
+        kd: Rgb::splat(0.1),
+        ks: Rgb::splat(0.3),
+        alpha: 50.0,
+        kt: Rgb::splat(0.6),
+        ior: 1.5,
+        attenuation: Rgb::WHITE,
+    }
 }
 
 /// Cells in cos θ (odd, so the horizon cos θ = 0 is a cell's middle, not an edge).

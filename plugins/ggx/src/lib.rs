@@ -62,25 +62,12 @@ export_brdf!(GgxBrdf);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use snell_brdf_test::{Config, assert_conforms, wo_grid};
+    use snell_brdf_test::{Config, assert_conforms, coated_glass};
 
     #[test]
     fn ggx_passes_the_conformance_battery() {
-        let glass = MaterialParams {
-            kd: Rgb::splat(0.1),
-            ks: Rgb::splat(0.3),
-            alpha: 50.0,
-            kt: Rgb::splat(0.6),
-            ior: 1.5,
-            attenuation: Rgb::WHITE,
-        };
+        let glass = coated_glass();
         let brdf = GgxBrdf::create(&glass, &mut Params::none()).unwrap();
-        let cfg = Config {
-            samples: 200_000,
-            chi2_tests: wo_grid().len(),
-            ior: glass.ior,
-            energy_conserving: false,
-        };
-        assert_conforms(&brdf, &cfg);
+        assert_conforms(&brdf, &Config::for_material(&glass, false));
     }
 }

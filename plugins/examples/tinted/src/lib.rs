@@ -80,7 +80,7 @@ export_brdf!(Tinted);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use snell_brdf_test::{Config, assert_conforms, wo_grid};
+    use snell_brdf_test::{Config, assert_conforms};
 
     #[test]
     fn tinted_passes_the_conformance_battery() {
@@ -94,12 +94,6 @@ mod tests {
             attenuation: Rgb::WHITE,
         };
         let brdf = Tinted::create(&material, &mut options).unwrap();
-        let cfg = Config {
-            samples: 200_000,
-            chi2_tests: wo_grid().len(),
-            ior: 1.0,
-            energy_conserving: true,
-        };
-        assert_conforms(&brdf, &cfg);
+        assert_conforms(&brdf, &Config::for_material(&material, true));
     }
 }
