@@ -9,10 +9,8 @@
 # Usage: bench/agree.sh      Env: SPP (4096), OUT (output/agree)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-ANCHOR="${MITSUBA_ANCHOR:-$ROOT/../shared/anchors/mitsuba}"
-# shellcheck disable=SC1091
-source "$ANCHOR/env.sh"
-PY="$MITSUBA_VENV/bin/python"
+# shellcheck source=bench/mitsuba.sh
+source "$ROOT/bench/mitsuba.sh"
 SPP="${SPP:-4096}"; OUT="${OUT:-$ROOT/output/agree}"
 mkdir -p "$OUT"
 (cd "$ROOT" && cargo build --release -q)

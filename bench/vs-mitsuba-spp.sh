@@ -17,12 +17,8 @@
 #        OUT (output/vs-mitsuba-spp), MITSUBA_ANCHOR (../shared/anchors/mitsuba)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-ANCHOR="${MITSUBA_ANCHOR:-$ROOT/../shared/anchors/mitsuba}"
-[ -f "$ANCHOR/env.sh" ] || { echo "no Mitsuba anchor at $ANCHOR" >&2; exit 1; }
-# shellcheck disable=SC1091
-source "$ANCHOR/env.sh"
-PY="$MITSUBA_VENV/bin/python"
-[ -x "$PY" ] || { echo "no Mitsuba virtualenv at $MITSUBA_VENV: run bash $ANCHOR/setup.sh" >&2; exit 1; }
+# shellcheck source=bench/mitsuba.sh
+source "$ROOT/bench/mitsuba.sh"
 MAX_SPP="${MAX_SPP:-1024}"; RES="${RES:-160x120}"; REF_SPP="${REF_SPP:-8192}"; SEED="${SEED:-1}"
 VARIANT="${VARIANT:-llvm_ad_rgb}"; OUT="${OUT:-$ROOT/output/vs-mitsuba-spp}"
 MI_SAMPLERS="${MI_SAMPLERS-independent multijitter orthogonal ldsampler}"
@@ -39,21 +35,20 @@ echo "scene $NAME, size $RES, seed $SEED, reference: Mitsuba $REF_SPP spp ($VARI
   "$PY" "$ANCHOR/scn2mi.py" "$SCENE" "$REF_SPP" "$VARIANT" "$D/ref-$REF_SPP.exr" --res "$RES" --seed 9999 >/dev/null
 
 # Mitsuba's samplers round the count up to what their constructions take
-# (orthogonal: the square of a prime, 16 -> 25; ldsampler: a power of 4;
-# multijitter: a product of near factors, 32 -> 35) and say so in a warning.
-# So each Mitsuba image is held against snell at the count Mitsuba actually
-# rendered, read from snell's progressive curve (convergence.csv has the
-# RMSE after every pass): snell renders to the largest count needed.
+# (orthogonal: 16 -> 25; see mi_render). So each Mitsuba image is held
+# against snell at the count Mitsuba actually rendered, read from snell's
+# progressive curve (convergence.csv has the RMSE after every pass): snell
+# renders to the largest count needed.
 # Mitsuba renders each count in one pass (--chunk-spp): its default splits
 # 1024 spp into four 256-spp passes with other seeds, which would cost its
 # low-discrepancy samplers their stratification past 256.
 : > "$D/mitsuba.txt"
 for n in $COUNTS; do
   for smp in $MI_SAMPLERS; do
-    m="$("$PY" "$ANCHOR/scn2mi.py" "$SCENE" "$n" "$VARIANT" "$D/mi-$smp-$n.exr" --res "$RES" \
-        --seed "$SEED" --ref "$D/ref-$REF_SPP.exr" --sampler "$smp" --chunk-spp "$n" 2>&1)"
-    actual="$(echo "$m" | sed -n 's/.*round[a-z ]* to \([0-9]*\).*/\1/p' | tail -n 1)"
-    echo "$smp $n ${actual:-$n} $(echo "$m" | tail -n 1 | sed -n 's/.*rmse=\([^ ]*\).*/\1/p')" >> "$D/mitsuba.txt"
+    m="$(mi_render "$SCENE" "$n" "$D/mi-$smp-$n.exr" --res "$RES" \
+        --seed "$SEED" --ref "$D/ref-$REF_SPP.exr" --sampler "$smp" --chunk-spp "$n")"
+    read -r _ rmse count <<< "$m"
+    echo "$smp $n $count $rmse" >> "$D/mitsuba.txt"
   done
 done
 PASSES="$(awk '$3 > m { m = $3 } END { print m }' "$D/mitsuba.txt")"

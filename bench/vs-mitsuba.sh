@@ -14,12 +14,8 @@
 #        OUT (output/vs-mitsuba), MITSUBA_ANCHOR (../shared/anchors/mitsuba)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-ANCHOR="${MITSUBA_ANCHOR:-$ROOT/../shared/anchors/mitsuba}"
-[ -f "$ANCHOR/env.sh" ] || { echo "no Mitsuba anchor at $ANCHOR" >&2; exit 1; }
-# shellcheck disable=SC1091
-source "$ANCHOR/env.sh"
-PY="$MITSUBA_VENV/bin/python"
-[ -x "$PY" ] || { echo "no Mitsuba virtualenv at $MITSUBA_VENV: run bash $ANCHOR/setup.sh" >&2; exit 1; }
+# shellcheck source=bench/mitsuba.sh
+source "$ROOT/bench/mitsuba.sh"
 SPP="${SPP:-256}"; RES="${RES:-320x240}"; RUNS="${RUNS:-3}"; REF_SPP="${REF_SPP:-2048}"
 VARIANT="${VARIANT:-llvm_ad_rgb}"; SAMPLER="${SAMPLER:-sobol}"; OUT="${OUT:-$ROOT/output/vs-mitsuba}"
 MI_SAMPLERS="${MI_SAMPLERS-independent multijitter orthogonal ldsampler}"
@@ -76,9 +72,8 @@ TOML
       --set "render.seed=$run" --set "render.sampler=$SAMPLER" --out "$d/snell-$run" >/dev/null
     last="$(tail -n 1 "$d/snell-$run/convergence.csv")"
     s_sec="$(echo "$last" | cut -d, -f3)"; s_rmse="$(echo "$last" | cut -d, -f4)"
-    m="$("$PY" "$ANCHOR/scn2mi.py" "$scene" "$SPP" "$VARIANT" "$d/mi-$run.exr" --res "$RES" --seed "$run" --ref "$d/ref.exr" | tail -n 1)"
-    m_sec="$(echo "$m" | sed -n 's/.*seconds=\([^ ]*\).*/\1/p')"
-    m_rmse="$(echo "$m" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p')"
+    m="$(mi_render "$scene" "$SPP" "$d/mi-$run.exr" --res "$RES" --seed "$run" --ref "$d/ref.exr")"
+    read -r m_sec m_rmse _ <<< "$m"
     # snell's error at Mitsuba's wall time: the last pass finished by then.
     s_eq="$(awk -F, -v t="$m_sec" 'NR > 1 && $3 <= t { r = $4 } END { print r }' "$d/snell-$run/convergence.csv")"
     echo "$name $run $s_sec $s_rmse $m_sec $m_rmse $s_eq" >> "$d/runs.txt"
@@ -118,14 +113,10 @@ print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6
   : > "$d/samplers.txt"
   for run in $(seq 1 "$RUNS"); do
     for smp in $MI_SAMPLERS; do
-      # Mitsuba rounds the count up to what the sampler takes (orthogonal:
-      # the square of a prime, 256 -> 289) and warns: samples/s counts
-      # what it rendered.
-      m="$("$PY" "$ANCHOR/scn2mi.py" "$scene" "$SPP" "$VARIANT" "$d/mi-$smp-$run.exr" --res "$RES" \
-          --seed "$run" --ref "$d/ref.exr" --sampler "$smp" 2>&1)"
-      actual="$(echo "$m" | sed -n 's/.*round[a-z ]* to \([0-9]*\).*/\1/p' | tail -n 1)"
-      m="$(echo "$m" | tail -n 1)"
-      echo "$smp $(echo "$m" | sed -n 's/.*seconds=\([^ ]*\).*/\1/p') $(echo "$m" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p') ${actual:-$SPP}" >> "$d/samplers.txt"
+      # samples/s counts what Mitsuba rendered (it rounds up: mi_render).
+      m="$(mi_render "$scene" "$SPP" "$d/mi-$smp-$run.exr" --res "$RES" \
+          --seed "$run" --ref "$d/ref.exr" --sampler "$smp")"
+      echo "$smp $m" >> "$d/samplers.txt"
     done
   done
   tail -n "$RUNS" "$d/runs.txt" | awk -v spp="$SPP" '{ print "snell", $3, $4, spp }' | cat - "$d/samplers.txt" | awk -v n="$name" -v spp="$SPP" -v px=$((W * H)) '

@@ -1,0 +1,28 @@
+# Sourced by the bench scripts that run Mitsuba 3 (ROOT set, `set -e` on):
+# finds the anchor (MITSUBA_ANCHOR, default ../shared/anchors/mitsuba) and
+# its virtualenv, and defines mi_render.
+ANCHOR="${MITSUBA_ANCHOR:-$ROOT/../shared/anchors/mitsuba}"
+[ -f "$ANCHOR/env.sh" ] || { echo "no Mitsuba anchor at $ANCHOR" >&2; exit 1; }
+# shellcheck disable=SC1091
+source "$ANCHOR/env.sh"
+PY="$MITSUBA_VENV/bin/python"
+[ -x "$PY" ] || { echo "no Mitsuba virtualenv at $MITSUBA_VENV: run bash $ANCHOR/setup.sh" >&2; exit 1; }
+
+# mi_render SCENE.scn SPP OUT.exr [scn2mi options...]: renders with
+# $VARIANT and prints "SECONDS RMSE COUNT" (RMSE nan without --ref). COUNT
+# is the sample count Mitsuba rendered: a sampler rounds SPP up to what it
+# takes (orthogonal: the square of a prime, 256 -> 289; ldsampler: a power
+# of 4; multijitter: near factors, 32 -> 35) and says so in a warning.
+mi_render() {
+  local scene="$1" spp="$2" out="$3" log count last sec rmse
+  shift 3
+  # `|| return`: errexit is off inside the caller's $(...), so a failed
+  # render must fail the call itself (callers assign its output first).
+  log="$("$PY" "$ANCHOR/scn2mi.py" "$scene" "$spp" "$VARIANT" "$out" "$@" 2>&1)" ||
+    { echo "$log" >&2; return 1; }
+  count="$(echo "$log" | sed -n 's/.*round[a-z ]* to \([0-9]*\).*/\1/p' | tail -n 1)"
+  last="$(echo "$log" | tail -n 1)"
+  sec="$(echo "$last" | sed -n 's/.*seconds=\([^ ]*\).*/\1/p')"
+  rmse="$(echo "$last" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p')"
+  echo "$sec ${rmse:-nan} ${count:-$spp}"
+}
