@@ -96,10 +96,10 @@ pub struct Accel {
 
 /// Nodes and primitives beyond this many bytes outgrow a core's L2 cache
 /// (1–2 MiB on current x86-64), and traversal waits on memory: there,
-/// prefetching a node's hit children and leaves as soon as its test is done
-/// traced 1.3× the incoherent rays on igea (268k triangles, 12 MB). Below
-/// it everything is cached already and the prefetches only cost
-/// instructions (0.9× on the room's 2300 primitives).
+/// prefetching a node's inner children and hit leaves as soon as its test
+/// is done traced 1.4–1.5× the incoherent rays on igea (268k triangles,
+/// 12 MB). Below it everything is cached already and the prefetches only
+/// cost instructions (about 0.9× on the room's 2300 primitives).
 const PREFETCH_BYTES: usize = 1 << 20;
 
 /// The power of two that maps a scene of size `extent` to about 1024 units.
@@ -393,9 +393,7 @@ impl Accel {
         }
         hit
     }
-}
 
-impl Accel {
     /// Asks for the memory traversal reads next, so the cache misses
     /// overlap: when `hits` enters any inner child, all of `node`'s inner
     /// children (they are contiguous; fetching only the hit ones, child by
@@ -419,7 +417,7 @@ impl Accel {
                 let base = node.child_base_idx as usize;
                 let n = (node.imask as u32).count_ones() as usize;
                 let nodes = &self.bvh.nodes[base..base + n];
-                fetch(nodes.as_ptr() as *const u8, std::mem::size_of_val(nodes));
+                fetch(nodes.as_ptr() as *const u8, size_of_val(nodes));
             }
             let leaves = hits & 0x00ff_ffff;
             if leaves != 0 {
@@ -427,7 +425,7 @@ impl Accel {
                 let first = base + leaves.trailing_zeros() as usize;
                 let last = base + 31 - leaves.leading_zeros() as usize;
                 let prims = &self.prims[first..=last];
-                fetch(prims.as_ptr() as *const u8, std::mem::size_of_val(prims));
+                fetch(prims.as_ptr() as *const u8, size_of_val(prims));
             }
         }
     }
