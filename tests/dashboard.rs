@@ -65,9 +65,13 @@ fn watch_says_what_it_waits_for_and_q_leaves() {
         dir.path().display()
     );
     start(&session, 100, 20, &cmd);
-    let screen = wait_for(&session, "no render has written it yet", 10);
+    wait_for(&session, "no render has written it yet", 10);
+    // A capture can land while the frame is half drawn: wait for its last line too.
+    let screen = wait_for(&session, "q quit", 10);
     assert!(
-        screen.contains("status.json") && screen.contains("q quit"),
+        screen.contains("status.json")
+            && screen.contains("no render has written it yet")
+            && screen.contains("q quit"),
         "{screen}"
     );
     // A corrupt record is named as such, and q still leaves.
