@@ -26,3 +26,16 @@ mi_render() {
   rmse="$(echo "$last" | sed -n 's/.*rmse=\([^ ]*\).*/\1/p')"
   echo "$sec ${rmse:-nan} ${count:-$spp}"
 }
+
+# snell_materials SCENE.scn: the [materials] table that renders the scene's
+# materials as scn2mi.py hands them to Mitsuba. All diffuse (Ks = 0, no Kt):
+# the `diffuse` plugin. Anything else (scn2mi takes glass, Kd = Ks = 0,
+# and F = 1 metal): `ggx` with the exact dielectric Fresnel term, which
+# gives a material with Ks = Kt = 0 Lambert's BRDF as well.
+snell_materials() {
+  if awk '$1 == "brdf" && ($5 + $6 + $7 > 0 || NF > 8) { found = 1 } END { exit !found }' "$1"; then
+    printf '[materials]\nbrdf = "ggx"\n[materials.params]\nfresnel = "dielectric"\n'
+  else
+    printf '[materials]\nbrdf = "diffuse"\n'
+  fi
+}

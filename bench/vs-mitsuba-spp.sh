@@ -12,7 +12,8 @@
 # Usage: bench/vs-mitsuba-spp.sh [SCENE.scn]   (default scenes/cornell.scn)
 # Env:   MAX_SPP (1024; the sweep is 16, 32, ... MAX_SPP), RES (160x120: small enough that
 #        Mitsuba renders every count in one pass),
-#        REF_SPP (8192), VARIANT (llvm_ad_rgb), SEED (1),
+#        REF_SPP (8192), REF (mitsuba: its independent sampler; snell: snell's Sobol
+#        points, for scenes where Mitsuba's own reference is too noisy), VARIANT (llvm_ad_rgb), SEED (1),
 #        MI_SAMPLERS ("independent multijitter orthogonal ldsampler"),
 #        OUT (output/vs-mitsuba-spp), MITSUBA_ANCHOR (../shared/anchors/mitsuba)
 set -euo pipefail
@@ -20,7 +21,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=bench/mitsuba.sh
 source "$ROOT/bench/mitsuba.sh"
 MAX_SPP="${MAX_SPP:-1024}"; RES="${RES:-160x120}"; REF_SPP="${REF_SPP:-8192}"; SEED="${SEED:-1}"
-VARIANT="${VARIANT:-llvm_ad_rgb}"; OUT="${OUT:-$ROOT/output/vs-mitsuba-spp}"
+VARIANT="${VARIANT:-llvm_ad_rgb}"; OUT="${OUT:-$ROOT/output/vs-mitsuba-spp}"; REF="${REF:-mitsuba}"
 MI_SAMPLERS="${MI_SAMPLERS-independent multijitter orthogonal ldsampler}"
 W="${RES%x*}"; H="${RES#*x}"
 SCENE="$(realpath "${1:-$ROOT/scenes/cornell.scn}")"
@@ -30,9 +31,30 @@ SNELL="$ROOT/target/release/snell"
 COUNTS=""; for ((n = 16; n <= MAX_SPP; n *= 2)); do COUNTS="$COUNTS $n"; done
 
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'), $(nproc) cores; $(date -u +%F)"
-echo "scene $NAME, size $RES, seed $SEED, reference: Mitsuba $REF_SPP spp ($VARIANT, independent sampler)"
-[ -f "$D/ref-$REF_SPP.exr" ] ||
-  "$PY" "$ANCHOR/scn2mi.py" "$SCENE" "$REF_SPP" "$VARIANT" "$D/ref-$REF_SPP.exr" --res "$RES" --seed 9999 >/dev/null
+echo "scene $NAME, size $RES, seed $SEED, reference: $REF $REF_SPP spp ($([ "$REF" = snell ] && echo "sobol, seed 9999" || echo "$VARIANT, independent sampler"))"
+REF_EXR="$D/ref-$REF-$REF_SPP.exr"
+if [ -f "$REF_EXR" ]; then :
+elif [ "$REF" = snell ]; then
+  # snell's own Sobol render with another seed: far less noise than an
+  # independent one of the same count (it is the only usable reference
+  # where Mitsuba's uniform light choice leaves its own one too noisy).
+  cat > "$D/ref.toml" <<TOML
+[load]
+scene = "$SCENE"
+[render]
+passes = $REF_SPP
+width = $W
+height = $H
+seed = 9999
+$(snell_materials "$SCENE")
+[[export]]
+path = "ref.exr"
+TOML
+  "$SNELL" run "$D/ref.toml" --headless --fresh --out "$D/ref-snell" >/dev/null
+  mv "$D/ref-snell/ref.exr" "$REF_EXR"
+else
+  "$PY" "$ANCHOR/scn2mi.py" "$SCENE" "$REF_SPP" "$VARIANT" "$REF_EXR" --res "$RES" --seed 9999 >/dev/null
+fi
 
 # Mitsuba's samplers round the count up to what their constructions take
 # (orthogonal: 16 -> 25; see mi_render). So each Mitsuba image is held
@@ -46,7 +68,7 @@ echo "scene $NAME, size $RES, seed $SEED, reference: Mitsuba $REF_SPP spp ($VARI
 for n in $COUNTS; do
   for smp in $MI_SAMPLERS; do
     m="$(mi_render "$SCENE" "$n" "$D/mi-$smp-$n.exr" --res "$RES" \
-        --seed "$SEED" --ref "$D/ref-$REF_SPP.exr" --sampler "$smp" --chunk-spp "$n")"
+        --seed "$SEED" --ref "$REF_EXR" --sampler "$smp" --chunk-spp "$n")"
     read -r _ rmse count <<< "$m"
     echo "$smp $n $count $rmse" >> "$D/mitsuba.txt"
   done
@@ -60,12 +82,11 @@ passes = $PASSES
 width = $W
 height = $H
 seed = $SEED
-[materials]
-brdf = "diffuse"
+$(snell_materials "$SCENE")
 [[export]]
 path = "snell.exr"
 TOML
-"$SNELL" converge "$D/snell.toml" --reference "$D/ref-$REF_SPP.exr" --passes "$PASSES" \
+"$SNELL" converge "$D/snell.toml" --reference "$REF_EXR" --passes "$PASSES" \
   --variant "sobol:render.sampler=sobol" --variant "sobol-rr5:render.params.rr_depth=5" \
   --out "$D/snell" >/dev/null
 # One row per requested count and Mitsuba sampler: the count it rendered,
@@ -77,13 +98,15 @@ TOML
 # σ²/n + noise², gives noise² = n·RMSE² / (REF_SPP + n). The starred
 # columns are the ratios with it taken out.
 echo "RMSE at equal spp (snell read at the count each Mitsuba sampler rendered)"
-awk -v ref="$REF_SPP" 'NR == FNR { if (FNR > 1) { split($0, f, ","); r[f[1], f[2]] = f[4] } next }
+awk -v ref="$REF_SPP" -v kind="$REF" 'NR == FNR { if (FNR > 1) { split($0, f, ","); r[f[1], f[2]] = f[4] } next }
   { n++; smp[n] = $1; req[n] = $2; act[n] = $3; mi[n] = $4
     if ($1 == "independent" && (!lo || $3 < lo)) { lo = $3; e = $4 } }
   function clean(e) { e = e * e - noise2; return e > 0 ? sqrt(e) : 0 }
   END { noise2 = 0
-    if (lo) noise2 = lo * e * e / (ref + lo)
-    printf "reference noise (from the independent sampler at %d spp): RMSE %.4g\n", lo, sqrt(noise2)
+    if (lo && kind == "mitsuba") {
+      noise2 = lo * e * e / (ref + lo)
+      printf "reference noise (from the independent sampler at %d spp): RMSE %.4g\n", lo, sqrt(noise2)
+    } else print "reference noise: not estimated (a snell reference: the starred columns equal the plain ones)"
     printf "%6s %-12s %7s %10s %10s %10s %7s %9s %9s %9s\n", "spp", "sampler", "actual", "mitsuba", "snell", "snell-rr5", "ratio", "rr5-ratio", "ratio*", "rr5*"
     for (i = 1; i <= n; i++) { s = r["\"sobol\"", act[i]]; q = r["\"sobol-rr5\"", act[i]]; m = clean(mi[i])
       printf "%6d %-12s %7d %10.4g %10.4g %10.4g %7.3f %9.3f %9.3f %9.3f\n", req[i], smp[i], act[i], mi[i], s, q,

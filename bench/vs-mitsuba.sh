@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# snell and Mitsuba 3 side by side on the diffuse bench scenes: the same
+# snell and Mitsuba 3 side by side on the bench scenes (diffuse, glass): the same
 # .scn scene, size and spp, RUNS interleaved runs each, against one
 # high-spp Mitsuba reference. Prints samples/s, RMSE, the speed ratio, and
 # snell's RMSE at Mitsuba's wall time (equal-time error).
@@ -62,8 +62,7 @@ scene = "$(realpath "$scene")"
 passes = $SPP
 width = $W
 height = $H
-[materials]
-brdf = "diffuse"
+$(snell_materials "$scene")
 [[export]]
 path = "snell.exr"
 TOML
@@ -87,11 +86,15 @@ TOML
   # loop), and the path render's own rays traced again with nothing else
   # (`snell bench`: the samples/s if shading, sampling and bookkeeping were
   # free). A path tracer cannot beat either.
-  c_sps="$("$SNELL" bench --scene "$scene" --integrator depth --spp "$SPP" --size "${W}x${H}" \
-      --rays 1024 --json 2>/dev/null | "$PY" -c 'import json, sys; print(json.load(sys.stdin)[0]["msamples_s"] * 1e6)')"
-  read -r t_sps t_rays rps < <("$SNELL" bench --scene "$scene" --spp 16 --size "${W}x${H}" --rays 1024 \
-      --json 2>/dev/null | "$PY" -c 'import json, sys; f = json.load(sys.stdin)[0]
+  # (`snell bench` renders with `diffuse`: a scene with other materials gets none.)
+  c_sps=nan; t_sps=nan; t_rays=nan; rps=nan
+  if snell_materials "$scene" | grep -q '"diffuse"'; then
+    c_sps="$("$SNELL" bench --scene "$scene" --integrator depth --spp "$SPP" --size "${W}x${H}" \
+        --rays 1024 --json 2>/dev/null | "$PY" -c 'import json, sys; print(json.load(sys.stdin)[0]["msamples_s"] * 1e6)')"
+    read -r t_sps t_rays rps < <("$SNELL" bench --scene "$scene" --spp 16 --size "${W}x${H}" --rays 1024 \
+        --json 2>/dev/null | "$PY" -c 'import json, sys; f = json.load(sys.stdin)[0]
 print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6, f["rays_per_sample"])')
+  fi
   # Medians over the runs: speed ratio, RMSE ratio, equal-time RMSE; then
   # the ceilings against Mitsuba's median samples/s and the 2x target.
   tail -n "$RUNS" "$d/runs.txt" | awk -v n="$name" -v c="$c_sps" -v tb="$t_sps" -v tr="$t_rays" -v r="$rps" -v px=$((W * H * SPP)) '
@@ -103,6 +106,7 @@ print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6
       printf "%s: median speed ratio snell/mitsuba = %.2f; RMSE snell %.4g vs mitsuba %.4g (ratio %.2f); at mitsuba'"'"'s time snell RMSE %.4g\n",
         n, med(ms, k) / med(ss, k), med(sr, k), med(mr, k), med(sr, k) / med(mr, k), med(se, k)
       mm = px / med(ms, k)
+      if (c == "nan") { printf "%s: the 2x target is %.4g samples/s (ceilings measured on diffuse scenes only)\n", n, 2 * mm; exit }
       printf "%s: the 2x target is %.4g samples/s. Ceilings: camera rays alone (depth integrator) %.4g samples/s = %.2fx mitsuba'"'"'s path tracer;\n", n, 2 * mm, c, c / mm
       printf "%s:   traversal alone (the path render'"'"'s %.2f rays/sample traced again at %.4g rays/s) %.4g samples/s = %.2fx mitsuba\n", n, r, tr, tb, tb / mm }'
   # Against each of Mitsuba's samplers at the same spp, RUNS runs each:
