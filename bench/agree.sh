@@ -23,18 +23,7 @@ echo "== sky: diffuse and rough-metal spheres under scenes/sky.exr, $SPP spp"
 "$PY" "$ROOT/bench/agreement.py" "$OUT/sky-snell/sky.exr" "$OUT/sky-mitsuba.exr"
 
 echo "== glass room: rough absorbing glass block, $SPP spp"
-cat > "$OUT/glass-room.toml" <<TOML
-[load]
-scene = "$ROOT/bench/agree/glass-room.scn"
-[render]
-passes = $SPP
-[materials]
-brdf = "ggx"
-[materials.params]
-fresnel = "dielectric"
-[[export]]
-path = "snell.exr"
-TOML
+snell_pipeline "$ROOT/bench/agree/glass-room.scn" "$SPP" 1 snell.exr > "$OUT/glass-room.toml"
 "$SNELL" run "$OUT/glass-room.toml" --headless --out "$OUT/glass-snell" | grep '^\[render\]'
 "$PY" "$ANCHOR/scn2mi.py" "$ROOT/bench/agree/glass-room.scn" "$SPP" llvm_ad_rgb "$OUT/glass-mitsuba.exr" \
   --sampler stratified | tail -n 1

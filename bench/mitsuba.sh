@@ -27,15 +27,33 @@ mi_render() {
   echo "$sec ${rmse:-nan} ${count:-$spp}"
 }
 
+# diffuse_only SCENE.scn: true when every material of the scene is diffuse
+# (Ks = 0, no Kt): the scenes `snell bench` and the `diffuse` plugin render
+# as Mitsuba does.
+diffuse_only() {
+  awk '$1 == "brdf" && ($5 + $6 + $7 > 0 || NF > 8) { found = 1 } END { exit found }' "$1"
+}
+
 # snell_materials SCENE.scn: the [materials] table that renders the scene's
-# materials as scn2mi.py hands them to Mitsuba. All diffuse (Ks = 0, no Kt):
-# the `diffuse` plugin. Anything else (scn2mi takes glass, Kd = Ks = 0,
-# and F = 1 metal): `ggx` with the exact dielectric Fresnel term, which
-# gives a material with Ks = Kt = 0 Lambert's BRDF as well.
+# materials as scn2mi.py hands them to Mitsuba. All diffuse: the `diffuse`
+# plugin. Anything else (scn2mi takes glass, Kd = Ks = 0, and F = 1 metal):
+# `ggx` with the exact dielectric Fresnel term, which gives a material with
+# Ks = Kt = 0 Lambert's BRDF as well.
 snell_materials() {
-  if awk '$1 == "brdf" && ($5 + $6 + $7 > 0 || NF > 8) { found = 1 } END { exit !found }' "$1"; then
-    printf '[materials]\nbrdf = "ggx"\n[materials.params]\nfresnel = "dielectric"\n'
-  else
+  if diffuse_only "$1"; then
     printf '[materials]\nbrdf = "diffuse"\n'
+  else
+    printf '[materials]\nbrdf = "ggx"\n[materials.params]\nfresnel = "dielectric"\n'
   fi
+}
+
+# snell_pipeline SCENE.scn PASSES SEED EXPORT [WxH]: prints the pipeline
+# that renders the scene as Mitsuba does (snell_materials) to EXPORT, at the
+# scene's own size unless WxH is given.
+snell_pipeline() {
+  local scene="$1" passes="$2" seed="$3" export="$4" res="${5:-}"
+  printf '[load]\nscene = "%s"\n[render]\npasses = %s\nseed = %s\n' "$(realpath "$scene")" "$passes" "$seed"
+  [ -z "$res" ] || printf 'width = %s\nheight = %s\n' "${res%x*}" "${res#*x}"
+  snell_materials "$scene"
+  printf '[[export]]\npath = "%s"\n' "$export"
 }

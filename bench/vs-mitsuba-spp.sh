@@ -23,7 +23,6 @@ source "$ROOT/bench/mitsuba.sh"
 MAX_SPP="${MAX_SPP:-1024}"; RES="${RES:-160x120}"; REF_SPP="${REF_SPP:-8192}"; SEED="${SEED:-1}"
 VARIANT="${VARIANT:-llvm_ad_rgb}"; OUT="${OUT:-$ROOT/output/vs-mitsuba-spp}"; REF="${REF:-mitsuba}"
 MI_SAMPLERS="${MI_SAMPLERS-independent multijitter orthogonal ldsampler}"
-W="${RES%x*}"; H="${RES#*x}"
 SCENE="$(realpath "${1:-$ROOT/scenes/cornell.scn}")"
 NAME="$(basename "$SCENE" .scn)"; D="$OUT/$NAME"; mkdir -p "$D"
 (cd "$ROOT" && cargo build --release -q)
@@ -38,18 +37,7 @@ elif [ "$REF" = snell ]; then
   # snell's own Sobol render with another seed: far less noise than an
   # independent one of the same count (it is the only usable reference
   # where Mitsuba's uniform light choice leaves its own one too noisy).
-  cat > "$D/ref.toml" <<TOML
-[load]
-scene = "$SCENE"
-[render]
-passes = $REF_SPP
-width = $W
-height = $H
-seed = 9999
-$(snell_materials "$SCENE")
-[[export]]
-path = "ref.exr"
-TOML
+  snell_pipeline "$SCENE" "$REF_SPP" 9999 ref.exr "$RES" > "$D/ref.toml"
   "$SNELL" run "$D/ref.toml" --headless --fresh --out "$D/ref-snell" >/dev/null
   mv "$D/ref-snell/ref.exr" "$REF_EXR"
 else
@@ -74,18 +62,7 @@ for n in $COUNTS; do
   done
 done
 PASSES="$(awk '$3 > m { m = $3 } END { print m }' "$D/mitsuba.txt")"
-cat > "$D/snell.toml" <<TOML
-[load]
-scene = "$SCENE"
-[render]
-passes = $PASSES
-width = $W
-height = $H
-seed = $SEED
-$(snell_materials "$SCENE")
-[[export]]
-path = "snell.exr"
-TOML
+snell_pipeline "$SCENE" "$PASSES" "$SEED" snell.exr "$RES" > "$D/snell.toml"
 "$SNELL" converge "$D/snell.toml" --reference "$REF_EXR" --passes "$PASSES" \
   --variant "sobol:render.sampler=sobol" --variant "sobol-rr5:render.params.rr_depth=5" \
   --out "$D/snell" >/dev/null

@@ -55,17 +55,7 @@ printf '%-22s %-8s %12s %10s %12s\n' scene renderer samples/s seconds rmse
 for scene in "${SCENES[@]}"; do
   name="$(basename "$scene" .scn)"; d="$OUT/$name"; mkdir -p "$d"
   "$PY" "$ANCHOR/scn2mi.py" "$scene" "$REF_SPP" "$VARIANT" "$d/ref.exr" --res "$RES" --seed 9999 >/dev/null
-  cat > "$d/snell.toml" <<TOML
-[load]
-scene = "$(realpath "$scene")"
-[render]
-passes = $SPP
-width = $W
-height = $H
-$(snell_materials "$scene")
-[[export]]
-path = "snell.exr"
-TOML
+  snell_pipeline "$scene" "$SPP" 1 snell.exr "$RES" > "$d/snell.toml"
   for run in $(seq 1 "$RUNS"); do
     "$SNELL" converge "$d/snell.toml" --reference "$d/ref.exr" --passes "$SPP" \
       --set "render.seed=$run" --set "render.sampler=$SAMPLER" --out "$d/snell-$run" >/dev/null
@@ -88,7 +78,7 @@ TOML
   # free). A path tracer cannot beat either.
   # (`snell bench` renders with `diffuse`: a scene with other materials gets none.)
   c_sps=nan; t_sps=nan; t_rays=nan; rps=nan
-  if snell_materials "$scene" | grep -q '"diffuse"'; then
+  if diffuse_only "$scene"; then
     c_sps="$("$SNELL" bench --scene "$scene" --integrator depth --spp "$SPP" --size "${W}x${H}" \
         --rays 1024 --json 2>/dev/null | "$PY" -c 'import json, sys; print(json.load(sys.stdin)[0]["msamples_s"] * 1e6)')"
     read -r t_sps t_rays rps < <("$SNELL" bench --scene "$scene" --spp 16 --size "${W}x${H}" --rays 1024 \
