@@ -30,6 +30,7 @@ const SHIPPED: &[&str] = &[
 ];
 /// Test fixtures, kept in a directory only the tests put on the search path.
 const FIXTURES: &[&str] = &[
+    "snell-test-abi-v1-5",
     "snell-test-half-lambert",
     "snell-test-panicky",
     "snell-test-wrong-abi",

@@ -304,3 +304,126 @@ fn plugins_lists_no_fixtures_and_an_invalid_library_with_its_reason() {
     );
     assert_eq!(list(true).status.code(), Some(1));
 }
+
+/// A BRDF plugin built to ABI v1.5, before batch calls: it loads, its batch
+/// calls go through the host's adapter (which `snell brdf check` holds to
+/// its scalar entries, bit for bit), and it renders the room exactly as
+/// `diffuse`, whose arithmetic it shares, does.
+#[test]
+fn a_v1_5_plugin_loads_and_is_batched_through_the_adapter() {
+    let old = plugin::find("test-abi-v1-5", Kind::Brdf, &dirs(), false).unwrap();
+    assert_eq!(old.abi, (1, 5));
+    assert!(!old.has_own_batch());
+    assert!(std::ptr::eq(
+        old.brdf_batch().batch,
+        &snell_plugin::brdf::ADAPTER
+    ));
+    let new = plugin::find("diffuse", Kind::Brdf, &dirs(), false).unwrap();
+    assert!(new.has_own_batch());
+
+    let o = snell()
+        .args(["brdf", "test-abi-v1-5", "--dir"])
+        .arg(test_plugin_dir())
+        .args(["check", "--samples", "2000"])
+        .output()
+        .unwrap();
+    let s = String::from_utf8_lossy(&o.stdout);
+    let adapter_rows = s.lines().filter(|l| l.starts_with("batch (host adapter)"));
+    assert_eq!(adapter_rows.clone().count(), 6, "{s}");
+    assert!(
+        adapter_rows.clone().all(|l| l.contains("difference 0.0e0")),
+        "{s}"
+    );
+    assert!(!s.contains("batch (plugin's own)"), "{s}");
+
+    let dir = tempdir();
+    let p = scene_pipeline(
+        dir.path(),
+        "room.scn",
+        &room_scene(16, 12),
+        4,
+        16,
+        12,
+        "diffuse",
+    );
+    let a = render_film(&p, &[]);
+    let b = render_film(&p, &["materials.brdf=\"test-abi-v1-5\""]);
+    assert!(a == b, "the v1.5 plugin rendered another image");
+}
+
+/// The host's `brdf_batch` callback finds each surface's batch entries
+/// from the table on its hit records: the plugin's own for a v1.6 plugin,
+/// and nothing for a pointer that is no loaded BRDF's table.
+#[test]
+fn the_host_finds_batch_entries_from_a_hit_table() {
+    let dir = tempdir();
+    let p = scene_pipeline(
+        dir.path(),
+        "room.scn",
+        &room_scene(8, 8),
+        1,
+        8,
+        8,
+        "diffuse",
+    );
+    let (prep, _, _, _) = render_prepared(&p, &[]);
+    let api = snell::render::host::host_api(&prep.world);
+    let diffuse = plugin::find("diffuse", Kind::Brdf, &dirs(), false).unwrap();
+    let mut seen = 0;
+    for s in &prep.world.surfaces {
+        if s.bsdf.table.is_null() {
+            continue;
+        }
+        seen += 1;
+        let found = (api.brdf_batch)(api.ctx, s.bsdf.table);
+        assert!(std::ptr::eq(found, diffuse.brdf_batch().batch));
+    }
+    assert!(seen >= 2, "{seen} surfaces with a BRDF");
+    let stranger = 0x1000 as *const snell_plugin::abi::BrdfTable;
+    assert!((api.brdf_batch)(api.ctx, stranger).is_null());
+}
+
+/// A plugin that panics in `eval` fails the whole batch call with an error
+/// (through its own batch entries and through the adapter alike), and the
+/// host goes on: the next batch call, of `pdf`, still answers.
+#[test]
+fn a_panic_inside_a_batch_fails_that_batch_only() {
+    use snell_plugin::abi::{BrdfLanes, F32Lanes, LANES, MaterialParams, RgbLanes, V3Lanes};
+    use snell_plugin::{Rgb, V3};
+    let p = plugin::find("test-panicky", Kind::Brdf, &dirs(), false).unwrap();
+    let m = MaterialParams {
+        kd: Rgb::splat(0.5),
+        ks: Rgb::BLACK,
+        alpha: 0.0,
+        kt: Rgb::BLACK,
+        ior: 1.5,
+        attenuation: Rgb::WHITE,
+    };
+    let inst = p.create_brdf(&m, &plugin::OwnedParams::empty()).unwrap();
+    let lanes = BrdfLanes {
+        active: 0b1011,
+        inst: [inst.inst as *const _; LANES],
+    };
+    let (mut wo, mut wi) = (V3Lanes::default(), V3Lanes::default());
+    for i in 0..LANES {
+        wo.set(i, V3::new(0.0, 0.0, 1.0));
+        wi.set(i, V3::new(0.0, 0.6, 0.8));
+    }
+    let own = p.brdf_batch();
+    let adapter = snell_plugin::brdf::BrdfBatchHandle {
+        batch: &snell_plugin::brdf::ADAPTER,
+        ..own
+    };
+    for b in [own, adapter] {
+        assert!(
+            b.eval_n(&lanes, &wo, &wi, &mut RgbLanes::default())
+                .is_err()
+        );
+        let mut pdf = F32Lanes::default();
+        b.pdf_n(&lanes, &wo, &wi, &mut pdf).unwrap();
+        assert!(
+            pdf.0[0] > 0.0 && pdf.0[1] > 0.0 && pdf.0[3] > 0.0,
+            "{pdf:?}"
+        );
+    }
+}

@@ -7,9 +7,11 @@
 pub mod params;
 
 use snell_plugin::abi::{
-    self, BrdfTable, BrdfTableGltf, ENTRY_SYMBOL, EntryFn, ErrorSink, GltfMaterialC,
-    IntegratorTable, KIND_BRDF, KIND_INTEGRATOR, MaterialParams, PluginHeader, STATUS_OK, StrRef,
+    self, BrdfBatchTable, BrdfTable, BrdfTableGltf, ENTRY_SYMBOL, EntryFn, ErrorSink,
+    GltfMaterialC, IntegratorTable, KIND_BRDF, KIND_INTEGRATOR, MaterialParams, PluginHeader,
+    STATUS_OK, StrRef,
 };
+use snell_plugin::brdf::BrdfBatchHandle;
 use std::collections::HashMap;
 use std::ffi::c_void;
 use std::path::{Path, PathBuf};
@@ -101,6 +103,8 @@ pub struct Plugin {
     table: *const c_void,
     /// bytes of the table, as the header gives them
     table_size: usize,
+    /// (v1.6) a BRDF plugin's own batch entries, if it has them
+    batch: *const BrdfBatchTable,
 }
 
 // SAFETY: the table is immutable static data inside a library that is never unloaded.
@@ -364,10 +368,10 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
     }
     // The header is read field by field through the raw pointer, never as a
     // `&PluginHeader`: an older plugin's static header is shorter than ours.
-    let size = if minor >= 5 {
-        std::mem::size_of::<PluginHeader>()
-    } else {
-        std::mem::offset_of!(PluginHeader, contract)
+    let size = match minor {
+        6.. => std::mem::size_of::<PluginHeader>(),
+        5 => std::mem::offset_of!(PluginHeader, batch),
+        _ => std::mem::offset_of!(PluginHeader, contract),
     };
     // SAFETY: same major version, so the fields before `contract` are laid
     // out as ours; `header_size` is one of them.
@@ -402,6 +406,12 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
             abi::CONTRACT
         )));
     }
+    // SAFETY: read only where the header holds it (v1.6, checked above).
+    let batch = if minor >= 6 && kind == KIND_BRDF {
+        unsafe { (*header).batch as *const BrdfBatchTable }
+    } else {
+        std::ptr::null()
+    };
     let kind = match kind {
         KIND_BRDF => Kind::Brdf,
         KIND_INTEGRATOR => Kind::Integrator,
@@ -433,6 +443,7 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
         path: path.to_path_buf(),
         table,
         table_size: table_size as usize,
+        batch,
     };
     libs.insert(key, plugin.clone());
     Ok(plugin)
@@ -504,6 +515,25 @@ impl Plugin {
         }
         let lobes = (table.lobes)(inst);
         Ok(BrdfInstance { table, inst, lobes })
+    }
+
+    /// The batch entries of a BRDF plugin (ABI v1.6): its own, or for an
+    /// older plugin the adapter that loops over its scalar entries.
+    pub fn brdf_batch(&self) -> BrdfBatchHandle {
+        BrdfBatchHandle {
+            table: self.brdf_table(),
+            batch: if self.batch.is_null() {
+                &snell_plugin::brdf::ADAPTER
+            } else {
+                self.batch
+            },
+        }
+    }
+
+    /// True if the plugin has batch entries of its own (ABI v1.6), rather
+    /// than the host's adapter over its scalar ones.
+    pub fn has_own_batch(&self) -> bool {
+        !self.batch.is_null()
     }
 
     /// The glTF part of a BRDF table (ABI v1.4), if the plugin has one.

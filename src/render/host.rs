@@ -5,7 +5,9 @@ use super::lights::{ENVIRONMENT, Sampled};
 use super::world::World;
 use crate::geometry::{Prim, RayPre, offset_at, sphere};
 use glam::Vec3;
-use snell_plugin::abi::{EnvironmentC, HitC, HostApi, LightSampleC, TraceCost, U3};
+use snell_plugin::abi::{
+    BrdfBatchTable, BrdfTable, EnvironmentC, HitC, HostApi, LightSampleC, TraceCost, U3,
+};
 use snell_plugin::{Ray, Rgb, V3};
 use std::cell::{Cell, RefCell};
 use std::ffi::c_void;
@@ -207,6 +209,14 @@ extern "C" fn environment(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> 
     1
 }
 
+extern "C" fn brdf_batch(ctx: *const c_void, table: *const BrdfTable) -> *const BrdfBatchTable {
+    world(ctx)
+        .batches
+        .iter()
+        .find(|b| b.table == table)
+        .map_or(std::ptr::null(), |b| b.batch)
+}
+
 /// Length of the shadow ray towards the light point `s`: it must stop
 /// just before the light's own surface. Near a light's silhouette a ray from
 /// the offset origin meets the surface well before `dist − offset` (a sphere
@@ -296,5 +306,6 @@ pub fn host_api(world: &World) -> HostApi {
         light_pdf,
         trace_cost,
         environment,
+        brdf_batch,
     }
 }

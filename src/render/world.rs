@@ -10,6 +10,7 @@ use crate::scene::texture::Texture;
 use crate::scene::{Geometry, Scene};
 use glam::{Vec2, Vec3};
 use snell_plugin::abi::{BsdfRef, HitC};
+use snell_plugin::brdf::BrdfBatchHandle;
 use snell_plugin::{Lobes, Rgb, V3};
 
 /// Per-primitive data, in BVH order.
@@ -63,6 +64,8 @@ pub struct World {
     pub lights: Lights,
     /// diagonal of the scene bounds (scales ray offsets)
     pub extent: f32,
+    /// the batch entries of each BRDF plugin the surfaces use (ABI v1.6)
+    pub batches: Vec<BrdfBatchHandle>,
     _brdfs: Vec<BrdfInstance>,
 }
 
@@ -147,6 +150,7 @@ impl World {
         quality: Quality,
     ) -> Result<World, (usize, PluginError)> {
         let mut brdfs = Vec::new();
+        let mut batches = Vec::new();
         let mut surfaces = Vec::with_capacity(scene.surfaces.len());
         let mut textured = Vec::new();
         for (i, s) in scene.surfaces.iter().enumerate() {
@@ -189,6 +193,13 @@ impl World {
                     m.attenuation
                 };
                 brdfs.push(inst);
+                let batch = plugin.brdf_batch();
+                if !batches
+                    .iter()
+                    .any(|b: &BrdfBatchHandle| b.table == batch.table)
+                {
+                    batches.push(batch);
+                }
             }
             if let Some(t) = pbr.and_then(|g| Textured::new(g, bind)) {
                 textured.push(t);
@@ -268,6 +279,7 @@ impl World {
             surfaces,
             lights: Lights::new(lights),
             extent,
+            batches,
             _brdfs: brdfs,
         })
     }

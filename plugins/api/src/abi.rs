@@ -23,8 +23,11 @@ pub const ABI_MAJOR: u32 = 1;
 /// v1.3 added [`HostApi::environment`] and environment light samples, whose
 /// `tmax` is infinite; v1.4 let a BRDF table end in a [`BrdfTableGltf`]:
 /// glTF's own material model and per-hit texture values; v1.5 appended
-/// [`PluginHeader::contract`]).
-pub const ABI_MINOR: u32 = 5;
+/// [`PluginHeader::contract`]; v1.6 added batch BRDF calls: a BRDF plugin's
+/// [`PluginHeader::batch`] points to a [`BrdfBatchTable`], and
+/// [`HostApi::brdf_batch`] finds it, or the host's adapter over the scalar
+/// entries for older plugins, from a hit's table).
+pub const ABI_MINOR: u32 = 6;
 /// The version of what both sides of the ABI compute and must agree on to
 /// the bit, beyond the layouts above: the sampler's streams (the kinds
 /// [`SAMPLER_INDEPENDENT`] and [`SAMPLER_SOBOL`]: PCG32, and Owen-scrambled
@@ -149,6 +152,8 @@ pub struct PluginHeader {
     pub table: *const c_void,
     /// (v1.5) the [`CONTRACT`] the plugin was built to
     pub contract: u32,
+    /// (v1.6) a BRDF plugin's [`BrdfBatchTable`]; null for integrators
+    pub batch: *const c_void,
 }
 
 /// A header in a `static`: raw pointers to other statics are safe to share.
@@ -167,6 +172,7 @@ impl StaticHeader {
         description: &'static str,
         table: *const c_void,
         table_size: usize,
+        batch: *const c_void,
     ) -> StaticHeader {
         StaticHeader(PluginHeader {
             magic: MAGIC,
@@ -180,6 +186,7 @@ impl StaticHeader {
             table_size: table_size as u32,
             table,
             contract: CONTRACT,
+            batch,
         })
     }
 }
@@ -291,6 +298,118 @@ pub struct BrdfTable {
     pub pdf: extern "C" fn(inst: *const c_void, wo: V3, wi: V3, out: *mut f32) -> Status,
     /// samples `wi` given `wo`
     pub sample: extern "C" fn(inst: *const c_void, wo: V3, u: U3, out: *mut BrdfSampleC) -> Status,
+}
+
+/// Most lanes one batch call carries (v1.6): sixteen, AVX-512's width in `f32`.
+pub const LANES: usize = 16;
+
+/// One `f32` per lane (v1.6), aligned for the widest vector loads.
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct F32Lanes(pub [f32; LANES]);
+
+impl Default for F32Lanes {
+    fn default() -> F32Lanes {
+        F32Lanes([0.0; LANES])
+    }
+}
+
+/// A vector per lane, component by component (v1.6).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct V3Lanes {
+    /// x of each lane
+    pub x: F32Lanes,
+    /// y of each lane
+    pub y: F32Lanes,
+    /// z of each lane
+    pub z: F32Lanes,
+}
+
+/// A colour per lane, channel by channel (v1.6).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RgbLanes {
+    /// red of each lane
+    pub r: F32Lanes,
+    /// green of each lane
+    pub g: F32Lanes,
+    /// blue of each lane
+    pub b: F32Lanes,
+}
+
+/// Three uniforms per lane (v1.6), as [`U3`] holds them for one.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct U3Lanes {
+    /// first of each lane
+    pub u1: F32Lanes,
+    /// second of each lane
+    pub u2: F32Lanes,
+    /// third (lobe choice) of each lane
+    pub u3: F32Lanes,
+}
+
+/// Which lanes a batch BRDF call works on, and each lane's material (v1.6).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct BrdfLanes {
+    /// bit `i` set: lane `i` is computed. The outputs of the other lanes
+    /// are unspecified (a vector implementation may write them).
+    pub active: u32,
+    /// each active lane's instance: all made by one plugin, any of its materials
+    pub inst: [*const c_void; LANES],
+}
+
+/// What sampling a batch gives (v1.6): [`BrdfSampleC`] lane by lane.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BrdfSampleLanes {
+    /// sampled directions, local frame
+    pub wi: V3Lanes,
+    /// `f |cos θi| / pdf`
+    pub weight: RgbLanes,
+    /// solid-angle pdfs
+    pub pdf: F32Lanes,
+    /// relative indices of refraction along `wi` (1 if reflected)
+    pub eta: F32Lanes,
+    /// the lobes sampled: `Lobes` bits
+    pub lobe: [u32; LANES],
+    /// bit `i` set: lane `i` produced a direction
+    pub valid: u32,
+}
+
+/// Batch entries of a BRDF plugin (v1.6): [`BrdfTable`]'s `eval`, `pdf`
+/// and `sample` over up to [`LANES`] lanes in one call. `table` is the
+/// plugin's scalar table: a plugin's own entries may ignore it, and the
+/// host's adapter for older plugins calls through it. A panic anywhere in
+/// the batch fails the whole call with [`STATUS_PANIC`].
+#[repr(C)]
+pub struct BrdfBatchTable {
+    /// `f(wo, wi)` per active lane, without the cosine
+    pub eval_n: extern "C" fn(
+        table: *const BrdfTable,
+        lanes: *const BrdfLanes,
+        wo: *const V3Lanes,
+        wi: *const V3Lanes,
+        out: *mut RgbLanes,
+    ) -> Status,
+    /// solid-angle pdf per active lane
+    pub pdf_n: extern "C" fn(
+        table: *const BrdfTable,
+        lanes: *const BrdfLanes,
+        wo: *const V3Lanes,
+        wi: *const V3Lanes,
+        out: *mut F32Lanes,
+    ) -> Status,
+    /// samples `wi` per active lane
+    pub sample_n: extern "C" fn(
+        table: *const BrdfTable,
+        lanes: *const BrdfLanes,
+        wo: *const V3Lanes,
+        u: *const U3Lanes,
+        out: *mut BrdfSampleLanes,
+    ) -> Status,
 }
 
 /// glTF 2.0's metallic-roughness material as the file gives it (v1.4), with
@@ -455,6 +574,11 @@ pub struct HostApi {
     /// (v1.3) what a ray escaping along the unit direction `d` sees: fills
     /// `out` and returns 1, or returns 0 if the scene has no environment
     pub environment: extern "C" fn(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> u32,
+    /// (v1.6) the batch entries for the BRDF table of a hit (its
+    /// [`BsdfRef::table`]): the plugin's own, or the host's adapter over its
+    /// scalar entries for a plugin older than v1.6; null for any other pointer
+    pub brdf_batch:
+        extern "C" fn(ctx: *const c_void, table: *const BrdfTable) -> *const BrdfBatchTable,
 }
 
 /// The work one closest-hit query did in the BVH.

@@ -1,8 +1,9 @@
 //! The safe side of a BRDF plugin: the [`Brdf`] trait and its C shims.
 
 use crate::abi::{
-    self, BrdfSampleC, BrdfTable, BrdfTableGltf, ErrorSink, ParamList, STATUS_OK, STATUS_PANIC,
-    Status, U3,
+    self, BrdfBatchTable, BrdfLanes, BrdfSampleC, BrdfSampleLanes, BrdfTable, BrdfTableGltf,
+    ErrorSink, F32Lanes, LANES, ParamList, RgbLanes, STATUS_OK, STATUS_PANIC, Status, U3, U3Lanes,
+    V3Lanes,
 };
 use crate::math::{Rgb, V3};
 use crate::params::Params;
@@ -71,6 +72,135 @@ pub trait Brdf: Send + Sync + Sized + 'static {
     fn pdf(&self, wo: V3, wi: V3) -> f32;
     /// Samples `wi` from three uniforms; `None` if no direction is produced.
     fn sample(&self, wo: V3, u: [f32; 3]) -> Option<BrdfSample>;
+
+    /// [`Brdf::eval`] over the active lanes of `batch` (ABI v1.6). The
+    /// default calls `eval` lane by lane; a plugin overrides it to compute
+    /// the lanes together, and `snell brdf check` holds the two to agree.
+    fn eval_n(batch: &Batch<Self>, wo: &V3Lanes, wi: &V3Lanes, out: &mut RgbLanes) {
+        for (i, b) in batch.lanes() {
+            out.set(i, b.eval(wo.get(i), wi.get(i)));
+        }
+    }
+    /// [`Brdf::pdf`] over the active lanes of `batch` (ABI v1.6).
+    fn pdf_n(batch: &Batch<Self>, wo: &V3Lanes, wi: &V3Lanes, out: &mut F32Lanes) {
+        for (i, b) in batch.lanes() {
+            out.0[i] = b.pdf(wo.get(i), wi.get(i));
+        }
+    }
+    /// [`Brdf::sample`] over the active lanes of `batch` (ABI v1.6).
+    fn sample_n(batch: &Batch<Self>, wo: &V3Lanes, u: &U3Lanes, out: &mut BrdfSampleLanes) {
+        out.valid = 0;
+        for (i, b) in batch.lanes() {
+            if let Some(s) = b.sample(wo.get(i), u.get(i)) {
+                out.set(i, &s);
+            }
+        }
+    }
+}
+
+/// The lanes of a batch call as a plugin sees them: which are active, and
+/// each one's instance (one plugin's type, any of its materials).
+pub struct Batch<'a, T> {
+    lanes: &'a BrdfLanes,
+    _t: std::marker::PhantomData<&'a T>,
+}
+
+impl<'a, T> Batch<'a, T> {
+    /// Bit `i` set: lane `i` is to be computed.
+    #[inline]
+    pub fn active(&self) -> u32 {
+        self.lanes.active & lane_mask()
+    }
+    /// The instance of lane `i`, if it is active.
+    #[inline]
+    pub fn get(&self, i: usize) -> Option<&'a T> {
+        (i < LANES && self.active() & (1 << i) != 0).then(|| inst::<T>(self.lanes.inst[i]))
+    }
+    /// The active lanes in increasing order, with their instances.
+    #[inline]
+    pub fn lanes(&self) -> impl Iterator<Item = (usize, &'a T)> + use<'a, T> {
+        let (mut m, ptrs) = (self.active(), &self.lanes.inst);
+        std::iter::from_fn(move || {
+            (m != 0).then(|| {
+                let i = m.trailing_zeros() as usize;
+                m &= m - 1;
+                (i, inst::<T>(ptrs[i]))
+            })
+        })
+    }
+}
+
+/// The bits of the lanes there are ([`LANES`] of them).
+#[inline]
+const fn lane_mask() -> u32 {
+    if LANES >= 32 {
+        u32::MAX
+    } else {
+        (1u32 << LANES) - 1
+    }
+}
+
+impl V3Lanes {
+    /// Lane `i`'s vector.
+    #[inline]
+    pub fn get(&self, i: usize) -> V3 {
+        V3::new(self.x.0[i], self.y.0[i], self.z.0[i])
+    }
+    /// Sets lane `i`.
+    #[inline]
+    pub fn set(&mut self, i: usize, v: V3) {
+        (self.x.0[i], self.y.0[i], self.z.0[i]) = (v.x, v.y, v.z);
+    }
+}
+
+impl RgbLanes {
+    /// Lane `i`'s colour.
+    #[inline]
+    pub fn get(&self, i: usize) -> Rgb {
+        Rgb::new(self.r.0[i], self.g.0[i], self.b.0[i])
+    }
+    /// Sets lane `i`.
+    #[inline]
+    pub fn set(&mut self, i: usize, c: Rgb) {
+        (self.r.0[i], self.g.0[i], self.b.0[i]) = (c.r, c.g, c.b);
+    }
+}
+
+impl U3Lanes {
+    /// Lane `i`'s three uniforms.
+    #[inline]
+    pub fn get(&self, i: usize) -> [f32; 3] {
+        [self.u1.0[i], self.u2.0[i], self.u3.0[i]]
+    }
+    /// Sets lane `i`.
+    #[inline]
+    pub fn set(&mut self, i: usize, u: U3) {
+        (self.u1.0[i], self.u2.0[i], self.u3.0[i]) = (u.u1, u.u2, u.u3);
+    }
+}
+
+impl BrdfSampleLanes {
+    /// Lane `i`'s sample, `None` where it produced no direction.
+    #[inline]
+    pub fn get(&self, i: usize) -> Option<BrdfSample> {
+        (self.valid & (1 << i) != 0).then(|| BrdfSample {
+            wi: self.wi.get(i),
+            weight: self.weight.get(i),
+            pdf: self.pdf.0[i],
+            lobe: Lobes(self.lobe[i]),
+            eta: self.eta.0[i],
+        })
+    }
+    /// Sets lane `i` to the sample `s` (and marks it valid).
+    #[inline]
+    pub fn set(&mut self, i: usize, s: &BrdfSample) {
+        self.wi.set(i, s.wi);
+        self.weight.set(i, s.weight);
+        self.pdf.0[i] = s.pdf;
+        self.eta.0[i] = s.eta;
+        self.lobe[i] = s.lobe.0;
+        self.valid |= 1 << i;
+    }
 }
 
 /// A BRDF that also takes glTF's own material model and per-hit texture
@@ -206,6 +336,159 @@ extern "C" fn sample_shim<T: Brdf>(
     })
 }
 
+fn batch<'a, T>(lanes: *const BrdfLanes) -> Batch<'a, T> {
+    Batch {
+        // SAFETY: valid for the call (host contract).
+        lanes: unsafe { &*lanes },
+        _t: std::marker::PhantomData,
+    }
+}
+
+extern "C" fn eval_n_shim<T: Brdf>(
+    _table: *const BrdfTable,
+    lanes: *const BrdfLanes,
+    wo: *const V3Lanes,
+    wi: *const V3Lanes,
+    out: *mut RgbLanes,
+) -> Status {
+    guard(|| {
+        // SAFETY: the pointers are valid for the call (host contract).
+        unsafe { T::eval_n(&batch(lanes), &*wo, &*wi, &mut *out) };
+        STATUS_OK
+    })
+}
+
+extern "C" fn pdf_n_shim<T: Brdf>(
+    _table: *const BrdfTable,
+    lanes: *const BrdfLanes,
+    wo: *const V3Lanes,
+    wi: *const V3Lanes,
+    out: *mut F32Lanes,
+) -> Status {
+    guard(|| {
+        // SAFETY: the pointers are valid for the call (host contract).
+        unsafe { T::pdf_n(&batch(lanes), &*wo, &*wi, &mut *out) };
+        STATUS_OK
+    })
+}
+
+extern "C" fn sample_n_shim<T: Brdf>(
+    _table: *const BrdfTable,
+    lanes: *const BrdfLanes,
+    wo: *const V3Lanes,
+    u: *const U3Lanes,
+    out: *mut BrdfSampleLanes,
+) -> Status {
+    guard(|| {
+        // SAFETY: the pointers are valid for the call (host contract).
+        unsafe { T::sample_n(&batch(lanes), &*wo, &*u, &mut *out) };
+        STATUS_OK
+    })
+}
+
+/// The batch entries for `T` (used by the export macros).
+pub const fn batch_table<T: Brdf>() -> BrdfBatchTable {
+    BrdfBatchTable {
+        eval_n: eval_n_shim::<T>,
+        pdf_n: pdf_n_shim::<T>,
+        sample_n: sample_n_shim::<T>,
+    }
+}
+
+/// The active lanes of a call, in increasing order.
+fn active_lanes(lanes: &BrdfLanes) -> impl Iterator<Item = usize> + use<> {
+    let mut m = lanes.active & lane_mask();
+    std::iter::from_fn(move || {
+        (m != 0).then(|| {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            i
+        })
+    })
+}
+
+extern "C" fn eval_n_adapter(
+    table: *const BrdfTable,
+    lanes: *const BrdfLanes,
+    wo: *const V3Lanes,
+    wi: *const V3Lanes,
+    out: *mut RgbLanes,
+) -> Status {
+    // SAFETY: the pointers are valid for the call, `table` is a loaded
+    // plugin's and the instances its own (host contract).
+    let (t, lanes, wo, wi, out) = unsafe { (&*table, &*lanes, &*wo, &*wi, &mut *out) };
+    for i in active_lanes(lanes) {
+        let mut f = Rgb::BLACK;
+        let status = (t.eval)(lanes.inst[i], wo.get(i), wi.get(i), &mut f);
+        if status != STATUS_OK {
+            return status;
+        }
+        out.set(i, f);
+    }
+    STATUS_OK
+}
+
+extern "C" fn pdf_n_adapter(
+    table: *const BrdfTable,
+    lanes: *const BrdfLanes,
+    wo: *const V3Lanes,
+    wi: *const V3Lanes,
+    out: *mut F32Lanes,
+) -> Status {
+    // SAFETY: as for `eval_n_adapter`.
+    let (t, lanes, wo, wi, out) = unsafe { (&*table, &*lanes, &*wo, &*wi, &mut *out) };
+    for i in active_lanes(lanes) {
+        let status = (t.pdf)(lanes.inst[i], wo.get(i), wi.get(i), &mut out.0[i]);
+        if status != STATUS_OK {
+            return status;
+        }
+    }
+    STATUS_OK
+}
+
+extern "C" fn sample_n_adapter(
+    table: *const BrdfTable,
+    lanes: *const BrdfLanes,
+    wo: *const V3Lanes,
+    u: *const U3Lanes,
+    out: *mut BrdfSampleLanes,
+) -> Status {
+    // SAFETY: as for `eval_n_adapter`.
+    let (t, lanes, wo, u, out) = unsafe { (&*table, &*lanes, &*wo, &*u, &mut *out) };
+    out.valid = 0;
+    for i in active_lanes(lanes) {
+        let [u1, u2, u3] = u.get(i);
+        let mut s = BrdfSampleC::default();
+        let status = (t.sample)(lanes.inst[i], wo.get(i), U3 { u1, u2, u3 }, &mut s);
+        if status != STATUS_OK {
+            return status;
+        }
+        if s.valid != 0 {
+            out.set(i, &sample_from_c(&s));
+        }
+    }
+    STATUS_OK
+}
+
+/// The host's batch entries for a plugin older than ABI v1.6: each call
+/// loops over the active lanes through the plugin's scalar table, so the
+/// results are the scalar calls' own, bit for bit.
+pub static ADAPTER: BrdfBatchTable = BrdfBatchTable {
+    eval_n: eval_n_adapter,
+    pdf_n: pdf_n_adapter,
+    sample_n: sample_n_adapter,
+};
+
+fn sample_from_c(s: &BrdfSampleC) -> BrdfSample {
+    BrdfSample {
+        wi: s.wi,
+        weight: s.weight,
+        pdf: s.pdf,
+        lobe: Lobes(s.lobe),
+        eta: s.eta,
+    }
+}
+
 /// The C function table for `T` (used by [`crate::export_brdf!`]).
 pub const fn table<T: Brdf>() -> BrdfTable {
     BrdfTable {
@@ -221,11 +504,13 @@ pub const fn table<T: Brdf>() -> BrdfTable {
 /// The header for `T`'s table (used by [`crate::export_brdf!`]).
 pub const fn header<T: Brdf>(
     table: &'static BrdfTable,
+    batch: &'static BrdfBatchTable,
     version: &'static str,
 ) -> abi::StaticHeader {
     brdf_header::<T>(
         table as *const BrdfTable as *const c_void,
         std::mem::size_of::<BrdfTable>(),
+        batch,
         version,
     )
 }
@@ -233,11 +518,13 @@ pub const fn header<T: Brdf>(
 /// The header for a glTF-speaking `T`'s table (used by [`crate::export_gltf_brdf!`]).
 pub const fn header_gltf<T: GltfBrdf>(
     table: &'static BrdfTableGltf,
+    batch: &'static BrdfBatchTable,
     version: &'static str,
 ) -> abi::StaticHeader {
     brdf_header::<T>(
         table as *const BrdfTableGltf as *const c_void,
         std::mem::size_of::<BrdfTableGltf>(),
+        batch,
         version,
     )
 }
@@ -246,6 +533,7 @@ pub const fn header_gltf<T: GltfBrdf>(
 const fn brdf_header<T: Brdf>(
     table: *const c_void,
     size: usize,
+    batch: &'static BrdfBatchTable,
     version: &'static str,
 ) -> abi::StaticHeader {
     abi::StaticHeader::new(
@@ -255,6 +543,7 @@ const fn brdf_header<T: Brdf>(
         T::DESCRIPTION,
         table,
         size,
+        batch as *const BrdfBatchTable as *const c_void,
     )
 }
 
@@ -263,8 +552,12 @@ const fn brdf_header<T: Brdf>(
 macro_rules! export_gltf_brdf {
     ($t:ty) => {
         static SNELL_BRDF_TABLE: $crate::abi::BrdfTableGltf = $crate::brdf::table_gltf::<$t>();
-        static SNELL_HEADER: $crate::abi::StaticHeader =
-            $crate::brdf::header_gltf::<$t>(&SNELL_BRDF_TABLE, env!("CARGO_PKG_VERSION"));
+        static SNELL_BRDF_BATCH: $crate::abi::BrdfBatchTable = $crate::brdf::batch_table::<$t>();
+        static SNELL_HEADER: $crate::abi::StaticHeader = $crate::brdf::header_gltf::<$t>(
+            &SNELL_BRDF_TABLE,
+            &SNELL_BRDF_BATCH,
+            env!("CARGO_PKG_VERSION"),
+        );
         /// The plugin's entry point (ABI v1).
         #[unsafe(no_mangle)]
         pub extern "C" fn snell_plugin_entry_v1() -> *const $crate::abi::PluginHeader {
@@ -282,8 +575,12 @@ macro_rules! export_gltf_brdf {
 macro_rules! export_brdf {
     ($t:ty) => {
         static SNELL_BRDF_TABLE: $crate::abi::BrdfTable = $crate::brdf::table::<$t>();
-        static SNELL_HEADER: $crate::abi::StaticHeader =
-            $crate::brdf::header::<$t>(&SNELL_BRDF_TABLE, env!("CARGO_PKG_VERSION"));
+        static SNELL_BRDF_BATCH: $crate::abi::BrdfBatchTable = $crate::brdf::batch_table::<$t>();
+        static SNELL_HEADER: $crate::abi::StaticHeader = $crate::brdf::header::<$t>(
+            &SNELL_BRDF_TABLE,
+            &SNELL_BRDF_BATCH,
+            env!("CARGO_PKG_VERSION"),
+        );
         /// The plugin's entry point (ABI v1).
         #[unsafe(no_mangle)]
         pub extern "C" fn snell_plugin_entry_v1() -> *const $crate::abi::PluginHeader {
@@ -335,14 +632,68 @@ impl BrdfHandle {
     pub fn sample(&self, wo: V3, u: U3) -> Result<Option<BrdfSample>, PluginPanicked> {
         let mut out = BrdfSampleC::default();
         match (self.t().sample)(self.inst, wo, u, &mut out) {
-            STATUS_OK if out.valid != 0 => Ok(Some(BrdfSample {
-                wi: out.wi,
-                weight: out.weight,
-                pdf: out.pdf,
-                lobe: Lobes(out.lobe),
-                eta: out.eta,
-            })),
+            STATUS_OK if out.valid != 0 => Ok(Some(sample_from_c(&out))),
             STATUS_OK => Ok(None),
+            _ => Err(PluginPanicked),
+        }
+    }
+}
+
+/// Calls a BRDF plugin's batch entries (its own, or [`ADAPTER`]) for
+/// lanes whose instances all come from the plugin of `table`.
+#[derive(Clone, Copy, Debug)]
+pub struct BrdfBatchHandle {
+    /// the plugin's scalar table
+    pub table: *const BrdfTable,
+    /// its batch entries
+    pub batch: *const BrdfBatchTable,
+}
+
+impl BrdfBatchHandle {
+    fn b(&self) -> &BrdfBatchTable {
+        // SAFETY: built from a loaded library's table or the host's adapter,
+        // both of which live as long as the process.
+        unsafe { &*self.batch }
+    }
+    /// `f(wo, wi)` per active lane, without the cosine.
+    #[inline]
+    pub fn eval_n(
+        &self,
+        lanes: &BrdfLanes,
+        wo: &V3Lanes,
+        wi: &V3Lanes,
+        out: &mut RgbLanes,
+    ) -> Result<(), PluginPanicked> {
+        match (self.b().eval_n)(self.table, lanes, wo, wi, out) {
+            STATUS_OK => Ok(()),
+            _ => Err(PluginPanicked),
+        }
+    }
+    /// Solid-angle pdf per active lane.
+    #[inline]
+    pub fn pdf_n(
+        &self,
+        lanes: &BrdfLanes,
+        wo: &V3Lanes,
+        wi: &V3Lanes,
+        out: &mut F32Lanes,
+    ) -> Result<(), PluginPanicked> {
+        match (self.b().pdf_n)(self.table, lanes, wo, wi, out) {
+            STATUS_OK => Ok(()),
+            _ => Err(PluginPanicked),
+        }
+    }
+    /// Samples a direction per active lane.
+    #[inline]
+    pub fn sample_n(
+        &self,
+        lanes: &BrdfLanes,
+        wo: &V3Lanes,
+        u: &U3Lanes,
+        out: &mut BrdfSampleLanes,
+    ) -> Result<(), PluginPanicked> {
+        match (self.b().sample_n)(self.table, lanes, wo, u, out) {
+            STATUS_OK => Ok(()),
             _ => Err(PluginPanicked),
         }
     }

@@ -1,7 +1,7 @@
 //! The integrator's view of the host: tracing, lights, and the BRDF at a hit.
 
 use crate::abi::{EnvironmentC, HitC, HostApi, LightSampleC, TraceCost, U3};
-use crate::brdf::{BrdfHandle, BrdfSample, Lobes};
+use crate::brdf::{BrdfBatchHandle, BrdfHandle, BrdfSample, Lobes};
 use crate::math::{Frame, Ray, Rgb, V3};
 
 /// The host's callbacks for one camera sample.
@@ -96,6 +96,18 @@ impl<'a> Host<'a> {
     pub fn environment(&self, d: V3) -> Option<(Rgb, f32)> {
         let mut out = EnvironmentC::default();
         ((self.api.environment)(self.api.ctx, d, &mut out) != 0).then_some((out.le, out.pdf))
+    }
+
+    /// The batch entries (ABI v1.6) of `bsdf`'s plugin, for lanes whose
+    /// BRDFs all come from it: the plugin's own, or the host's adapter over
+    /// its scalar entries; `None` only if the host does not know the table.
+    #[inline]
+    pub fn brdf_batch(&self, bsdf: &Bsdf) -> Option<BrdfBatchHandle> {
+        let batch = (self.api.brdf_batch)(self.api.ctx, bsdf.handle.table);
+        (!batch.is_null()).then_some(BrdfBatchHandle {
+            table: bsdf.handle.table,
+            batch,
+        })
     }
 
     /// Solid-angle pdf that [`Host::sample_light`] from `from` would pick the
@@ -194,6 +206,11 @@ impl Bsdf {
     #[inline]
     pub fn lobes(&self) -> Lobes {
         self.lobes
+    }
+    /// The plugin's instance, for a lane of a batch call ([`crate::abi::BrdfLanes`]).
+    #[inline]
+    pub fn instance(&self) -> *const std::ffi::c_void {
+        self.handle.inst
     }
     /// `f(wo, wi)` in the local frame, without the cosine.
     #[inline]

@@ -110,6 +110,7 @@ pub const fn header<T: Integrator>(
         T::DESCRIPTION,
         t,
         std::mem::size_of::<IntegratorTable>(),
+        std::ptr::null(),
     )
 }
 

@@ -15,6 +15,7 @@ static HEADER: StaticHeader = StaticHeader(PluginHeader {
     table_size: 0,
     table: std::ptr::null(),
     contract: abi::CONTRACT,
+    batch: std::ptr::null(),
 });
 
 /// The entry point, with a header from the future.

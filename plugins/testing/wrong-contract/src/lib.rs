@@ -16,6 +16,7 @@ static HEADER: StaticHeader = StaticHeader(PluginHeader {
     table_size: 0,
     table: std::ptr::null(),
     contract: 99,
+    batch: std::ptr::null(),
 });
 
 /// The entry point, with a header of another contract.
