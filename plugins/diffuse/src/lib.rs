@@ -7,6 +7,8 @@
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use snell_plugin::abi::{F32Lanes, LANES, RgbLanes, V3Lanes};
+use snell_plugin::brdf::Batch;
 use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
 use std::f32::consts::FRAC_1_PI;
@@ -45,6 +47,35 @@ impl Brdf for Diffuse {
             wi.z.abs() * FRAC_1_PI
         } else {
             0.0
+        }
+    }
+
+    /// Kd/π where both directions are on one side: the lanes' Kd gathered
+    /// first, then one branch-free pass over every lane that the compiler
+    /// vectorises (the same arithmetic as `eval`, so the same bits).
+    fn eval_n(batch: &Batch<Self>, wo: &V3Lanes, wi: &V3Lanes, out: &mut RgbLanes) {
+        let mut kd = RgbLanes::default();
+        for (i, b) in batch.lanes() {
+            kd.set(i, b.kd);
+        }
+        for i in 0..LANES {
+            let same_side = wo.z.0[i] * wi.z.0[i] > 0.0;
+            let k = if same_side { FRAC_1_PI } else { 0.0 };
+            out.r.0[i] = kd.r.0[i] * k;
+            out.g.0[i] = kd.g.0[i] * k;
+            out.b.0[i] = kd.b.0[i] * k;
+        }
+    }
+
+    /// |cos θi|/π on `wo`'s side, every lane in one pass (the pdf needs no instance).
+    fn pdf_n(_batch: &Batch<Self>, wo: &V3Lanes, wi: &V3Lanes, out: &mut F32Lanes) {
+        for i in 0..LANES {
+            let same_side = wo.z.0[i] * wi.z.0[i] > 0.0;
+            out.0[i] = if same_side {
+                wi.z.0[i].abs() * FRAC_1_PI
+            } else {
+                0.0
+            };
         }
     }
 

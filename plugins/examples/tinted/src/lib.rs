@@ -9,6 +9,8 @@
 //! |---|---|---|---|
 //! | `tint` | scales Kd | [0, 1] | 1 |
 
+use snell_plugin::abi::{LANES, RgbLanes, V3Lanes};
+use snell_plugin::brdf::Batch;
 use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Brdf, BrdfSample, Lobes, MaterialParams, Params, Rgb, V3, export_brdf};
 use std::f32::consts::FRAC_1_PI;
@@ -41,6 +43,29 @@ impl Brdf for Tinted {
             self.kd * FRAC_1_PI
         } else {
             Rgb::BLACK
+        }
+    }
+
+    /// Batch calls (ABI v1.6) take up to 16 lanes, each with its own
+    /// instance. Every `*_n` entry has a default that calls the scalar one
+    /// lane by lane; override one where the lanes can be computed together.
+    /// Here: each active lane's Kd first, then one branch-free pass over
+    /// all lanes, which the compiler vectorises. It must give what `eval`
+    /// gives (`snell brdf tinted check` compares them).
+    fn eval_n(batch: &Batch<Self>, wo: &V3Lanes, wi: &V3Lanes, out: &mut RgbLanes) {
+        let mut kd = RgbLanes::default();
+        for (i, b) in batch.lanes() {
+            kd.set(i, b.kd);
+        }
+        for i in 0..LANES {
+            let k = if wo.z.0[i] * wi.z.0[i] > 0.0 {
+                FRAC_1_PI
+            } else {
+                0.0
+            };
+            out.r.0[i] = kd.r.0[i] * k;
+            out.g.0[i] = kd.g.0[i] * k;
+            out.b.0[i] = kd.b.0[i] * k;
         }
     }
 
