@@ -5,8 +5,11 @@
 use crate::plugin::{BrdfInstance, OwnedParams, Plugin, PluginError};
 use crate::report::Failure;
 use snell_brdf_test::{self as conformance, Config, Row, Subject};
-use snell_plugin::abi::{GltfMaterialC, MaterialParams, U3};
-use snell_plugin::brdf::{BrdfHandle, BrdfSample, Lobes};
+use snell_plugin::abi::{
+    BrdfLanes, BrdfSampleLanes, F32Lanes, GltfMaterialC, LANES, MaterialParams, RgbLanes, U3,
+    U3Lanes, V3Lanes,
+};
+use snell_plugin::brdf::{self, BrdfBatchHandle, BrdfHandle, BrdfSample, Lobes};
 use snell_plugin::{Rgb, V3};
 
 /// Material keys of `--param`; every other key is a plugin option.
@@ -333,8 +336,32 @@ pub fn check(
 ) -> Result<Vec<Row>, BrdfError> {
     let wos = conformance::wo_grid();
     let mut rows = Vec::new();
+    // Batches mix each set's material with this one, lane by lane.
+    let other = instance(plugin, &default_sets()[0].material, options).ok();
     for set in sets {
         let inst = set_instance(plugin, set, options)?;
+        let mix = other.as_ref().unwrap_or(&inst);
+        let own = plugin.brdf_batch();
+        if plugin.has_own_batch() {
+            rows.push(batch_row(
+                &inst,
+                mix,
+                own,
+                "batch (plugin's own)",
+                &set.name,
+            ));
+        }
+        let adapter = BrdfBatchHandle {
+            batch: &brdf::ADAPTER,
+            ..own
+        };
+        rows.push(batch_row(
+            &inst,
+            mix,
+            adapter,
+            "batch (host adapter)",
+            &set.name,
+        ));
         let subject = ViaAbi(handle(&inst));
         // A thin wall does not bend light: its flux needs no (η_i/η_o)².
         let ior = match set.gltf {
@@ -358,6 +385,149 @@ pub fn check(
         }
     }
     Ok(rows)
+}
+
+/// Largest difference between two values, relative to the larger (0 where both are 0; ∞ where one is NaN).
+fn rel_diff(a: f32, b: f32) -> f32 {
+    if a.to_bits() == b.to_bits() {
+        return 0.0;
+    }
+    let d = (a - b).abs() / a.abs().max(b.abs());
+    if d.is_nan() { f32::INFINITY } else { d }
+}
+
+/// Batches agree with the scalar entries within this relative difference
+/// (the adapter and the trait's default batch entries agree exactly; a
+/// plugin's own vector code may round differently).
+const BATCH_TOLERANCE: f32 = 1e-5;
+
+/// One row of the batch test: `batch` (a plugin's own entries or the host's
+/// adapter) against the scalar entries, over 64 batches of random
+/// directions on both sides, lanes alternating between `a` and `b` (two
+/// materials of the plugin), with all lanes active, every other lane, and
+/// random masks.
+fn batch_row(
+    a: &BrdfInstance,
+    b: &BrdfInstance,
+    batch: BrdfBatchHandle,
+    test: &'static str,
+    setting: &str,
+) -> Row {
+    let mut rng = snell_plugin::Sampler::for_pixel(11, 0, 0);
+    let dir = |r: &mut snell_plugin::Sampler| {
+        let z = 2.0 * r.next_f32() - 1.0;
+        let phi = 2.0 * std::f32::consts::PI * r.next_f32();
+        let s = (1.0 - z * z).max(0.0).sqrt();
+        V3::new(s * phi.cos(), s * phi.sin(), z)
+    };
+    let (mut worst, mut lanes, mut failure) = (0.0f32, 0usize, None::<String>);
+    for k in 0..64 {
+        let active = match k % 3 {
+            0 => (1u32 << LANES) - 1,
+            1 => 0x5555 & ((1u32 << LANES) - 1),
+            _ => (rng.next_f32() * (1u32 << LANES) as f32) as u32 | 1,
+        };
+        let mut l = BrdfLanes {
+            active,
+            inst: [std::ptr::null(); LANES],
+        };
+        let (mut wo, mut wi, mut u) = (V3Lanes::default(), V3Lanes::default(), U3Lanes::default());
+        let scalar: Vec<BrdfHandle> = (0..LANES)
+            .map(|i| handle(if i % 2 == 0 { a } else { b }))
+            .collect();
+        for (i, h) in scalar.iter().enumerate() {
+            if active & (1 << i) != 0 {
+                l.inst[i] = h.inst;
+            }
+            wo.set(i, dir(&mut rng));
+            wi.set(i, dir(&mut rng));
+            u.set(
+                i,
+                U3 {
+                    u1: rng.next_f32(),
+                    u2: rng.next_f32(),
+                    u3: rng.next_f32(),
+                },
+            );
+        }
+        let (mut f, mut pdf, mut smp) = (
+            RgbLanes::default(),
+            F32Lanes::default(),
+            BrdfSampleLanes::default(),
+        );
+        if batch.eval_n(&l, &wo, &wi, &mut f).is_err()
+            || batch.pdf_n(&l, &wo, &wi, &mut pdf).is_err()
+            || batch.sample_n(&l, &wo, &u, &mut smp).is_err()
+        {
+            failure = Some("a batch call panicked".into());
+            break;
+        }
+        for i in (0..LANES).filter(|i| active & (1 << i) != 0) {
+            lanes += 1;
+            let h = scalar[i];
+            let [u1, u2, u3] = u.get(i);
+            let (Ok(f1), Ok(p1), Ok(s1)) = (
+                h.eval(wo.get(i), wi.get(i)),
+                h.pdf(wo.get(i), wi.get(i)),
+                h.sample(wo.get(i), U3 { u1, u2, u3 }),
+            ) else {
+                failure = Some("a scalar call panicked".into());
+                break;
+            };
+            let fb = f.get(i);
+            let mut d = [
+                rel_diff(fb.r, f1.r),
+                rel_diff(fb.g, f1.g),
+                rel_diff(fb.b, f1.b),
+                rel_diff(pdf.0[i], p1),
+            ];
+            match (smp.get(i), s1) {
+                (None, None) => {}
+                (Some(x), Some(y)) if x.lobe == y.lobe => {
+                    let e = [
+                        rel_diff(x.wi.x, y.wi.x),
+                        rel_diff(x.wi.y, y.wi.y),
+                        rel_diff(x.wi.z, y.wi.z),
+                        rel_diff(x.weight.max_channel(), y.weight.max_channel()),
+                        rel_diff(x.pdf, y.pdf),
+                        rel_diff(x.eta, y.eta),
+                    ];
+                    d[0] = d[0].max(e.into_iter().fold(0.0, f32::max));
+                }
+                _ => d[0] = f32::INFINITY,
+            }
+            let lane_worst = d.into_iter().fold(0.0, f32::max);
+            if lane_worst > worst {
+                worst = lane_worst;
+                if worst > BATCH_TOLERANCE {
+                    failure = Some(format!(
+                        "lane {i}: wo {:?} wi {:?} u {:?}: batch f {fb:?} pdf {} sample {:?}, scalar f {f1:?} pdf {p1} sample {s1:?}",
+                        wo.get(i),
+                        wi.get(i),
+                        u.get(i),
+                        pdf.0[i],
+                        smp.get(i),
+                    ));
+                }
+            }
+        }
+        if failure.is_some() {
+            break;
+        }
+    }
+    Row {
+        test,
+        setting: setting.to_string(),
+        statistic: match &failure {
+            Some(f) => f.clone(),
+            None => format!("largest relative difference {worst:.1e} over {lanes} lanes"),
+        },
+        threshold: format!(
+            "eval, pdf and sample agree with the scalar entries within {BATCH_TOLERANCE:.0e}"
+        ),
+        pass: failure.is_none(),
+        skipped: false,
+    }
 }
 
 /// What a BRDF's samples weigh: the figures the stability sweep
