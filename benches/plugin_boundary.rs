@@ -1,12 +1,16 @@
 //! The cost of the plugin boundary: the `ggx` BRDF's eval and sample called
-//! through its dylib's C table versus the same model code called directly.
+//! through its dylib's C table versus the same model code called directly;
+//! and the batch entries (ABI v1.6), the plugin's own and the host's
+//! adapter for older plugins, against one scalar call per lane.
 //! Run with `cargo bench --bench plugin_boundary`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use snell::plugin::{self, Kind, OwnedParams};
 use snell_microfacet::{Ggx, Microfacet, Sampling};
-use snell_plugin::abi::{MaterialParams, U3};
-use snell_plugin::brdf::BrdfHandle;
+use snell_plugin::abi::{
+    BrdfLanes, BrdfSampleLanes, F32Lanes, LANES, MaterialParams, RgbLanes, U3, U3Lanes, V3Lanes,
+};
+use snell_plugin::brdf::{self, BrdfBatchHandle, BrdfHandle};
 use snell_plugin::{Params, Rgb, Sampler, V3};
 use std::hint::black_box;
 
@@ -74,5 +78,114 @@ fn boundary(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, boundary);
+/// 1024 lanes of `wo`, `wi` and uniforms, as 64 batches of [`LANES`].
+fn lanes() -> Vec<(V3Lanes, V3Lanes, U3Lanes)> {
+    let mut rng = Sampler::for_pixel(4, 5, 6);
+    (0..1024 / LANES)
+        .map(|_| {
+            let (mut wo, mut wi, mut u) =
+                (V3Lanes::default(), V3Lanes::default(), U3Lanes::default());
+            for i in 0..LANES {
+                let a = snell_plugin::sampling::cosine_hemisphere(rng.next_f32(), rng.next_f32());
+                let b = snell_plugin::sampling::cosine_hemisphere(rng.next_f32(), rng.next_f32());
+                wo.set(i, a);
+                wi.set(
+                    i,
+                    V3::new(b.x, b.y, if rng.next_f32() < 0.5 { -b.z } else { b.z }),
+                );
+                u.set(i, rng.next_u3());
+            }
+            (wo, wi, u)
+        })
+        .collect()
+}
+
+/// Batch calls against scalar ones, 1024 lanes each, for `diffuse` (whose
+/// `eval_n` and `pdf_n` are its own vector loops) and `ggx` (the trait's
+/// default batch entries, lane by lane inside the plugin).
+fn batch(c: &mut Criterion) {
+    let m = MaterialParams {
+        kd: Rgb::splat(0.5),
+        ks: Rgb::splat(0.3),
+        alpha: 50.0,
+        kt: Rgb::splat(0.0),
+        ior: 1.5,
+        attenuation: Rgb::splat(1.0),
+    };
+    let batches = lanes();
+    for name in ["diffuse", "ggx"] {
+        let p = plugin::find(name, Kind::Brdf, &plugin::search_dirs(&[]), false).expect("plugin");
+        let inst = p.create_brdf(&m, &OwnedParams::empty()).expect("create");
+        let h = BrdfHandle {
+            table: inst.table,
+            inst: inst.inst,
+        };
+        let own = p.brdf_batch();
+        let adapter = BrdfBatchHandle {
+            batch: &brdf::ADAPTER,
+            ..own
+        };
+        let l = BrdfLanes {
+            active: u32::MAX >> (32 - LANES),
+            inst: [inst.inst as *const _; LANES],
+        };
+        let mut g = c.benchmark_group(format!("{name}_1024_lanes"));
+        g.bench_function("eval_pdf_scalar", |bn| {
+            bn.iter(|| {
+                let mut sum = 0.0f32;
+                for (wo, wi, _) in &batches {
+                    for i in 0..LANES {
+                        sum += h.eval(wo.get(i), wi.get(i)).unwrap().r
+                            + h.pdf(wo.get(i), wi.get(i)).unwrap();
+                    }
+                }
+                sum
+            })
+        });
+        for (label, b) in [("own", own), ("adapter", adapter)] {
+            g.bench_function(format!("eval_pdf_batch_{label}"), |bn| {
+                let (mut f, mut pdf) = (RgbLanes::default(), F32Lanes::default());
+                bn.iter(|| {
+                    let mut sum = 0.0f32;
+                    for (wo, wi, _) in &batches {
+                        b.eval_n(&l, wo, wi, &mut f).unwrap();
+                        b.pdf_n(&l, wo, wi, &mut pdf).unwrap();
+                        sum += f.r.0.iter().sum::<f32>() + pdf.0.iter().sum::<f32>();
+                    }
+                    sum
+                })
+            });
+        }
+        g.bench_function("sample_scalar", |bn| {
+            bn.iter(|| {
+                let mut sum = 0.0f32;
+                for (wo, _, u) in &batches {
+                    for i in 0..LANES {
+                        let [u1, u2, u3] = u.get(i);
+                        if let Some(s) = h.sample(wo.get(i), U3 { u1, u2, u3 }).unwrap() {
+                            sum += s.pdf;
+                        }
+                    }
+                }
+                sum
+            })
+        });
+        for (label, b) in [("own", own), ("adapter", adapter)] {
+            g.bench_function(format!("sample_batch_{label}"), |bn| {
+                let mut s = BrdfSampleLanes::default();
+                bn.iter(|| {
+                    let mut sum = 0.0f32;
+                    for (wo, _, u) in &batches {
+                        b.sample_n(&l, wo, u, &mut s).unwrap();
+                        sum += black_box(&s).pdf.0[0];
+                    }
+                    sum
+                })
+            });
+        }
+        g.finish();
+    }
+}
+
+criterion_group!(benches, boundary, batch);
 criterion_main!(benches);
