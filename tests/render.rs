@@ -459,3 +459,42 @@ fn a_stop_asked_of_one_run_does_not_stop_the_next() {
     let r = run::run(&p, &next, &mut Quiet).unwrap();
     assert!(!r.stopped && r.passes == 3, "{r:?}");
 }
+
+/// The image does not depend on how many camera samples one integrator
+/// call carries (ABI v1.6 `li_n`): one at a time, five (so a band's last
+/// call is short) and sixteen render the same film, bit for bit.
+#[test]
+fn any_batch_width_renders_the_same_image() {
+    use snell::pipeline::Pipeline;
+    use snell::pipeline::run::{self, RunOptions};
+    use snell::render::film::Film;
+    use snell::render::{self, Control, Job};
+    let dir = tempdir();
+    let p = scene_pipeline(
+        dir.path(),
+        "room.scn",
+        &room_scene(22, 6),
+        3,
+        22,
+        6,
+        "diffuse",
+    );
+    let pl = Pipeline::load(&p, &[]).unwrap();
+    let prep = run::prepare(&pl, &RunOptions::default(), &mut Quiet).unwrap();
+    assert!(
+        prep.integrator.li_n.is_some(),
+        "the path integrator has li_n"
+    );
+    let films = [1, 5, 16].map(|lanes| {
+        let job = Job {
+            lanes,
+            ..prep.job(&pl)
+        };
+        let mut film = Film::new(prep.width, prep.height);
+        render::render(&job, &mut film, 0, &mut |_, _| Control::Continue).unwrap();
+        film
+    });
+    assert!(films[0].pixels.iter().any(|p| p.n > 0));
+    assert!(films[0] == films[1], "5 lanes differ from 1");
+    assert!(films[0] == films[2], "16 lanes differ from 1");
+}

@@ -324,6 +324,7 @@ impl Prepared {
             sampler: p.sampler,
             passes: p.passes,
             shard: Shard::WHOLE,
+            lanes: snell_plugin::abi::LANES,
         }
     }
 }

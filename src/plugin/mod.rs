@@ -8,8 +8,8 @@ pub mod params;
 
 use snell_plugin::abi::{
     self, BrdfBatchTable, BrdfTable, BrdfTableGltf, ENTRY_SYMBOL, EntryFn, ErrorSink,
-    GltfMaterialC, IntegratorTable, KIND_BRDF, KIND_INTEGRATOR, MaterialParams, PluginHeader,
-    STATUS_OK, StrRef,
+    GltfMaterialC, IntegratorTable, IntegratorTableBatch, KIND_BRDF, KIND_INTEGRATOR,
+    MaterialParams, PluginHeader, STATUS_OK, StrRef,
 };
 use snell_plugin::brdf::BrdfBatchHandle;
 use std::collections::HashMap;
@@ -591,8 +591,16 @@ impl Plugin {
                 msgs.0
             }));
         }
+        // v1.6 tables end in `li_n`; older ones are called a lane at a time.
+        let li_n = (self.abi >= (1, 6)
+            && self.table_size >= std::mem::size_of::<IntegratorTableBatch>())
+        .then(|| {
+            // SAFETY: a v1.6 table of this size is an IntegratorTableBatch.
+            unsafe { (*(self.table as *const IntegratorTableBatch)).li_n }
+        });
         Ok(IntegratorInstance {
             table,
+            li_n,
             inst,
             name: self.name.clone(),
         })
@@ -620,10 +628,23 @@ impl Drop for BrdfInstance {
     }
 }
 
+/// The signature of [`IntegratorTableBatch::li_n`].
+pub type LiN = extern "C" fn(
+    *const c_void,
+    *const snell_plugin::abi::HostApi,
+    u32,
+    *const snell_plugin::Ray,
+    *mut snell_plugin::abi::SamplerC,
+    *mut snell_plugin::Rgb,
+    ErrorSink,
+) -> abi::Status;
+
 /// An integrator plugin instance.
 pub struct IntegratorInstance {
     /// the plugin's table
     pub table: &'static IntegratorTable,
+    /// (v1.6) its batch entry, if it has one
+    pub li_n: Option<LiN>,
     /// the instance
     pub inst: *mut c_void,
     /// plugin name, for messages

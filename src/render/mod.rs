@@ -15,8 +15,8 @@ use crate::plugin::{IntegratorInstance, Messages};
 use camera::PixelCamera;
 use film::{Census, Film};
 use rayon::prelude::*;
-use snell_plugin::abi::STATUS_OK;
-use snell_plugin::{Rgb, Sampler, SamplerKind};
+use snell_plugin::abi::{LANES, STATUS_OK};
+use snell_plugin::{Ray, Rgb, Sampler, SamplerKind, V3};
 use std::time::{Duration, Instant};
 use world::World;
 
@@ -112,6 +112,10 @@ pub struct Job<'a> {
     pub passes: u32,
     /// this process renders passes with `pass % count == index`
     pub shard: Shard,
+    /// camera samples per integrator call (1 to [`LANES`]; an integrator
+    /// without a batch entry takes one at a time): the image is the same
+    /// for any
+    pub lanes: usize,
 }
 
 /// A share of the passes: those with `pass % count == index`. Each pass's
@@ -269,25 +273,50 @@ fn render_band(
     out: &mut [Rgb],
 ) -> Result<(u64, u64), String> {
     let table = job.integrator.table;
+    let lanes = match job.integrator.li_n {
+        Some(_) => job.lanes.clamp(1, LANES),
+        None => 1,
+    };
     let mut dropped = 0;
     host::take_ray_count();
-    for (i, px) in out.iter_mut().enumerate() {
-        let (x, y) = (i % w, y0 + i / w);
-        let pixel = (y * w + x) as u64;
-        let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
-        let (jx, jy) = s.next_2d();
-        let ray = job.camera.ray(x as f32 + jx, y as f32 + jy);
-        let mut sc = s.to_c();
-        let mut l = Rgb::BLACK;
+    let idle = Ray {
+        o: V3::ZERO,
+        d: V3::Z,
+        tmax: 0.0,
+    };
+    let (mut rays, mut samplers) = ([idle; LANES], [Sampler::for_pixel(0, 0, 0).to_c(); LANES]);
+    let mut ls = [Rgb::BLACK; LANES];
+    for (c, chunk) in out.chunks_mut(lanes).enumerate() {
+        let n = chunk.len();
+        for k in 0..n {
+            let i = c * lanes + k;
+            let (x, y) = (i % w, y0 + i / w);
+            let pixel = (y * w + x) as u64;
+            let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
+            let (jx, jy) = s.next_2d();
+            rays[k] = job.camera.ray(x as f32 + jx, y as f32 + jy);
+            samplers[k] = s.to_c();
+        }
         let mut msgs = Messages::default();
-        let status = (table.li)(
-            job.integrator.inst,
-            &api.0,
-            &ray,
-            &mut sc,
-            &mut l,
-            msgs.sink(),
-        );
+        let status = match job.integrator.li_n {
+            Some(li_n) if lanes > 1 => li_n(
+                job.integrator.inst,
+                &api.0,
+                n as u32,
+                rays.as_ptr(),
+                samplers.as_mut_ptr(),
+                ls.as_mut_ptr(),
+                msgs.sink(),
+            ),
+            _ => (table.li)(
+                job.integrator.inst,
+                &api.0,
+                &rays[0],
+                &mut samplers[0],
+                &mut ls[0],
+                msgs.sink(),
+            ),
+        };
         if status != STATUS_OK {
             return Err(if msgs.0.is_empty() {
                 format!("status {status}")
@@ -295,10 +324,12 @@ fn render_band(
                 msgs.0
             });
         }
-        if !l.is_finite() {
-            dropped += 1;
+        for (px, l) in chunk.iter_mut().zip(&ls) {
+            if !l.is_finite() {
+                dropped += 1;
+            }
+            *px = *l;
         }
-        *px = l;
     }
     Ok((dropped, host::take_ray_count()))
 }

@@ -629,6 +629,28 @@ pub struct IntegratorTable {
     ) -> Status,
 }
 
+/// Function table of an integrator with a batch entry (v1.6): the v1 table
+/// first (so an older host reads that), and the header gives this table's
+/// size as `table_size`.
+#[repr(C)]
+pub struct IntegratorTableBatch {
+    /// the v1 table
+    pub base: IntegratorTable,
+    /// radiance along `n` (1 to [`LANES`]) camera rays at once: lane `i`
+    /// traces `rays[i]`, draws from `samplers[i]` (handed back advanced) and
+    /// writes `out[i]`; each lane's result must be what `li` gives for it,
+    /// so the image does not depend on how many lanes a call carries
+    pub li_n: extern "C" fn(
+        inst: *const c_void,
+        host: *const HostApi,
+        n: u32,
+        rays: *const Ray,
+        samplers: *mut SamplerC,
+        out: *mut Rgb,
+        err: ErrorSink,
+    ) -> Status,
+}
+
 /// What [`CONTRACT`] 1 computes, pinned: a change to the sampler's streams
 /// or to `spawn_origin` fails here, and is a new contract (bump
 /// [`CONTRACT`] and [`ABI_MINOR`]), never a silent change both sides must

@@ -1,8 +1,8 @@
 //! The safe side of an integrator plugin: the [`Integrator`] trait and its C shims.
 
 use crate::abi::{
-    self, ErrorSink, HostApi, IntegratorTable, ParamList, STATUS_ERROR, STATUS_OK, STATUS_PANIC,
-    SamplerC, Status,
+    self, ErrorSink, HostApi, IntegratorTable, IntegratorTableBatch, LANES, ParamList,
+    STATUS_ERROR, STATUS_OK, STATUS_PANIC, SamplerC, Status,
 };
 use crate::host::Host;
 use crate::math::{Ray, Rgb};
@@ -24,6 +24,16 @@ pub trait Integrator: Send + Sync + Sized + 'static {
     fn create(options: &mut Params) -> Result<Self, String>;
     /// Radiance arriving at the camera along `ray`.
     fn li(&self, host: &Host, ray: Ray, sampler: &mut Sampler) -> Rgb;
+    /// Radiance along several camera rays at once (ABI v1.6; `rays`,
+    /// `samplers` and `out` have one entry per lane, at most
+    /// [`LANES`]). The default calls [`Integrator::li`] lane by lane; an
+    /// integrator overrides it to carry the lanes together, and must give
+    /// each lane what `li` gives it.
+    fn li_n(&self, host: &Host, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
+        for ((ray, s), l) in rays.iter().zip(samplers.iter_mut()).zip(out.iter_mut()) {
+            *l = self.li(host, *ray, s);
+        }
+    }
 }
 
 /// The message of a caught panic.
@@ -51,6 +61,57 @@ extern "C" fn create_shim<T: Integrator>(
     })
 }
 
+/// The error of a sampler kind the plugin does not draw.
+fn unknown_kind(err: ErrorSink, kind: u32) -> Status {
+    err.report(&format!(
+        "the host asked for sampler kind {kind}, which this plugin (contract {}) does not draw; rebuild it against the host's snell-plugin",
+        crate::abi::CONTRACT
+    ));
+    STATUS_ERROR
+}
+
+extern "C" fn li_n_shim<T: Integrator>(
+    p: *const c_void,
+    host: *const HostApi,
+    n: u32,
+    rays: *const Ray,
+    samplers: *mut SamplerC,
+    out: *mut Rgb,
+    err: ErrorSink,
+) -> Status {
+    let n = (n as usize).min(LANES);
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: the host passes `n` valid rays, samplers and outputs for
+        // the duration of the call, and `p` came from `create_shim::<T>`.
+        let (this, host, rays, sc, out) = unsafe {
+            (
+                &*(p as *const T),
+                &*host,
+                std::slice::from_raw_parts(rays, n),
+                std::slice::from_raw_parts_mut(samplers, n),
+                std::slice::from_raw_parts_mut(out, n),
+            )
+        };
+        let mut s = [Sampler::for_pixel(0, 0, 0); LANES];
+        for (s, c) in s.iter_mut().zip(sc.iter()) {
+            *s = Sampler::from_c(*c)?;
+        }
+        this.li_n(&Host::new(host), rays, &mut s[..n], out);
+        for (c, s) in sc.iter_mut().zip(s.iter()) {
+            *c = s.to_c();
+        }
+        Ok::<(), u32>(())
+    }));
+    match r {
+        Ok(Ok(())) => STATUS_OK,
+        Ok(Err(kind)) => unknown_kind(err, kind),
+        Err(p) => {
+            err.report(&panic_message(&*p));
+            STATUS_PANIC
+        }
+    }
+}
+
 extern "C" fn li_shim<T: Integrator>(
     p: *const c_void,
     host: *const HostApi,
@@ -74,13 +135,7 @@ extern "C" fn li_shim<T: Integrator>(
             unsafe { *out = l };
             STATUS_OK
         }
-        Ok(Err(kind)) => {
-            err.report(&format!(
-                "the host asked for sampler kind {kind}, which this plugin (contract {}) does not draw; rebuild it against the host's snell-plugin",
-                crate::abi::CONTRACT
-            ));
-            STATUS_ERROR
-        }
+        Ok(Err(kind)) => unknown_kind(err, kind),
         Err(p) => {
             err.report(&panic_message(&*p));
             STATUS_PANIC
@@ -89,27 +144,30 @@ extern "C" fn li_shim<T: Integrator>(
 }
 
 /// The C function table for `T` (used by [`crate::export_integrator!`]).
-pub const fn table<T: Integrator>() -> IntegratorTable {
-    IntegratorTable {
-        create: create_shim::<T>,
-        destroy: crate::shim::destroy::<T>,
-        li: li_shim::<T>,
+pub const fn table<T: Integrator>() -> IntegratorTableBatch {
+    IntegratorTableBatch {
+        base: IntegratorTable {
+            create: create_shim::<T>,
+            destroy: crate::shim::destroy::<T>,
+            li: li_shim::<T>,
+        },
+        li_n: li_n_shim::<T>,
     }
 }
 
 /// The header for `T`'s table (used by [`crate::export_integrator!`]).
 pub const fn header<T: Integrator>(
-    table: &'static IntegratorTable,
+    table: &'static IntegratorTableBatch,
     version: &'static str,
 ) -> abi::StaticHeader {
-    let t = table as *const IntegratorTable as *const c_void;
+    let t = table as *const IntegratorTableBatch as *const c_void;
     abi::StaticHeader::new(
         abi::KIND_INTEGRATOR,
         T::NAME,
         version,
         T::DESCRIPTION,
         t,
-        std::mem::size_of::<IntegratorTable>(),
+        std::mem::size_of::<IntegratorTableBatch>(),
         std::ptr::null(),
     )
 }
@@ -118,7 +176,7 @@ pub const fn header<T: Integrator>(
 #[macro_export]
 macro_rules! export_integrator {
     ($t:ty) => {
-        static SNELL_INTEGRATOR_TABLE: $crate::abi::IntegratorTable =
+        static SNELL_INTEGRATOR_TABLE: $crate::abi::IntegratorTableBatch =
             $crate::integrator::table::<$t>();
         static SNELL_HEADER: $crate::abi::StaticHeader =
             $crate::integrator::header::<$t>(&SNELL_INTEGRATOR_TABLE, env!("CARGO_PKG_VERSION"));
