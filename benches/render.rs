@@ -76,5 +76,33 @@ fn diffuse_scene_with_transmission_plugins(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, cornell, diffuse_scene_with_transmission_plugins);
+/// One integrator call per camera sample against one per 16 (ABI v1.6
+/// `li_n`; the `path` integrator's is still the default, `li` lane by lane):
+/// what the crossing costs a pass.
+fn samples_per_integrator_call(c: &mut Criterion) {
+    let (p, prep) = prepared(&[]);
+    let mut group = c.benchmark_group("cornell_lanes");
+    group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
+    group.sample_size(20);
+    for lanes in [1, 16] {
+        let job = Job {
+            lanes,
+            ..job(&p, &prep)
+        };
+        group.bench_function(format!("lanes_{lanes}"), |b| {
+            b.iter(|| {
+                let mut film = Film::new(prep.width, prep.height);
+                render::render(&job, &mut film, 0, &mut |_, _| Control::Continue).expect("render")
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    cornell,
+    diffuse_scene_with_transmission_plugins,
+    samples_per_integrator_call
+);
 criterion_main!(benches);
