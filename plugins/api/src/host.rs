@@ -207,6 +207,11 @@ impl Bsdf {
     pub fn lobes(&self) -> Lobes {
         self.lobes
     }
+    /// The plugin's table: lanes of one batch call share it.
+    #[inline]
+    pub fn table(&self) -> *const crate::abi::BrdfTable {
+        self.handle.table
+    }
     /// The plugin's instance, for a lane of a batch call ([`crate::abi::BrdfLanes`]).
     #[inline]
     pub fn instance(&self) -> *const std::ffi::c_void {
