@@ -107,7 +107,8 @@ pub struct Plugin {
     batch: *const BrdfBatchTable,
 }
 
-// SAFETY: the table is immutable static data inside a library that is never unloaded.
+// SAFETY: the table and the batch entries are immutable static data inside
+// a library that is never unloaded.
 unsafe impl Send for Plugin {}
 // SAFETY: as above.
 unsafe impl Sync for Plugin {}
@@ -628,23 +629,12 @@ impl Drop for BrdfInstance {
     }
 }
 
-/// The signature of [`IntegratorTableBatch::li_n`].
-pub type LiN = extern "C" fn(
-    *const c_void,
-    *const snell_plugin::abi::HostApi,
-    u32,
-    *const snell_plugin::Ray,
-    *mut snell_plugin::abi::SamplerC,
-    *mut snell_plugin::Rgb,
-    ErrorSink,
-) -> abi::Status;
-
 /// An integrator plugin instance.
 pub struct IntegratorInstance {
     /// the plugin's table
     pub table: &'static IntegratorTable,
     /// (v1.6) its batch entry, if it has one
-    pub li_n: Option<LiN>,
+    pub li_n: Option<abi::LiN>,
     /// the instance
     pub inst: *mut c_void,
     /// plugin name, for messages

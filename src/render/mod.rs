@@ -297,6 +297,8 @@ fn render_band(
             rays[k] = job.camera.ray(x as f32 + jx, y as f32 + jy);
             samplers[k] = s.to_c();
         }
+        // A plugin that fails to write a lane must not leave another pixel's radiance there.
+        ls[..n].fill(Rgb::BLACK);
         let mut msgs = Messages::default();
         let status = match job.integrator.li_n {
             Some(li_n) if lanes > 1 => li_n(

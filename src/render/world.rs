@@ -71,7 +71,8 @@ pub struct World {
 
 // SAFETY: the raw pointers inside `surfaces` and `textured` point to BRDF
 // instances owned by `_brdfs` (immutable, Send + Sync) and static tables in
-// loaded libraries.
+// loaded libraries; those in `batches` to static tables too (a library's,
+// or the host's adapter).
 unsafe impl Send for World {}
 // SAFETY: as above.
 unsafe impl Sync for World {}

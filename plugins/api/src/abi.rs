@@ -148,7 +148,8 @@ pub struct PluginHeader {
     pub description: StrRef,
     /// size of the table `table` points to
     pub table_size: u32,
-    /// a [`BrdfTable`] or an [`IntegratorTable`]
+    /// a [`BrdfTable`] (or a [`BrdfTableGltf`]) or an [`IntegratorTable`]
+    /// (or an [`IntegratorTableBatch`]), as `table_size` says
     pub table: *const c_void,
     /// (v1.5) the [`CONTRACT`] the plugin was built to
     pub contract: u32,
@@ -305,14 +306,8 @@ pub const LANES: usize = 16;
 
 /// One `f32` per lane (v1.6), aligned for the widest vector loads.
 #[repr(C, align(64))]
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct F32Lanes(pub [f32; LANES]);
-
-impl Default for F32Lanes {
-    fn default() -> F32Lanes {
-        F32Lanes([0.0; LANES])
-    }
-}
 
 /// A vector per lane, component by component (v1.6).
 #[repr(C)]
@@ -375,7 +370,8 @@ pub struct BrdfSampleLanes {
     pub eta: F32Lanes,
     /// the lobes sampled: `Lobes` bits
     pub lobe: [u32; LANES],
-    /// bit `i` set: lane `i` produced a direction
+    /// bit `i` set: lane `i` produced a direction (active lanes only; a
+    /// caller masks it with the active lanes)
     pub valid: u32,
 }
 
@@ -554,7 +550,7 @@ pub struct EnvironmentC {
     pub pdf: f32,
 }
 
-/// Callbacks the host offers an integrator, valid for one `li` call.
+/// Callbacks the host offers an integrator, valid for one `li` or `li_n` call.
 #[repr(C)]
 pub struct HostApi {
     /// the host's context
@@ -630,26 +626,32 @@ pub struct IntegratorTable {
 }
 
 /// Function table of an integrator with a batch entry (v1.6): the v1 table
-/// first (so an older host reads that), and the header gives this table's
-/// size as `table_size`.
+/// first (the host reads `create`, `destroy` and `li` from it whatever the
+/// size), and the header gives this table's size as `table_size`. `li_n`
+/// takes arrays of [`Ray`], [`SamplerC`] and [`Rgb`], stepped through by
+/// their sizes, so from v1.6 on those three layouts are frozen: a later
+/// minor version may not append to them as v1.2 did to `SamplerC`.
 #[repr(C)]
 pub struct IntegratorTableBatch {
     /// the v1 table
     pub base: IntegratorTable,
-    /// radiance along `n` (1 to [`LANES`]) camera rays at once: lane `i`
+    /// radiance along `n` (1 to [`LANES`]; any other `n` is an error) camera rays at once: lane `i`
     /// traces `rays[i]`, draws from `samplers[i]` (handed back advanced) and
     /// writes `out[i]`; each lane's result must be what `li` gives for it,
     /// so the image does not depend on how many lanes a call carries
-    pub li_n: extern "C" fn(
-        inst: *const c_void,
-        host: *const HostApi,
-        n: u32,
-        rays: *const Ray,
-        samplers: *mut SamplerC,
-        out: *mut Rgb,
-        err: ErrorSink,
-    ) -> Status,
+    pub li_n: LiN,
 }
+
+/// [`IntegratorTableBatch::li_n`]: instance, host, lanes, rays, samplers, results, error sink.
+pub type LiN = extern "C" fn(
+    inst: *const c_void,
+    host: *const HostApi,
+    n: u32,
+    rays: *const Ray,
+    samplers: *mut SamplerC,
+    out: *mut Rgb,
+    err: ErrorSink,
+) -> Status;
 
 /// What [`CONTRACT`] 1 computes, pinned: a change to the sampler's streams
 /// or to `spawn_origin` fails here, and is a new contract (bump

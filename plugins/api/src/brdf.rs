@@ -183,7 +183,7 @@ impl BrdfSampleLanes {
     /// Lane `i`'s sample, `None` where it produced no direction.
     #[inline]
     pub fn get(&self, i: usize) -> Option<BrdfSample> {
-        (self.valid & (1 << i) != 0).then(|| BrdfSample {
+        (i < LANES && self.valid & (1 << i) != 0).then(|| BrdfSample {
             wi: self.wi.get(i),
             weight: self.weight.get(i),
             pdf: self.pdf.0[i],
@@ -640,7 +640,8 @@ impl BrdfHandle {
 }
 
 /// Calls a BRDF plugin's batch entries (its own, or [`ADAPTER`]) for
-/// lanes whose instances all come from the plugin of `table`.
+/// lanes whose instances all come from the plugin of `table`. The calls
+/// are `unsafe`: the lanes' instance pointers are the caller's word.
 #[derive(Clone, Copy, Debug)]
 pub struct BrdfBatchHandle {
     /// the plugin's scalar table
@@ -656,8 +657,12 @@ impl BrdfBatchHandle {
         unsafe { &*self.batch }
     }
     /// `f(wo, wi)` per active lane, without the cosine.
+    ///
+    /// # Safety
+    /// Every active lane's instance must be a live instance of the plugin
+    /// whose tables `self` holds.
     #[inline]
-    pub fn eval_n(
+    pub unsafe fn eval_n(
         &self,
         lanes: &BrdfLanes,
         wo: &V3Lanes,
@@ -670,8 +675,11 @@ impl BrdfBatchHandle {
         }
     }
     /// Solid-angle pdf per active lane.
+    ///
+    /// # Safety
+    /// As for [`BrdfBatchHandle::eval_n`].
     #[inline]
-    pub fn pdf_n(
+    pub unsafe fn pdf_n(
         &self,
         lanes: &BrdfLanes,
         wo: &V3Lanes,
@@ -683,16 +691,22 @@ impl BrdfBatchHandle {
             _ => Err(PluginPanicked),
         }
     }
-    /// Samples a direction per active lane.
+    /// Samples a direction per active lane; `out.valid` holds active lanes only.
+    ///
+    /// # Safety
+    /// As for [`BrdfBatchHandle::eval_n`].
     #[inline]
-    pub fn sample_n(
+    pub unsafe fn sample_n(
         &self,
         lanes: &BrdfLanes,
         wo: &V3Lanes,
         u: &U3Lanes,
         out: &mut BrdfSampleLanes,
     ) -> Result<(), PluginPanicked> {
-        match (self.b().sample_n)(self.table, lanes, wo, u, out) {
+        out.valid = 0;
+        let status = (self.b().sample_n)(self.table, lanes, wo, u, out);
+        out.valid &= lanes.active & lane_mask();
+        match status {
             STATUS_OK => Ok(()),
             _ => Err(PluginPanicked),
         }

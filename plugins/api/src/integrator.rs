@@ -79,7 +79,13 @@ extern "C" fn li_n_shim<T: Integrator>(
     out: *mut Rgb,
     err: ErrorSink,
 ) -> Status {
-    let n = (n as usize).min(LANES);
+    let n = n as usize;
+    if !(1..=LANES).contains(&n) {
+        err.report(&format!(
+            "li_n was called with {n} lanes; it takes 1 to {LANES}"
+        ));
+        return STATUS_ERROR;
+    }
     let r = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: the host passes `n` valid rays, samplers and outputs for
         // the duration of the call, and `p` came from `create_shim::<T>`.

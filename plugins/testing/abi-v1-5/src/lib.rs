@@ -73,9 +73,13 @@ static HEADER: StaticHeader = StaticHeader(PluginHeader {
     table_size: std::mem::size_of::<BrdfTable>() as u32,
     table: &TABLE as *const BrdfTable as *const std::ffi::c_void,
     contract: abi::CONTRACT,
-    // Never read: the header's size ends before it.
-    batch: std::ptr::null(),
+    // Never to be read (the header's size ends before it): not null, so a
+    // host that read it would take it for batch entries and fail the test.
+    batch: &NOT_A_TABLE as *const u8 as *const std::ffi::c_void,
 });
+
+/// What `batch` points to: no table at all.
+static NOT_A_TABLE: u8 = 0;
 
 /// The entry point, with a v1.5 header.
 #[unsafe(no_mangle)]
