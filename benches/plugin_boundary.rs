@@ -148,8 +148,11 @@ fn batch(c: &mut Criterion) {
                 bn.iter(|| {
                     let mut sum = 0.0f32;
                     for (wo, wi, _) in &batches {
-                        b.eval_n(&l, wo, wi, &mut f).unwrap();
-                        b.pdf_n(&l, wo, wi, &mut pdf).unwrap();
+                        // SAFETY: every lane holds `inst`, a live instance of the plugin.
+                        unsafe {
+                            b.eval_n(&l, wo, wi, &mut f).unwrap();
+                            b.pdf_n(&l, wo, wi, &mut pdf).unwrap();
+                        }
                         sum += f.r.0.iter().sum::<f32>() + pdf.0.iter().sum::<f32>();
                     }
                     sum
@@ -176,7 +179,8 @@ fn batch(c: &mut Criterion) {
                 bn.iter(|| {
                     let mut sum = 0.0f32;
                     for (wo, _, u) in &batches {
-                        b.sample_n(&l, wo, u, &mut s).unwrap();
+                        // SAFETY: as above.
+                        unsafe { b.sample_n(&l, wo, u, &mut s).unwrap() };
                         sum += black_box(&s).pdf.0[0];
                     }
                     sum

@@ -389,7 +389,7 @@ pub fn check(
 
 /// Largest difference between two values, relative to the larger (0 where both are 0; ∞ where one is NaN).
 fn rel_diff(a: f32, b: f32) -> f32 {
-    if a.to_bits() == b.to_bits() {
+    if a.to_bits() == b.to_bits() || a == b {
         return 0.0;
     }
     let d = (a - b).abs() / a.abs().max(b.abs());
@@ -421,6 +421,9 @@ fn batch_row(
         V3::new(s * phi.cos(), s * phi.sin(), z)
     };
     let (mut worst, mut lanes, mut failure) = (0.0f32, 0usize, None::<String>);
+    let scalar: Vec<BrdfHandle> = (0..LANES)
+        .map(|i| handle(if i % 2 == 0 { a } else { b }))
+        .collect();
     for k in 0..64 {
         let active = match k % 3 {
             0 => (1u32 << LANES) - 1,
@@ -432,9 +435,6 @@ fn batch_row(
             inst: [std::ptr::null(); LANES],
         };
         let (mut wo, mut wi, mut u) = (V3Lanes::default(), V3Lanes::default(), U3Lanes::default());
-        let scalar: Vec<BrdfHandle> = (0..LANES)
-            .map(|i| handle(if i % 2 == 0 { a } else { b }))
-            .collect();
         for (i, h) in scalar.iter().enumerate() {
             if active & (1 << i) != 0 {
                 l.inst[i] = h.inst;
@@ -455,10 +455,13 @@ fn batch_row(
             F32Lanes::default(),
             BrdfSampleLanes::default(),
         );
-        if batch.eval_n(&l, &wo, &wi, &mut f).is_err()
-            || batch.pdf_n(&l, &wo, &wi, &mut pdf).is_err()
-            || batch.sample_n(&l, &wo, &u, &mut smp).is_err()
-        {
+        // SAFETY: every active lane holds `a` or `b`, live instances of the plugin.
+        let failed = unsafe {
+            batch.eval_n(&l, &wo, &wi, &mut f).is_err()
+                || batch.pdf_n(&l, &wo, &wi, &mut pdf).is_err()
+                || batch.sample_n(&l, &wo, &u, &mut smp).is_err()
+        };
+        if failed {
             failure = Some("a batch call panicked".into());
             break;
         }
@@ -488,7 +491,9 @@ fn batch_row(
                         rel_diff(x.wi.x, y.wi.x),
                         rel_diff(x.wi.y, y.wi.y),
                         rel_diff(x.wi.z, y.wi.z),
-                        rel_diff(x.weight.max_channel(), y.weight.max_channel()),
+                        rel_diff(x.weight.r, y.weight.r),
+                        rel_diff(x.weight.g, y.weight.g),
+                        rel_diff(x.weight.b, y.weight.b),
                         rel_diff(x.pdf, y.pdf),
                         rel_diff(x.eta, y.eta),
                     ];

@@ -415,12 +415,15 @@ fn a_panic_inside_a_batch_fails_that_batch_only() {
         ..own
     };
     for b in [own, adapter] {
-        assert!(
-            b.eval_n(&lanes, &wo, &wi, &mut RgbLanes::default())
-                .is_err()
-        );
         let mut pdf = F32Lanes::default();
-        b.pdf_n(&lanes, &wo, &wi, &mut pdf).unwrap();
+        // SAFETY: the active lanes hold `inst`, a live instance of the plugin.
+        unsafe {
+            assert!(
+                b.eval_n(&lanes, &wo, &wi, &mut RgbLanes::default())
+                    .is_err()
+            );
+            b.pdf_n(&lanes, &wo, &wi, &mut pdf).unwrap();
+        }
         assert!(
             pdf.0[0] > 0.0 && pdf.0[1] > 0.0 && pdf.0[3] > 0.0,
             "{pdf:?}"

@@ -58,14 +58,12 @@ impl Brdf for Tinted {
             kd.set(i, b.kd);
         }
         for i in 0..LANES {
-            let k = if wo.z.0[i] * wi.z.0[i] > 0.0 {
-                FRAC_1_PI
-            } else {
-                0.0
-            };
-            out.r.0[i] = kd.r.0[i] * k;
-            out.g.0[i] = kd.g.0[i] * k;
-            out.b.0[i] = kd.b.0[i] * k;
+            // A select, not a multiply by 0, so the black is `eval`'s own.
+            let same_side = wo.z.0[i] * wi.z.0[i] > 0.0;
+            let f = |k: f32| if same_side { k * FRAC_1_PI } else { 0.0 };
+            out.r.0[i] = f(kd.r.0[i]);
+            out.g.0[i] = f(kd.g.0[i]);
+            out.b.0[i] = f(kd.b.0[i]);
         }
     }
 
