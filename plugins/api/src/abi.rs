@@ -304,6 +304,13 @@ pub struct BrdfTable {
 /// Most lanes one batch call carries (v1.6): sixteen, AVX-512's width in `f32`.
 pub const LANES: usize = 16;
 
+/// [`BrdfLanes::active`] of a full batch: one bit per lane.
+pub const ALL_LANES: u32 = if LANES >= 32 {
+    u32::MAX
+} else {
+    (1 << LANES) - 1
+};
+
 /// One `f32` per lane (v1.6), aligned for the widest vector loads.
 #[repr(C, align(64))]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

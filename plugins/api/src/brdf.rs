@@ -1,9 +1,9 @@
 //! The safe side of a BRDF plugin: the [`Brdf`] trait and its C shims.
 
 use crate::abi::{
-    self, BrdfBatchTable, BrdfLanes, BrdfSampleC, BrdfSampleLanes, BrdfTable, BrdfTableGltf,
-    ErrorSink, F32Lanes, LANES, ParamList, RgbLanes, STATUS_OK, STATUS_PANIC, Status, U3, U3Lanes,
-    V3Lanes,
+    self, ALL_LANES, BrdfBatchTable, BrdfLanes, BrdfSampleC, BrdfSampleLanes, BrdfTable,
+    BrdfTableGltf, ErrorSink, F32Lanes, LANES, ParamList, RgbLanes, STATUS_OK, STATUS_PANIC,
+    Status, U3, U3Lanes, V3Lanes,
 };
 use crate::math::{Rgb, V3};
 use crate::params::Params;
@@ -109,7 +109,7 @@ impl<'a, T> Batch<'a, T> {
     /// Bit `i` set: lane `i` is to be computed.
     #[inline]
     pub fn active(&self) -> u32 {
-        self.lanes.active & lane_mask()
+        self.lanes.active & ALL_LANES
     }
     /// The instance of lane `i`, if it is active.
     #[inline]
@@ -119,25 +119,21 @@ impl<'a, T> Batch<'a, T> {
     /// The active lanes in increasing order, with their instances.
     #[inline]
     pub fn lanes(&self) -> impl Iterator<Item = (usize, &'a T)> + use<'a, T> {
-        let (mut m, ptrs) = (self.active(), &self.lanes.inst);
-        std::iter::from_fn(move || {
-            (m != 0).then(|| {
-                let i = m.trailing_zeros() as usize;
-                m &= m - 1;
-                (i, inst::<T>(ptrs[i]))
-            })
-        })
+        let ptrs = &self.lanes.inst;
+        set_bits(self.active()).map(move |i| (i, inst::<T>(ptrs[i])))
     }
 }
 
-/// The bits of the lanes there are ([`LANES`] of them).
+/// The indices of the bits set in `mask`, in increasing order.
 #[inline]
-const fn lane_mask() -> u32 {
-    if LANES >= 32 {
-        u32::MAX
-    } else {
-        (1u32 << LANES) - 1
-    }
+pub fn set_bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            i
+        })
+    })
 }
 
 impl V3Lanes {
@@ -395,16 +391,13 @@ pub const fn batch_table<T: Brdf>() -> BrdfBatchTable {
     }
 }
 
-/// The active lanes of a call, in increasing order.
-fn active_lanes(lanes: &BrdfLanes) -> impl Iterator<Item = usize> + use<> {
-    let mut m = lanes.active & lane_mask();
-    std::iter::from_fn(move || {
-        (m != 0).then(|| {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            i
-        })
-    })
+/// Runs `call` for each active lane of `lanes` in increasing order, and
+/// stops at the first status that is not [`STATUS_OK`], which it returns.
+fn each_active(lanes: &BrdfLanes, mut call: impl FnMut(usize) -> Status) -> Status {
+    set_bits(lanes.active & ALL_LANES)
+        .map(&mut call)
+        .find(|&s| s != STATUS_OK)
+        .unwrap_or(STATUS_OK)
 }
 
 extern "C" fn eval_n_adapter(
@@ -417,15 +410,12 @@ extern "C" fn eval_n_adapter(
     // SAFETY: the pointers are valid for the call, `table` is a loaded
     // plugin's and the instances its own (host contract).
     let (t, lanes, wo, wi, out) = unsafe { (&*table, &*lanes, &*wo, &*wi, &mut *out) };
-    for i in active_lanes(lanes) {
+    each_active(lanes, |i| {
         let mut f = Rgb::BLACK;
         let status = (t.eval)(lanes.inst[i], wo.get(i), wi.get(i), &mut f);
-        if status != STATUS_OK {
-            return status;
-        }
         out.set(i, f);
-    }
-    STATUS_OK
+        status
+    })
 }
 
 extern "C" fn pdf_n_adapter(
@@ -437,13 +427,9 @@ extern "C" fn pdf_n_adapter(
 ) -> Status {
     // SAFETY: as for `eval_n_adapter`.
     let (t, lanes, wo, wi, out) = unsafe { (&*table, &*lanes, &*wo, &*wi, &mut *out) };
-    for i in active_lanes(lanes) {
-        let status = (t.pdf)(lanes.inst[i], wo.get(i), wi.get(i), &mut out.0[i]);
-        if status != STATUS_OK {
-            return status;
-        }
-    }
-    STATUS_OK
+    each_active(lanes, |i| {
+        (t.pdf)(lanes.inst[i], wo.get(i), wi.get(i), &mut out.0[i])
+    })
 }
 
 extern "C" fn sample_n_adapter(
@@ -456,18 +442,15 @@ extern "C" fn sample_n_adapter(
     // SAFETY: as for `eval_n_adapter`.
     let (t, lanes, wo, u, out) = unsafe { (&*table, &*lanes, &*wo, &*u, &mut *out) };
     out.valid = 0;
-    for i in active_lanes(lanes) {
+    each_active(lanes, |i| {
         let [u1, u2, u3] = u.get(i);
         let mut s = BrdfSampleC::default();
         let status = (t.sample)(lanes.inst[i], wo.get(i), U3 { u1, u2, u3 }, &mut s);
-        if status != STATUS_OK {
-            return status;
-        }
-        if s.valid != 0 {
+        if status == STATUS_OK && s.valid != 0 {
             out.set(i, &sample_from_c(&s));
         }
-    }
-    STATUS_OK
+        status
+    })
 }
 
 /// The host's batch entries for a plugin older than ABI v1.6: each call
@@ -669,10 +652,7 @@ impl BrdfBatchHandle {
         wi: &V3Lanes,
         out: &mut RgbLanes,
     ) -> Result<(), PluginPanicked> {
-        match (self.b().eval_n)(self.table, lanes, wo, wi, out) {
-            STATUS_OK => Ok(()),
-            _ => Err(PluginPanicked),
-        }
+        checked((self.b().eval_n)(self.table, lanes, wo, wi, out))
     }
     /// Solid-angle pdf per active lane.
     ///
@@ -686,10 +666,7 @@ impl BrdfBatchHandle {
         wi: &V3Lanes,
         out: &mut F32Lanes,
     ) -> Result<(), PluginPanicked> {
-        match (self.b().pdf_n)(self.table, lanes, wo, wi, out) {
-            STATUS_OK => Ok(()),
-            _ => Err(PluginPanicked),
-        }
+        checked((self.b().pdf_n)(self.table, lanes, wo, wi, out))
     }
     /// Samples a direction per active lane; `out.valid` holds active lanes only.
     ///
@@ -705,10 +682,16 @@ impl BrdfBatchHandle {
     ) -> Result<(), PluginPanicked> {
         out.valid = 0;
         let status = (self.b().sample_n)(self.table, lanes, wo, u, out);
-        out.valid &= lanes.active & lane_mask();
-        match status {
-            STATUS_OK => Ok(()),
-            _ => Err(PluginPanicked),
-        }
+        out.valid &= lanes.active & ALL_LANES;
+        checked(status)
+    }
+}
+
+/// A batch call's status as a result: anything but [`STATUS_OK`] is a panic.
+#[inline]
+fn checked(status: Status) -> Result<(), PluginPanicked> {
+    match status {
+        STATUS_OK => Ok(()),
+        _ => Err(PluginPanicked),
     }
 }

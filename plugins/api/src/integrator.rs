@@ -98,7 +98,8 @@ extern "C" fn li_n_shim<T: Integrator>(
                 std::slice::from_raw_parts_mut(out, n),
             )
         };
-        let mut s = [Sampler::for_pixel(0, 0, 0); LANES];
+        // Every slot starts as lane 0's sampler; the first `n` become their own.
+        let mut s = [Sampler::from_c(sc[0])?; LANES];
         for (s, c) in s.iter_mut().zip(sc.iter()) {
             *s = Sampler::from_c(*c)?;
         }
@@ -106,8 +107,14 @@ extern "C" fn li_n_shim<T: Integrator>(
         for (c, s) in sc.iter_mut().zip(s.iter()) {
             *c = s.to_c();
         }
-        Ok::<(), u32>(())
+        Ok(())
     }));
+    status_of(r, err)
+}
+
+/// The status an `li` or `li_n` call returns: OK, a sampler kind the plugin
+/// does not draw, or a caught panic, each reported into `err`.
+fn status_of(r: std::thread::Result<Result<(), u32>>, err: ErrorSink) -> Status {
     match r {
         Ok(Ok(())) => STATUS_OK,
         Ok(Err(kind)) => unknown_kind(err, kind),
@@ -133,20 +140,11 @@ extern "C" fn li_shim<T: Integrator>(
         let mut s = Sampler::from_c(*sc)?;
         let l = this.li(&Host::new(host), ray, &mut s);
         *sc = s.to_c();
-        Ok::<Rgb, u32>(l)
+        // SAFETY: `out` is valid for writing.
+        unsafe { *out = l };
+        Ok(())
     }));
-    match r {
-        Ok(Ok(l)) => {
-            // SAFETY: `out` is valid for writing.
-            unsafe { *out = l };
-            STATUS_OK
-        }
-        Ok(Err(kind)) => unknown_kind(err, kind),
-        Err(p) => {
-            err.report(&panic_message(&*p));
-            STATUS_PANIC
-        }
-    }
+    status_of(r, err)
 }
 
 /// The C function table for `T` (used by [`crate::export_integrator!`]).
