@@ -273,10 +273,9 @@ fn render_band(
     out: &mut [Rgb],
 ) -> Result<(u64, u64), String> {
     let table = job.integrator.table;
-    let lanes = match job.integrator.li_n {
-        Some(_) => job.lanes.clamp(1, LANES),
-        None => 1,
-    };
+    // `li_n` where the integrator has it and the job asks for more than one lane.
+    let li_n = job.integrator.li_n.filter(|_| job.lanes > 1);
+    let lanes = li_n.map_or(1, |_| job.lanes.min(LANES));
     let mut dropped = 0;
     host::take_ray_count();
     let idle = Ray {
@@ -300,8 +299,8 @@ fn render_band(
         // A plugin that fails to write a lane must not leave another pixel's radiance there.
         ls[..n].fill(Rgb::BLACK);
         let mut msgs = Messages::default();
-        let status = match job.integrator.li_n {
-            Some(li_n) if lanes > 1 => li_n(
+        let status = match li_n {
+            Some(li_n) => li_n(
                 job.integrator.inst,
                 &api.0,
                 n as u32,
