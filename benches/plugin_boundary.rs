@@ -8,7 +8,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use snell::plugin::{self, Kind, OwnedParams};
 use snell_microfacet::{Ggx, Microfacet, Sampling};
 use snell_plugin::abi::{
-    BrdfLanes, BrdfSampleLanes, F32Lanes, LANES, MaterialParams, RgbLanes, U3, U3Lanes, V3Lanes,
+    ALL_LANES, BrdfLanes, BrdfSampleLanes, F32Lanes, LANES, MaterialParams, RgbLanes, U3, U3Lanes,
+    V3Lanes,
 };
 use snell_plugin::brdf::{self, BrdfBatchHandle, BrdfHandle};
 use snell_plugin::{Params, Rgb, Sampler, V3};
@@ -126,7 +127,7 @@ fn batch(c: &mut Criterion) {
             ..own
         };
         let l = BrdfLanes {
-            active: u32::MAX >> (32 - LANES),
+            active: ALL_LANES,
             inst: [inst.inst as *const _; LANES],
         };
         let mut g = c.benchmark_group(format!("{name}_1024_lanes"));

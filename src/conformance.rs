@@ -6,8 +6,8 @@ use crate::plugin::{BrdfInstance, OwnedParams, Plugin, PluginError};
 use crate::report::Failure;
 use snell_brdf_test::{self as conformance, Config, Row, Subject};
 use snell_plugin::abi::{
-    BrdfLanes, BrdfSampleLanes, F32Lanes, GltfMaterialC, LANES, MaterialParams, RgbLanes, U3,
-    U3Lanes, V3Lanes,
+    ALL_LANES, BrdfLanes, BrdfSampleLanes, F32Lanes, GltfMaterialC, LANES, MaterialParams,
+    RgbLanes, U3, U3Lanes, V3Lanes,
 };
 use snell_plugin::brdf::{self, BrdfBatchHandle, BrdfHandle, BrdfSample, Lobes};
 use snell_plugin::{Rgb, V3};
@@ -414,6 +414,7 @@ fn batch_row(
     setting: &str,
 ) -> Row {
     let mut rng = snell_plugin::Sampler::for_pixel(11, 0, 0);
+    // Uniform on the sphere (`geometry` is a room above this one).
     let dir = |r: &mut snell_plugin::Sampler| {
         let z = 2.0 * r.next_f32() - 1.0;
         let phi = 2.0 * std::f32::consts::PI * r.next_f32();
@@ -426,9 +427,9 @@ fn batch_row(
         .collect();
     for k in 0..64 {
         let active = match k % 3 {
-            0 => (1u32 << LANES) - 1,
-            1 => 0x5555 & ((1u32 << LANES) - 1),
-            _ => (rng.next_f32() * (1u32 << LANES) as f32) as u32 | 1,
+            0 => ALL_LANES,
+            1 => 0x5555 & ALL_LANES,
+            _ => (rng.next_f32() * (ALL_LANES as f32 + 1.0)) as u32 | 1,
         };
         let mut l = BrdfLanes {
             active,
@@ -441,14 +442,7 @@ fn batch_row(
             }
             wo.set(i, dir(&mut rng));
             wi.set(i, dir(&mut rng));
-            u.set(
-                i,
-                U3 {
-                    u1: rng.next_f32(),
-                    u2: rng.next_f32(),
-                    u3: rng.next_f32(),
-                },
-            );
+            u.set(i, rng.next_u3());
         }
         let (mut f, mut pdf, mut smp) = (
             RgbLanes::default(),
@@ -465,7 +459,7 @@ fn batch_row(
             failure = Some("a batch call panicked".into());
             break;
         }
-        for i in (0..LANES).filter(|i| active & (1 << i) != 0) {
+        for i in brdf::set_bits(active) {
             lanes += 1;
             let h = scalar[i];
             let [u1, u2, u3] = u.get(i);
@@ -478,30 +472,29 @@ fn batch_row(
                 break;
             };
             let fb = f.get(i);
-            let mut d = [
+            let sampled = match (smp.get(i), s1) {
+                (None, None) => [0.0; 8],
+                (Some(x), Some(y)) if x.lobe == y.lobe => [
+                    rel_diff(x.wi.x, y.wi.x),
+                    rel_diff(x.wi.y, y.wi.y),
+                    rel_diff(x.wi.z, y.wi.z),
+                    rel_diff(x.weight.r, y.weight.r),
+                    rel_diff(x.weight.g, y.weight.g),
+                    rel_diff(x.weight.b, y.weight.b),
+                    rel_diff(x.pdf, y.pdf),
+                    rel_diff(x.eta, y.eta),
+                ],
+                _ => [f32::INFINITY; 8],
+            };
+            let lane_worst = [
                 rel_diff(fb.r, f1.r),
                 rel_diff(fb.g, f1.g),
                 rel_diff(fb.b, f1.b),
                 rel_diff(pdf.0[i], p1),
-            ];
-            match (smp.get(i), s1) {
-                (None, None) => {}
-                (Some(x), Some(y)) if x.lobe == y.lobe => {
-                    let e = [
-                        rel_diff(x.wi.x, y.wi.x),
-                        rel_diff(x.wi.y, y.wi.y),
-                        rel_diff(x.wi.z, y.wi.z),
-                        rel_diff(x.weight.r, y.weight.r),
-                        rel_diff(x.weight.g, y.weight.g),
-                        rel_diff(x.weight.b, y.weight.b),
-                        rel_diff(x.pdf, y.pdf),
-                        rel_diff(x.eta, y.eta),
-                    ];
-                    d[0] = d[0].max(e.into_iter().fold(0.0, f32::max));
-                }
-                _ => d[0] = f32::INFINITY,
-            }
-            let lane_worst = d.into_iter().fold(0.0, f32::max);
+            ]
+            .into_iter()
+            .chain(sampled)
+            .fold(0.0, f32::max);
             if lane_worst > worst {
                 worst = lane_worst;
                 if worst > BATCH_TOLERANCE {
