@@ -8,6 +8,7 @@
 //! else a generated 200k-triangle bumpy sphere), `gen:N` (a generated mesh
 //! of about N triangles, for scaling tables), or any scene file.
 
+use crate::accel::PACKET;
 use crate::geometry::{RayPre, offset_at, sphere};
 use crate::pipeline::Pipeline;
 use crate::pipeline::builder::Builder;
@@ -74,6 +75,8 @@ pub struct Figures {
     pub bytes_per_prim: f64,
     /// primary (camera) rays, closest hit, millions per second
     pub primary_mrays_s: f64,
+    /// the same rays in packets of eight neighbours along a row, millions per second
+    pub primary_packet_mrays_s: f64,
     /// incoherent rays, closest hit, millions per second
     pub incoherent_mrays_s: f64,
     /// the same rays as shadow (any-hit) rays, millions per second
@@ -204,6 +207,9 @@ pub enum BenchError {
     /// the render failed
     #[error(transparent)]
     Render(#[from] render::RenderError),
+    /// two ways of tracing the same rays disagree (a traversal bug)
+    #[error("{0}")]
+    Mismatch(String),
     /// the CSV or the plot cannot be written
     #[error(transparent)]
     Write(#[from] crate::files::WriteError),
@@ -301,6 +307,32 @@ fn rate(rays: &[(Vec3, Vec3)], f: impl Fn(&RayPre) -> bool + Sync) -> (f64, usiz
     (rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6, hits)
 }
 
+/// Millions of closest-hit `rays` traced per second in packets of
+/// [`crate::accel::PACKET`] consecutive rays, and how many hit.
+fn rate_packets(accel: &crate::accel::Accel, rays: &[(Vec3, Vec3)]) -> (f64, usize) {
+    let t = Instant::now();
+    let hits: usize = rays
+        .par_chunks(4096)
+        .map(|c| {
+            c.chunks(PACKET)
+                .map(|p| {
+                    let mut pre = [RayPre::new(Vec3::ZERO, Vec3::Z); PACKET];
+                    for (r, (o, d)) in pre.iter_mut().zip(p) {
+                        *r = RayPre::new(*o, *d);
+                    }
+                    let tmax = [f32::INFINITY; PACKET];
+                    accel
+                        .closest_packet(&pre[..p.len()], &tmax[..p.len()])
+                        .iter()
+                        .filter(|h| h.is_some())
+                        .count()
+                })
+                .sum::<usize>()
+        })
+        .sum();
+    (rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6, hits)
+}
+
 /// Millions of `rays` traced per second as the render traced them
 /// (closest hit or any hit, with their lengths), repeated for at least
 /// 0.3 s so that a small log still times reliably.
@@ -387,7 +419,13 @@ pub fn measure(
     let reps = (opts.rays / primary.len().max(1)).max(1);
     let primary: Vec<_> = std::iter::repeat_n(primary, reps).flatten().collect();
     let closest = |r: &RayPre| w.accel.closest(r, f32::INFINITY).is_some();
-    let (primary_mrays_s, _) = rate(&primary, closest);
+    let (primary_mrays_s, primary_hits) = rate(&primary, closest);
+    let (primary_packet_mrays_s, packet_hits) = rate_packets(&w.accel, &primary);
+    if packet_hits != primary_hits {
+        return Err(BenchError::Mismatch(format!(
+            "packets of camera rays hit {packet_hits} times, single rays {primary_hits}"
+        )));
+    }
 
     // Incoherent rays: from random surface points in uniform directions.
     let mut rng = snell_plugin::Sampler::for_pixel(1234, 0, 0);
@@ -447,6 +485,7 @@ pub fn measure(
         nodes: stats.nodes,
         bytes_per_prim: w.bytes() as f64 / stats.primitives.max(1) as f64,
         primary_mrays_s,
+        primary_packet_mrays_s,
         incoherent_mrays_s,
         shadow_mrays_s,
         incoherent_nodes_per_ray: per_ray(nodes),
@@ -476,7 +515,7 @@ type Row = (&'static str, Box<dyn Fn(&Figures) -> String>);
 /// The figures as an aligned text table.
 pub fn table(figs: &[Figures]) -> String {
     let mut s = String::new();
-    let rows: [Row; 18] = [
+    let rows: [Row; 19] = [
         (
             "primitives (tri + analytic)",
             Box::new(|f| format!("{} + {}", f.triangles, f.analytic)),
@@ -499,6 +538,10 @@ pub fn table(figs: &[Figures]) -> String {
         (
             "primary rays (Mrays/s)",
             Box::new(|f| format!("{:.2}", f.primary_mrays_s)),
+        ),
+        (
+            "primary rays, packets of 8 (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.primary_packet_mrays_s)),
         ),
         (
             "incoherent closest (Mrays/s)",

@@ -11,8 +11,12 @@
 
 mod balance;
 mod collapse;
+mod packet;
 mod wide;
 
+pub use packet::{PACKET, PacketHits};
+#[cfg(target_arch = "x86_64")]
+use wide::EPSILON;
 pub use wide::Simd;
 
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
@@ -309,12 +313,26 @@ impl Accel {
         pre: &RayPre,
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
+        self.closest_below::<COUNT, WIDE, PREFETCH>(0, pre, tmax)
+    }
+
+    /// [`Accel::closest_impl`] over the subtree of node `root` alone (the
+    /// whole tree from node 0).
+    #[inline(always)]
+    fn closest_below<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+        &self,
+        root: u32,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         if self.bvh.nodes.is_empty() {
             return (None, [0, 0]);
         }
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
         let state = &mut self.bvh.new_traversal(ray.direction);
+        // A group of one inner child, `root` itself, as obvhs starts at node 0.
+        state.current_group.x = root;
         let (mut nodes, mut tested) = (0u32, 0u32);
         let mut best = None;
         let mut node;

@@ -59,7 +59,7 @@ impl Simd {
 
 /// obvhs's near-plane cull (`cwbvh::node::EPSILON`, not public).
 #[cfg(target_arch = "x86_64")]
-const EPSILON: f32 = 0.0001;
+pub(super) const EPSILON: f32 = 0.0001;
 
 /// The hit mask of `node`'s children for `ray`, as `CwBvhNode::intersect_ray`
 /// returns it: child bits shifted into traversal-order slots.

@@ -113,6 +113,155 @@ fn intersect_axes<const KX: usize, const KY: usize, const KZ: usize>(
     })
 }
 
+/// Eight rays in the lanes of AVX registers, for [`intersect_rays8`]: the
+/// per-ray values of [`RayPre`], for rays whose directions are largest
+/// along one axis (the shear then permutes all lanes' axes alike).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub struct Rays8 {
+    o: [std::arch::x86_64::__m256; 3],
+    s: [std::arch::x86_64::__m256; 3],
+    kz: u8,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Rays8 {
+    /// The rays in lanes, or `None` if their largest axes differ.
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub unsafe fn new(r: &[RayPre; 8]) -> Option<Rays8> {
+        use std::arch::x86_64::_mm256_setr_ps;
+        if r.iter().any(|x| x.kz != r[0].kz) {
+            return None;
+        }
+        let lanes = |f: &dyn Fn(&RayPre) -> f32| {
+            _mm256_setr_ps(
+                f(&r[0]),
+                f(&r[1]),
+                f(&r[2]),
+                f(&r[3]),
+                f(&r[4]),
+                f(&r[5]),
+                f(&r[6]),
+                f(&r[7]),
+            )
+        };
+        Some(Rays8 {
+            o: [lanes(&|x| x.o.x), lanes(&|x| x.o.y), lanes(&|x| x.o.z)],
+            s: [lanes(&|x| x.s.x), lanes(&|x| x.s.y), lanes(&|x| x.s.z)],
+            kz: r[0].kz,
+        })
+    }
+}
+
+/// One triangle against eight rays: what [`intersect`] answers for each.
+#[derive(Clone, Copy, Debug)]
+pub struct RayHits8 {
+    /// lanes that hit with `t` in `(0, tmax)`
+    pub hit: u32,
+    /// lanes on an edge in single precision: their answer is [`intersect`]'s
+    /// double-precision decision, left to the caller
+    pub edge: u32,
+    /// distances of the hit lanes
+    pub t: [f32; 8],
+    /// barycentrics of vertex 1 of the hit lanes
+    pub b1: [f32; 8],
+    /// barycentrics of vertex 2 of the hit lanes
+    pub b2: [f32; 8],
+}
+
+/// [`intersect`] of `v` with each ray of `r` (lane `i` below `tmax[i]`).
+/// The arithmetic is the scalar test's, operation for operation (no fused
+/// multiply-add, the same order of sums), so a lane's `t` and barycentrics
+/// are the scalar ones bit for bit; lanes the scalar test would send to
+/// double precision come back in `edge` instead.
+///
+/// # Safety
+/// The CPU must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+pub unsafe fn intersect_rays8(
+    v: &[Vec3; 3],
+    r: &Rays8,
+    tmax: std::arch::x86_64::__m256,
+) -> RayHits8 {
+    // Constant component indices, as in the scalar test.
+    match r.kz {
+        0 => intersect_rays8_axes::<1, 2, 0>(v, r, tmax),
+        1 => intersect_rays8_axes::<2, 0, 1>(v, r, tmax),
+        _ => intersect_rays8_axes::<0, 1, 2>(v, r, tmax),
+    }
+}
+
+/// [`intersect_rays8`] with the rays' axes as constants.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+fn intersect_rays8_axes<const KX: usize, const KY: usize, const KZ: usize>(
+    v: &[Vec3; 3],
+    r: &Rays8,
+    tmax: std::arch::x86_64::__m256,
+) -> RayHits8 {
+    use std::arch::x86_64::*;
+    let (sub, mul) = (
+        |a: __m256, b: __m256| _mm256_sub_ps(a, b),
+        |a: __m256, b: __m256| _mm256_mul_ps(a, b),
+    );
+    // Vertex k relative to each origin, sheared (z before its scale).
+    let shear = |k: usize| {
+        let rel = |c: usize| sub(_mm256_set1_ps(v[k][c]), r.o[c]);
+        let (x, y, z) = (rel(KX), rel(KY), rel(KZ));
+        (sub(x, mul(r.s[0], z)), sub(y, mul(r.s[1], z)), z)
+    };
+    let ((ax, ay, az), (bx, by, bz), (cx, cy, cz)) = (shear(0), shear(1), shear(2));
+    let edge_fn = |p, q, r, s| sub(mul(p, q), mul(r, s));
+    let u = edge_fn(cx, by, cy, bx);
+    let vv = edge_fn(ax, cy, ay, cx);
+    let w = edge_fn(bx, ay, by, ax);
+    let zero = _mm256_setzero_ps();
+    let any3 = |a, b, c| _mm256_or_ps(_mm256_or_ps(a, b), c);
+    let eq = |a| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
+    let lt = |a, b| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
+    let gt = |a, b| _mm256_cmp_ps::<_CMP_GT_OQ>(a, b);
+    let edge = any3(eq(u), eq(vv), eq(w));
+    let neg = any3(lt(u, zero), lt(vv, zero), lt(w, zero));
+    let pos = any3(gt(u, zero), gt(vv, zero), gt(w, zero));
+    let det = _mm256_add_ps(_mm256_add_ps(u, vv), w);
+    let sz = r.s[2];
+    let t_scaled = _mm256_add_ps(
+        _mm256_add_ps(mul(u, mul(sz, az)), mul(vv, mul(sz, bz))),
+        mul(w, mul(sz, cz)),
+    );
+    let inv = _mm256_div_ps(_mm256_set1_ps(1.0), det);
+    let t = mul(t_scaled, inv);
+    // Not straddling an edge, not degenerate, and in range; NaNs fail
+    // every ordered comparison, as they fail the scalar test's.
+    let inside = _mm256_andnot_ps(
+        _mm256_and_ps(neg, pos),
+        _mm256_cmp_ps::<_CMP_NEQ_UQ>(det, zero),
+    );
+    let in_range = _mm256_and_ps(gt(t, zero), lt(t, tmax));
+    let hit = _mm256_andnot_ps(edge, _mm256_and_ps(inside, in_range));
+    let mut out = RayHits8 {
+        hit: _mm256_movemask_ps(hit) as u32,
+        edge: _mm256_movemask_ps(edge) as u32,
+        t: [0.0; 8],
+        b1: [0.0; 8],
+        b2: [0.0; 8],
+    };
+    // SAFETY: unaligned stores into three 8-float arrays.
+    unsafe {
+        _mm256_storeu_ps(out.t.as_mut_ptr(), t);
+        _mm256_storeu_ps(out.b1.as_mut_ptr(), mul(vv, inv));
+        _mm256_storeu_ps(out.b2.as_mut_ptr(), mul(w, inv));
+    }
+    out
+}
+
 /// The hit point from barycentrics: more accurate than `o + t d`.
 #[inline]
 pub fn point(v: &[Vec3; 3], uv: (f32, f32)) -> Vec3 {
