@@ -77,6 +77,13 @@ pub struct Figures {
     pub primary_mrays_s: f64,
     /// the same rays in packets of eight neighbours along a row, millions per second
     pub primary_packet_mrays_s: f64,
+    /// camera rays as Embree's benchmark makes them (its view, at the
+    /// bench's image size), one at a time, millions per second
+    pub embree_view_mrays_s: f64,
+    /// those rays in packets of eight along a row, millions per second
+    pub embree_view_packet_mrays_s: f64,
+    /// the fraction of those rays that hit (Embree's prints the same, `hit=`)
+    pub embree_view_hits: f64,
     /// incoherent rays, closest hit, millions per second
     pub incoherent_mrays_s: f64,
     /// the same rays as shadow (any-hit) rays, millions per second
@@ -307,6 +314,43 @@ fn rate(rays: &[(Vec3, Vec3)], f: impl Fn(&RayPre) -> bool + Sync) -> (f64, usiz
     (rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6, hits)
 }
 
+/// Camera rays as `../shared/anchors/embree`'s benchmark makes them for
+/// a mesh, so the two trace the same rays: looking along (−0.3, −0.4, −1)
+/// at the centre of the bounds from where the bounding sphere fills a
+/// 40° cone, the field of view just fitting the box's corners, a ray
+/// through each pixel centre, rows top down.
+fn embree_view(accel: &crate::accel::Accel, w: u32, h: u32) -> Vec<(Vec3, Vec3)> {
+    let empty = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    let (lo, hi) = accel.prims.iter().fold(empty, |(a, b), p| {
+        let (l, u) = p.bounds(&accel.cylinders);
+        (a.min(l), b.max(u))
+    });
+    let (c, diag) = ((lo + hi) * 0.5, (hi - lo).length());
+    let f = Vec3::new(-0.3, -0.4, -1.0).normalize();
+    let eye = c - f * (0.5 * diag / 0.35f32.tan());
+    let rt = f.cross(Vec3::Y).normalize();
+    let up = rt.cross(f);
+    let (wf, hf) = (w as f32, h as f32);
+    let th = (0..8).fold(0.0f32, |th, k| {
+        let corner = Vec3::new(
+            if k & 1 != 0 { hi.x } else { lo.x },
+            if k & 2 != 0 { hi.y } else { lo.y },
+            if k & 4 != 0 { hi.z } else { lo.z },
+        );
+        let q = corner - eye;
+        let z = q.dot(f);
+        th.max((q.dot(rt).abs() / z * hf / wf).max(q.dot(up).abs() / z))
+    });
+    (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let px = (2.0 * (x as f32 + 0.5) / wf - 1.0) * th * wf / hf;
+            let py = (1.0 - 2.0 * (y as f32 + 0.5) / hf) * th;
+            (eye, (f + rt * px + up * py).normalize())
+        })
+        .collect()
+}
+
 /// Millions of closest-hit `rays` traced per second in packets of
 /// [`crate::accel::PACKET`] consecutive rays, and how many hit.
 fn rate_packets(accel: &crate::accel::Accel, rays: &[(Vec3, Vec3)]) -> (f64, usize) {
@@ -421,9 +465,13 @@ pub fn measure(
     let closest = |r: &RayPre| w.accel.closest(r, f32::INFINITY).is_some();
     let (primary_mrays_s, primary_hits) = rate(&primary, closest);
     let (primary_packet_mrays_s, packet_hits) = rate_packets(&w.accel, &primary);
-    if packet_hits != primary_hits {
+    let view = embree_view(&w.accel, width, height);
+    let (embree_view_mrays_s, view_hits) = rate(&view, closest);
+    let (embree_view_packet_mrays_s, view_packet_hits) = rate_packets(&w.accel, &view);
+    if packet_hits != primary_hits || view_packet_hits != view_hits {
         return Err(BenchError::Mismatch(format!(
-            "packets of camera rays hit {packet_hits} times, single rays {primary_hits}"
+            "camera rays in packets hit {packet_hits} and {view_packet_hits} times, \
+             one at a time {primary_hits} and {view_hits}"
         )));
     }
 
@@ -486,6 +534,9 @@ pub fn measure(
         bytes_per_prim: w.bytes() as f64 / stats.primitives.max(1) as f64,
         primary_mrays_s,
         primary_packet_mrays_s,
+        embree_view_mrays_s,
+        embree_view_packet_mrays_s,
+        embree_view_hits: view_hits as f64 / view.len().max(1) as f64,
         incoherent_mrays_s,
         shadow_mrays_s,
         incoherent_nodes_per_ray: per_ray(nodes),
@@ -515,7 +566,7 @@ type Row = (&'static str, Box<dyn Fn(&Figures) -> String>);
 /// The figures as an aligned text table.
 pub fn table(figs: &[Figures]) -> String {
     let mut s = String::new();
-    let rows: [Row; 19] = [
+    let rows: [Row; 22] = [
         (
             "primitives (tri + analytic)",
             Box::new(|f| format!("{} + {}", f.triangles, f.analytic)),
@@ -542,6 +593,18 @@ pub fn table(figs: &[Figures]) -> String {
         (
             "primary rays, packets of 8 (Mrays/s)",
             Box::new(|f| format!("{:.2}", f.primary_packet_mrays_s)),
+        ),
+        (
+            "Embree's view: rays (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.embree_view_mrays_s)),
+        ),
+        (
+            "Embree's view: packets of 8 (Mrays/s)",
+            Box::new(|f| format!("{:.2}", f.embree_view_packet_mrays_s)),
+        ),
+        (
+            "Embree's view: rays that hit",
+            Box::new(|f| format!("{:.4}", f.embree_view_hits)),
         ),
         (
             "incoherent closest (Mrays/s)",

@@ -32,6 +32,8 @@ fn bench_reports_every_stage_for_a_generated_mesh() {
         "build_mprims_s",
         "primary_mrays_s",
         "primary_packet_mrays_s",
+        "embree_view_mrays_s",
+        "embree_view_packet_mrays_s",
         "incoherent_mrays_s",
         "shadow_mrays_s",
         "msamples_s",
