@@ -328,6 +328,11 @@ impl Accel {
         if self.bvh.nodes.is_empty() {
             return (None, [0, 0]);
         }
+        #[cfg(target_arch = "x86_64")]
+        if WIDE {
+            // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
+            return unsafe { self.closest_culled::<COUNT, PREFETCH>(root, pre, tmax) };
+        }
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
         let state = &mut self.bvh.new_traversal(ray.direction);
@@ -365,6 +370,95 @@ impl Accel {
                 }
             }
         );
+        (best, [nodes, tested])
+    }
+
+    /// [`Accel::closest_below`] with the AVX2 node test, in obvhs's order,
+    /// that skips a child once a hit nearer than its entry distance is
+    /// found (obvhs's loop keeps a node's remaining children as one group,
+    /// and fetches and tests each of them to find that out). Children are
+    /// stacked one by one, highest hit bit on top, so they come off in the
+    /// loop's order; a child beyond the hit holds no hit as near, so the
+    /// hit, ties included, is the loop's.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
+    #[inline]
+    unsafe fn closest_culled<const COUNT: bool, const PREFETCH: bool>(
+        &self,
+        root: u32,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
+        use std::mem::MaybeUninit;
+        /// Children a walk may hold: seven siblings a level, and obvhs's
+        /// CwBvh validation keeps trees under 32 levels.
+        const STACK: usize = 7 * 32 + 1;
+        let (k, inv_k) = (self.scale, 1.0 / self.scale);
+        let mut ray = bvh_ray(pre, k, tmax);
+        let d = ray.direction;
+        // obvhs's `ray_get_octant_inv4`.
+        let oct_inv4 = (if d.x < 0.0 { 0 } else { 0x0404_0404 })
+            | (if d.y < 0.0 { 0 } else { 0x0202_0202 })
+            | (if d.z < 0.0 { 0 } else { 0x0101_0101 });
+        let octant = oct_inv4 & 0xff;
+        // Nodes still to visit with their entry distances; only entries
+        // below `sp` are read.
+        let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); STACK];
+        stack[0].write((root, f32::NEG_INFINITY));
+        let mut sp = 1usize;
+        let (mut nodes, mut tested) = (0u32, 0u32);
+        let mut best = None;
+        while sp > 0 {
+            sp -= 1;
+            // SAFETY: entries below the old `sp` were written.
+            let (index, entry) = unsafe { stack[sp].assume_init() };
+            if entry > ray.tmax {
+                continue;
+            }
+            let node = &self.bvh.nodes[index as usize];
+            if COUNT {
+                nodes += 1;
+            }
+            // SAFETY: AVX2 is present (this function's contract).
+            let (hits, near) = unsafe { wide::node_hits_near_avx2(node, &ray, oct_inv4) };
+            if PREFETCH {
+                self.prefetch_next(node, hits);
+            }
+            let mut prims = hits & 0x00ff_ffff;
+            while prims != 0 {
+                let j = 31 - prims.leading_zeros();
+                prims &= !(1 << j);
+                if COUNT {
+                    tested += 1;
+                }
+                let id = node.primitive_base_idx + j;
+                // Each accepted hit shortens tmax, so the last is the closest.
+                if let Some(h) =
+                    self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
+                    && h.t * k < ray.tmax
+                {
+                    best = Some((id, h));
+                    ray.tmax = h.t * k;
+                }
+            }
+            // Inner children lowest bit first, so the highest comes off
+            // the stack first; those already beyond the hit stay off.
+            let mut inner = hits >> 24;
+            while inner != 0 {
+                let bit = inner.trailing_zeros();
+                inner &= inner - 1;
+                let slot = bit ^ octant;
+                if near[slot as usize] > ray.tmax {
+                    continue;
+                }
+                let relative = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
+                stack[sp].write((node.child_base_idx + relative, near[slot as usize]));
+                sp += 1;
+            }
+        }
         (best, [nodes, tested])
     }
 

@@ -70,6 +70,20 @@ pub(super) const EPSILON: f32 = 0.0001;
 #[target_feature(enable = "avx2")]
 #[inline]
 pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
+    // SAFETY: the caller's contract.
+    unsafe { node_hits_near_avx2(node, ray, oct_inv4).0 }
+}
+
+/// [`node_hits_avx2`]'s mask, and each child slot's entry distance along
+/// the ray (meaningful where the mask enters the child): once a closer hit
+/// is found, a child that starts beyond it holds nothing nearer.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub unsafe fn node_hits_near_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> (u32, [f32; 8]) {
     use glam::Vec3A;
     use std::arch::x86_64::*;
     let dir_inv = node.compute_extent() * ray.inv_direction;
@@ -145,7 +159,10 @@ pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 
     );
     let x = _mm_or_si128(x, _mm_shuffle_epi32::<0b01_00_11_10>(x));
     let x = _mm_or_si128(x, _mm_shuffle_epi32::<0b10_11_00_01>(x));
-    _mm_cvtsi128_si32(x) as u32
+    let mut near = [0.0f32; 8];
+    // SAFETY: an 8-float store into an 8-float array.
+    unsafe { _mm256_storeu_ps(near.as_mut_ptr(), tmin) };
+    (_mm_cvtsi128_si32(x) as u32, near)
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]
