@@ -139,7 +139,7 @@ pub fn expand(bvh2: &mut Bvh2, clusters: &[Vec<u32>], aabbs: &[Aabb]) {
 
 /// Height past which a subtree of `leaves` leaves counts as degenerate:
 /// 4 log₂ leaves + 16, so at most 144 for any `u32` count.
-pub fn height_bound(leaves: u32) -> u32 {
+pub const fn height_bound(leaves: u32) -> u32 {
     4 * (u32::BITS - leaves.leading_zeros()) + 16
 }
 

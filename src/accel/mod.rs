@@ -106,6 +106,14 @@ pub struct Accel {
 /// cost instructions (about 0.9× on the room's 2300 primitives).
 const PREFETCH_BYTES: usize = 1 << 20;
 
+/// How far (relative) beyond the hit found a child must start to be
+/// skipped: its entry distance comes from the quantized box's slab test
+/// in BVH space and the hit's from the triangle test, and near a
+/// coordinate of 0 the boxes' padding can be smaller than the slab test's
+/// rounding; 1e-5 is about 80 ulps, far above that rounding and far below
+/// any distance that would make skipping worth it.
+const CULL_MARGIN: f32 = 1.0 + 1e-5;
+
 /// The power of two that maps a scene of size `extent` to about 1024 units.
 fn bvh_scale(extent: f32) -> f32 {
     if !(extent > 0.0) || !extent.is_finite() {
@@ -378,7 +386,8 @@ impl Accel {
     /// found (obvhs's loop keeps a node's remaining children as one group,
     /// and fetches and tests each of them to find that out). Children are
     /// stacked one by one, highest hit bit on top, so they come off in the
-    /// loop's order; a child beyond the hit holds no hit as near, so the
+    /// loop's order. A child is skipped only where it starts beyond the hit
+    /// by more than [`CULL_MARGIN`], so it holds no hit as near, and the
     /// hit, ties included, is the loop's.
     ///
     /// # Safety
@@ -393,9 +402,10 @@ impl Accel {
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         use std::mem::MaybeUninit;
-        /// Children a walk may hold: seven siblings a level, and obvhs's
-        /// CwBvh validation keeps trees under 32 levels.
-        const STACK: usize = 7 * 32 + 1;
+        /// Children a walk may hold: a node replaces itself with up to
+        /// eight, and the build keeps the tree within
+        /// [`balance::height_bound`] levels for any primitive count.
+        const STACK: usize = 7 * balance::height_bound(u32::MAX) as usize + 1;
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
         let d = ray.direction;
@@ -415,7 +425,7 @@ impl Accel {
             sp -= 1;
             // SAFETY: entries below the old `sp` were written.
             let (index, entry) = unsafe { stack[sp].assume_init() };
-            if entry > ray.tmax {
+            if entry > ray.tmax * CULL_MARGIN {
                 continue;
             }
             let node = &self.bvh.nodes[index as usize];
@@ -451,7 +461,7 @@ impl Accel {
                 let bit = inner.trailing_zeros();
                 inner &= inner - 1;
                 let slot = bit ^ octant;
-                if near[slot as usize] > ray.tmax {
+                if near[slot as usize] > ray.tmax * CULL_MARGIN {
                     continue;
                 }
                 let relative = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
@@ -612,6 +622,59 @@ mod tests {
             hits += want.is_some() as u32;
         }
         assert!(hits > 400 && hits < 3600, "{hits} of 4000 rays hit");
+    }
+
+    /// The culled closest-hit walk finds obvhs's loop's hits to the bit,
+    /// where near ties are likeliest: coplanar duplicates (a triangle on
+    /// a box face, two copies of a floor at y = 0 seen from afar), and a
+    /// soup of small triangles over them.
+    #[test]
+    fn culled_walk_finds_the_loops_hits() {
+        let mut rng = snell_plugin::Sampler::for_pixel(13, 0, 0);
+        let mut r = || rng.next_f32();
+        let mut prims = vec![
+            Prim::Cuboid {
+                min: Vec3::new(-2.0, -1.0, -2.0),
+                max: Vec3::new(2.0, 0.0, 2.0),
+            },
+            Prim::Triangle([
+                Vec3::new(-3.0, 0.0, -3.0),
+                Vec3::new(3.0, 0.0, -3.0),
+                Vec3::new(0.0, 0.0, 3.0),
+            ]),
+            Prim::Triangle([
+                Vec3::new(-3.0, 0.0, -3.0),
+                Vec3::new(3.0, 0.0, -3.0),
+                Vec3::new(0.0, 0.0, 3.0),
+            ]),
+        ];
+        for _ in 0..5000 {
+            let c = Vec3::new(r() * 4.0 - 2.0, r() * 0.5, r() * 4.0 - 2.0);
+            let e = |r: &mut dyn FnMut() -> f32| Vec3::new(r(), r(), r()) * 0.1 - 0.05;
+            prims.push(Prim::Triangle([
+                c + e(&mut r),
+                c + e(&mut r),
+                c + e(&mut r),
+            ]));
+        }
+        let accel = Accel::build(prims, vec![], Quality::High);
+        let bits = |h: Option<(u32, PrimHit)>| {
+            h.map(|(id, h)| (id, h.t.to_bits(), h.uv.0.to_bits(), h.uv.1.to_bits()))
+        };
+        for i in 0..20_000 {
+            let far = if i % 2 == 0 { 50.0 } else { 3.0 };
+            let o = Vec3::new(r() - 0.5, 0.2 + r(), r() - 0.5) * far;
+            let target = Vec3::new(r() * 4.0 - 2.0, r() * 0.3, r() * 4.0 - 2.0);
+            let pre = RayPre::new(o, (target - o).normalize());
+            let want = accel
+                .closest_impl::<false, false, false>(&pre, f32::INFINITY)
+                .0;
+            assert_eq!(
+                bits(accel.closest(&pre, f32::INFINITY)),
+                bits(want),
+                "ray {i}"
+            );
+        }
     }
 
     /// 3000 concentric spheres (one cluster for the build): a ray from the

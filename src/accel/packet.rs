@@ -6,8 +6,9 @@
 //! it finishes that subtree alone.
 //!
 //! Each ray gets exactly the hit [`Accel::closest`] finds for it alone, bit
-//! for bit, ties included. The packet walks the tree depth first in the
-//! order obvhs's loop walks it for one ray (the rays share a direction
+//! for bit, ties included (`closest` skips children that start beyond its
+//! hit, which holds no nearer one). The packet walks the tree depth first
+//! in the order obvhs's loop walks it for one ray (the rays share a direction
 //! octant, which fixes the order of a node's children), tests a node's
 //! leaves before descending, in the same order, with the same arithmetic
 //! per lane and each lane's own shrinking `tmax`; a ray's lane is active
@@ -28,8 +29,8 @@ use {
 /// Rays in a packet.
 pub const PACKET: usize = 8;
 
-/// Deepest stack a packet walk keeps (a node pushes at most 7 siblings);
-/// a deeper tree makes the packet fall back to single rays.
+/// Entries a packet walk's stack holds (a node replaces itself with up to
+/// eight children); a walk that needs more falls back to single rays.
 const STACK: usize = 256;
 
 /// The closest hit of each ray of a packet: `None` where it hits nothing.
