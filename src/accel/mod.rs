@@ -15,8 +15,6 @@ mod packet;
 mod wide;
 
 pub use packet::{PACKET, PacketHits};
-#[cfg(target_arch = "x86_64")]
-use wide::EPSILON;
 pub use wide::Simd;
 
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
@@ -113,6 +111,13 @@ const PREFETCH_BYTES: usize = 1 << 20;
 /// rounding; 1e-5 is about 80 ulps, far above that rounding and far below
 /// any distance that would make skipping worth it.
 const CULL_MARGIN: f32 = 1.0 + 1e-5;
+
+/// Nodes a depth-first walk may hold on its stack: a node replaces itself
+/// with up to eight children, and the build keeps the tree within
+/// [`balance::height_bound`] levels for any primitive count, so the walk
+/// cannot outgrow it.
+#[cfg(target_arch = "x86_64")]
+const WALK_STACK: usize = 7 * balance::height_bound(u32::MAX) as usize + 1;
 
 /// The power of two that maps a scene of size `extent` to about 1024 units.
 fn bvh_scale(extent: f32) -> f32 {
@@ -341,6 +346,17 @@ impl Accel {
             // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
             return unsafe { self.closest_culled::<COUNT, PREFETCH>(root, pre, tmax) };
         }
+        self.closest_loop::<COUNT, WIDE, PREFETCH>(root, pre, tmax)
+    }
+
+    /// [`Accel::closest_below`] through obvhs's traversal loop.
+    #[inline(always)]
+    fn closest_loop<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+        &self,
+        root: u32,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
         let state = &mut self.bvh.new_traversal(ray.direction);
@@ -367,15 +383,13 @@ impl Accel {
                 if COUNT {
                     tested += 1;
                 }
-                let id = state.primitive_id;
-                // Each accepted hit shortens tmax, so the last is the closest.
-                if let Some(h) =
-                    self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
-                    && h.t * k < ray.tmax
-                {
-                    best = Some((id, h));
-                    ray.tmax = h.t * k;
-                }
+                self.test_nearer(
+                    state.primitive_id,
+                    pre,
+                    (k, inv_k),
+                    &mut ray.tmax,
+                    &mut best,
+                );
             }
         );
         (best, [nodes, tested])
@@ -402,30 +416,25 @@ impl Accel {
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         use std::mem::MaybeUninit;
-        /// Children a walk may hold: a node replaces itself with up to
-        /// eight, and the build keeps the tree within
-        /// [`balance::height_bound`] levels for any primitive count.
-        const STACK: usize = 7 * balance::height_bound(u32::MAX) as usize + 1;
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
-        let d = ray.direction;
-        // obvhs's `ray_get_octant_inv4`.
-        let oct_inv4 = (if d.x < 0.0 { 0 } else { 0x0404_0404 })
-            | (if d.y < 0.0 { 0 } else { 0x0202_0202 })
-            | (if d.z < 0.0 { 0 } else { 0x0101_0101 });
+        let oct_inv4 = wide::octant_inv4(ray.direction);
         let octant = oct_inv4 & 0xff;
         // Nodes still to visit with their entry distances; only entries
         // below `sp` are read.
-        let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); STACK];
+        let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); WALK_STACK];
         stack[0].write((root, f32::NEG_INFINITY));
         let mut sp = 1usize;
         let (mut nodes, mut tested) = (0u32, 0u32);
         let mut best = None;
+        // Entry distances beyond this are skipped; tmax only changes in a
+        // node's primitive loop, so it is worked out once after each.
+        let mut cull = ray.tmax * CULL_MARGIN;
         while sp > 0 {
             sp -= 1;
             // SAFETY: entries below the old `sp` were written.
             let (index, entry) = unsafe { stack[sp].assume_init() };
-            if entry > ray.tmax * CULL_MARGIN {
+            if entry > cull {
                 continue;
             }
             let node = &self.bvh.nodes[index as usize];
@@ -445,15 +454,9 @@ impl Accel {
                     tested += 1;
                 }
                 let id = node.primitive_base_idx + j;
-                // Each accepted hit shortens tmax, so the last is the closest.
-                if let Some(h) =
-                    self.prims[id as usize].intersect(pre, ray.tmax * inv_k, &self.cylinders)
-                    && h.t * k < ray.tmax
-                {
-                    best = Some((id, h));
-                    ray.tmax = h.t * k;
-                }
+                self.test_nearer(id, pre, (k, inv_k), &mut ray.tmax, &mut best);
             }
+            cull = ray.tmax * CULL_MARGIN;
             // Inner children lowest bit first, so the highest comes off
             // the stack first; those already beyond the hit stay off.
             let mut inner = hits >> 24;
@@ -461,7 +464,7 @@ impl Accel {
                 let bit = inner.trailing_zeros();
                 inner &= inner - 1;
                 let slot = bit ^ octant;
-                if near[slot as usize] > ray.tmax * CULL_MARGIN {
+                if near[slot as usize] > cull {
                     continue;
                 }
                 let relative = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
@@ -470,6 +473,22 @@ impl Accel {
             }
         }
         (best, [nodes, tested])
+    }
+
+    /// Tests primitive `id` below `tmax` (BVH space; `k` and `inv_k` the
+    /// scale and its inverse) and keeps its hit as [`keep_nearer`] does:
+    /// every closest-hit walk here shares it, so that they agree to the bit.
+    #[inline(always)]
+    fn test_nearer(
+        &self,
+        id: u32,
+        pre: &RayPre,
+        (k, inv_k): (f32, f32),
+        tmax: &mut f32,
+        best: &mut Option<(u32, PrimHit)>,
+    ) {
+        let hit = self.prims[id as usize].intersect(pre, *tmax * inv_k, &self.cylinders);
+        keep_nearer(id, hit, k, tmax, best);
     }
 
     /// Any-hit traversal, with the AVX2 node test when `WIDE`, prefetching when `PREFETCH`.
@@ -550,6 +569,26 @@ impl Accel {
                 fetch(prims.as_ptr() as *const u8, size_of_val(prims));
             }
         }
+    }
+}
+
+/// obvhs's loop's acceptance of a primitive's `hit`: kept in `best` only
+/// if strictly nearer than `tmax` (BVH space, scale `k`), which it then
+/// shortens, so the last kept is the closest and of two at the same `t`
+/// the first tested wins.
+#[inline(always)]
+fn keep_nearer(
+    id: u32,
+    hit: Option<PrimHit>,
+    k: f32,
+    tmax: &mut f32,
+    best: &mut Option<(u32, PrimHit)>,
+) {
+    if let Some(h) = hit
+        && h.t * k < *tmax
+    {
+        *best = Some((id, h));
+        *tmax = h.t * k;
     }
 }
 

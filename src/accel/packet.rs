@@ -20,7 +20,8 @@ use super::Accel;
 use crate::geometry::{PrimHit, RayPre};
 #[cfg(target_arch = "x86_64")]
 use {
-    super::{EPSILON, bvh_ray},
+    super::wide::{ChildPlanes, octant_inv4},
+    super::{WALK_STACK, bvh_ray, keep_nearer},
     crate::geometry::{Prim, triangle},
     obvhs::cwbvh::node::CwBvhNode,
     std::arch::x86_64::*,
@@ -28,10 +29,6 @@ use {
 
 /// Rays in a packet.
 pub const PACKET: usize = 8;
-
-/// Entries a packet walk's stack holds (a node replaces itself with up to
-/// eight children); a walk that needs more falls back to single rays.
-const STACK: usize = 256;
 
 /// The closest hit of each ray of a packet: `None` where it hits nothing.
 pub type PacketHits = [Option<(u32, PrimHit)>; PACKET];
@@ -57,7 +54,7 @@ impl Accel {
     }
 
     /// The packet walk, or `None` where the rays cannot share one (mixed
-    /// octants, or a tree deeper than [`STACK`]).
+    /// octants, or a walk that would outgrow [`WALK_STACK`]).
     ///
     /// # Safety
     /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`super::Simd::Avx2`]).
@@ -70,15 +67,10 @@ impl Accel {
         let pre: [RayPre; PACKET] = std::array::from_fn(|i| rays[if i < n { i } else { 0 }]);
         let bvh: [obvhs::ray::Ray; PACKET] =
             std::array::from_fn(|i| bvh_ray(&pre[i], k, tmax[if i < n { i } else { 0 }]));
-        // The direction signs that pick obvhs's traversal octant.
-        let signs = |r: &obvhs::ray::Ray| {
-            let d = r.direction;
-            (d.x < 0.0) as u32 | ((d.y < 0.0) as u32) << 1 | ((d.z < 0.0) as u32) << 2
-        };
-        if bvh.iter().any(|r| signs(r) != signs(&bvh[0])) {
+        let oct_inv4 = octant_inv4(bvh[0].direction);
+        if bvh.iter().any(|r| octant_inv4(r.direction) != oct_inv4) {
             return None;
         }
-        let oct_inv4 = self.bvh.new_traversal(bvh[0].direction).oct_inv4;
         // SAFETY: AVX is present (this function's contract).
         let tri_rays = unsafe { triangle::Rays8::new(&pre) };
         let all = ((1u32 << n) - 1) as u8;
@@ -86,7 +78,7 @@ impl Accel {
         let mut t_far: [f32; PACKET] = std::array::from_fn(|i| bvh[i].tmax);
         let mut best: PacketHits = [None; PACKET];
         // Entries below `sp` only are ever read: no need to clear the rest.
-        let mut stack = [std::mem::MaybeUninit::<(u32, u8)>::uninit(); STACK];
+        let mut stack = [std::mem::MaybeUninit::<(u32, u8)>::uninit(); WALK_STACK];
         stack[0].write((0, all));
         let mut sp = 1;
         while sp > 0 {
@@ -145,7 +137,7 @@ impl Accel {
                 if *lanes == 0 {
                     continue;
                 }
-                if sp == STACK {
+                if sp == WALK_STACK {
                     return None;
                 }
                 let slot_index = (slot_bit as u32) ^ (oct_inv4 & 0xff);
@@ -190,29 +182,24 @@ impl Accel {
             while hit != 0 {
                 let lane = hit.trailing_zeros() as usize;
                 hit &= hit - 1;
-                let t = h.t[lane];
-                if t * k < t_far[lane] {
-                    best[lane] = Some((
-                        id,
-                        PrimHit {
-                            t,
-                            uv: (h.b1[lane], h.b2[lane]),
-                        },
-                    ));
-                    t_far[lane] = t * k;
-                }
+                let found = PrimHit {
+                    t: h.t[lane],
+                    uv: (h.b1[lane], h.b2[lane]),
+                };
+                keep_nearer(id, Some(found), k, &mut t_far[lane], &mut best[lane]);
             }
             scalar &= h.edge;
         }
         while scalar != 0 {
             let lane = scalar.trailing_zeros() as usize;
             scalar &= scalar - 1;
-            if let Some(h) = prim.intersect(&pre[lane], t_far[lane] * inv_k, &self.cylinders)
-                && h.t * k < t_far[lane]
-            {
-                best[lane] = Some((id, h));
-                t_far[lane] = h.t * k;
-            }
+            self.test_nearer(
+                id,
+                &pre[lane],
+                (k, inv_k),
+                &mut t_far[lane],
+                &mut best[lane],
+            );
         }
     }
 }
@@ -221,8 +208,8 @@ impl Accel {
 /// (by its bit in obvhs's hit mask, less 24) a lane mask, and per hit leaf
 /// child its primitives' offset bits with the lanes that reach them. The
 /// children's planes are decoded once; each active lane then tests all
-/// eight children with [`super::wide::node_hits_avx2`]'s arithmetic for its
-/// ray, so the cost follows the lanes still active.
+/// eight children with the single-ray test's own [`ChildPlanes::enter`],
+/// so the cost follows the lanes still active.
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -236,44 +223,17 @@ unsafe fn children(
     active: u8,
     oct_inv4: u32,
 ) -> ([u8; 8], [(u32, u8); 8]) {
-    let q = |v: &[u8; 8]| {
-        // SAFETY: an 8-byte load from an 8-byte array.
-        let b = unsafe { _mm_loadl_epi64(v.as_ptr() as *const __m128i) };
-        _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
-    };
     // The rays share their direction signs, so their near and far planes.
-    let d = rays[0].direction;
-    let planes = |lo: &[u8; 8], hi: &[u8; 8], neg: bool| {
-        if neg { (q(hi), q(lo)) } else { (q(lo), q(hi)) }
-    };
-    let (nx, fx) = planes(&node.child_min_x, &node.child_max_x, d.x < 0.0);
-    let (ny, fy) = planes(&node.child_min_y, &node.child_max_y, d.y < 0.0);
-    let (nz, fz) = planes(&node.child_min_z, &node.child_max_z, d.z < 0.0);
-    let ext = node.compute_extent();
-    let p = glam::Vec3A::from(node.p);
+    // SAFETY: AVX2 is present (this function's contract).
+    let planes = unsafe { ChildPlanes::new(node, rays[0].direction) };
     let mut child_lanes = [0u8; 8];
     let mut lanes = active as u32;
     while lanes != 0 {
         let l = lanes.trailing_zeros() as usize;
         lanes &= lanes - 1;
-        let ray = &rays[l];
-        let s = ext * ray.inv_direction;
-        let o = (p - ray.origin) * ray.inv_direction;
-        let slab = |near: __m256, far: __m256, s: f32, o: f32| {
-            let (s, o) = (_mm256_set1_ps(s), _mm256_set1_ps(o));
-            (
-                _mm256_add_ps(_mm256_mul_ps(near, s), o),
-                _mm256_add_ps(_mm256_mul_ps(far, s), o),
-            )
-        };
-        let (tmin_x, tmax_x) = slab(nx, fx, s.x, o.x);
-        let (tmin_y, tmax_y) = slab(ny, fy, s.y, o.y);
-        let (tmin_z, tmax_z) = slab(nz, fz, s.z, o.z);
-        let tmin = _mm256_max_ps(tmin_x, _mm256_max_ps(tmin_y, tmin_z));
-        let tmax = _mm256_min_ps(tmax_x, _mm256_min_ps(tmax_y, tmax_z));
-        let tmin = _mm256_max_ps(tmin, _mm256_set1_ps(EPSILON));
-        let tmax = _mm256_min_ps(tmax, _mm256_set1_ps(t_far[l]));
-        let mut hit = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax)) as u32;
+        // SAFETY: as above.
+        let (enters, _) = unsafe { planes.enter(&rays[l], t_far[l]) };
+        let mut hit = _mm256_movemask_ps(enters) as u32;
         while hit != 0 {
             let c = hit.trailing_zeros() as usize;
             hit &= hit - 1;

@@ -59,7 +59,7 @@ impl Simd {
 
 /// obvhs's near-plane cull (`cwbvh::node::EPSILON`, not public).
 #[cfg(target_arch = "x86_64")]
-pub(super) const EPSILON: f32 = 0.0001;
+const EPSILON: f32 = 0.0001;
 
 /// The hit mask of `node`'s children for `ray`, as `CwBvhNode::intersect_ray`
 /// returns it: child bits shifted into traversal-order slots.
@@ -74,6 +74,90 @@ pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 
     unsafe { node_hits_near_avx2(node, ray, oct_inv4).0 }
 }
 
+/// obvhs's `ray_get_octant_inv4`: the direction's octant, inverted, in
+/// each byte (it fixes the order a traversal takes a node's children in).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub fn octant_inv4(d: glam::Vec3A) -> u32 {
+    (if d.x < 0.0 { 0 } else { 0x0404_0404 })
+        | (if d.y < 0.0 { 0 } else { 0x0202_0202 })
+        | (if d.z < 0.0 { 0 } else { 0x0101_0101 })
+}
+
+/// A node's eight child boxes as floats, near and far planes per axis for
+/// rays whose direction signs are those of the `d` they were made for.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub struct ChildPlanes {
+    near: [std::arch::x86_64::__m256; 3],
+    far: [std::arch::x86_64::__m256; 3],
+    extent: glam::Vec3A,
+    p: glam::Vec3A,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl ChildPlanes {
+    /// The planes of `node`'s children, near and far as seen along `d`.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn new(node: &CwBvhNode, d: glam::Vec3A) -> ChildPlanes {
+        use std::arch::x86_64::*;
+        let q = |v: &[u8; 8]| {
+            // SAFETY: an 8-byte load from an 8-byte array.
+            let b = unsafe { _mm_loadl_epi64(v.as_ptr() as *const __m128i) };
+            _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
+        };
+        let axis = |lo: &[u8; 8], hi: &[u8; 8], neg: bool| {
+            if neg { (q(hi), q(lo)) } else { (q(lo), q(hi)) }
+        };
+        let (nx, fx) = axis(&node.child_min_x, &node.child_max_x, d.x < 0.0);
+        let (ny, fy) = axis(&node.child_min_y, &node.child_max_y, d.y < 0.0);
+        let (nz, fz) = axis(&node.child_min_z, &node.child_max_z, d.z < 0.0);
+        ChildPlanes {
+            near: [nx, ny, nz],
+            far: [fx, fy, fz],
+            extent: node.compute_extent(),
+            p: glam::Vec3A::from(node.p),
+        }
+    }
+
+    /// Which children `ray` enters below `tmax` (a lane mask per child) and
+    /// each child's entry distance: obvhs's slab test, operation for
+    /// operation (multiply then add, its min/max nesting, its near cull).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn enter(
+        &self,
+        ray: &Ray,
+        tmax: f32,
+    ) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+        use std::arch::x86_64::*;
+        let dir_inv = self.extent * ray.inv_direction;
+        let orig = (self.p - ray.origin) * ray.inv_direction;
+        let slab = |a: usize, s: f32, o: f32| {
+            let (s, o) = (_mm256_set1_ps(s), _mm256_set1_ps(o));
+            (
+                _mm256_add_ps(_mm256_mul_ps(self.near[a], s), o),
+                _mm256_add_ps(_mm256_mul_ps(self.far[a], s), o),
+            )
+        };
+        let (tmin_x, tmax_x) = slab(0, dir_inv.x, orig.x);
+        let (tmin_y, tmax_y) = slab(1, dir_inv.y, orig.y);
+        let (tmin_z, tmax_z) = slab(2, dir_inv.z, orig.z);
+        let tmin = _mm256_max_ps(tmin_x, _mm256_max_ps(tmin_y, tmin_z));
+        let tfar = _mm256_min_ps(tmax_x, _mm256_min_ps(tmax_y, tmax_z));
+        let tmin = _mm256_max_ps(tmin, _mm256_set1_ps(EPSILON));
+        let tfar = _mm256_min_ps(tfar, _mm256_set1_ps(tmax));
+        (_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tfar), tmin)
+    }
+}
+
 /// [`node_hits_avx2`]'s mask, and each child slot's entry distance along
 /// the ray (meaningful where the mask enters the child): once a closer hit
 /// is found, a child that starts beyond it holds nothing nearer.
@@ -84,52 +168,10 @@ pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 
 #[target_feature(enable = "avx2")]
 #[inline]
 pub unsafe fn node_hits_near_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> (u32, [f32; 8]) {
-    use glam::Vec3A;
     use std::arch::x86_64::*;
-    let dir_inv = node.compute_extent() * ray.inv_direction;
-    let orig = (Vec3A::from(node.p) - ray.origin) * ray.inv_direction;
-    // Eight quantized planes as floats.
-    let q = |v: &[u8; 8]| {
-        // SAFETY: an 8-byte load from an 8-byte array.
-        let b = unsafe { _mm_loadl_epi64(v.as_ptr() as *const __m128i) };
-        _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
-    };
-    // The near and far planes of an axis, by the ray's direction sign.
-    let slab = |lo: &[u8; 8], hi: &[u8; 8], neg: bool, s: f32, o: f32| {
-        let (near, far) = if neg { (q(hi), q(lo)) } else { (q(lo), q(hi)) };
-        let (s, o) = (_mm256_set1_ps(s), _mm256_set1_ps(o));
-        (
-            _mm256_add_ps(_mm256_mul_ps(near, s), o),
-            _mm256_add_ps(_mm256_mul_ps(far, s), o),
-        )
-    };
-    let d = ray.direction;
-    let (tmin_x, tmax_x) = slab(
-        &node.child_min_x,
-        &node.child_max_x,
-        d.x < 0.0,
-        dir_inv.x,
-        orig.x,
-    );
-    let (tmin_y, tmax_y) = slab(
-        &node.child_min_y,
-        &node.child_max_y,
-        d.y < 0.0,
-        dir_inv.y,
-        orig.y,
-    );
-    let (tmin_z, tmax_z) = slab(
-        &node.child_min_z,
-        &node.child_max_z,
-        d.z < 0.0,
-        dir_inv.z,
-        orig.z,
-    );
-    let tmin = _mm256_max_ps(tmin_x, _mm256_max_ps(tmin_y, tmin_z));
-    let tmax = _mm256_min_ps(tmax_x, _mm256_min_ps(tmax_y, tmax_z));
-    let tmin = _mm256_max_ps(tmin, _mm256_set1_ps(EPSILON));
-    let tmax = _mm256_min_ps(tmax, _mm256_set1_ps(ray.tmax));
-    let hit = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax));
+    // SAFETY: AVX2 is present (this function's contract).
+    let (hit, tmin) = unsafe { ChildPlanes::new(node, ray.direction).enter(ray, ray.tmax) };
+    let hit = _mm256_castps_si256(hit);
     // Each hit child contributes child_bits << bit_index, decoded from its
     // meta byte as obvhs's `get_child_and_index_bits` does, a lane per child:
     // inner children (meta 24..31) take slot (meta ^ octant) & 31 and one
