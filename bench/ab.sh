@@ -9,7 +9,7 @@
 # same clock drift, which on these machines moves absolute times by up to
 # 30% within minutes while the ratio of the two stays put. A pair's figure is
 # A's CPU time (user + system) over B's; the summary is their geometric mean
-# with one standard error and a 95% interval (±1.96 s.e.), so "A is 4%
+# with one standard error and a 95% interval (Student's t), so "A is 4%
 # faster" is a claim only when the interval excludes 1.
 #
 # Give each command a single-threaded job (`--threads 1`) of a few seconds,
@@ -22,48 +22,70 @@
 #
 # Instruction counts (callgrind) are exact but are not time: on this
 # machine a sampler change that cut a render's instructions by 4% measured
-# 1.005 ± 0.011 here (docs/performance.md, "Measuring").
+# 1.005 ± 0.011 (one s.e.) here (docs/performance.md, "Measuring").
 set -euo pipefail
+export LC_ALL=C
 
+usage() {
+  sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//' >&2
+  echo "  -n PAIRS: pairs to run (default 20, at least 2); CPUS='a b': the two cores (default '0 1')" >&2
+  exit 2
+}
 PAIRS=20
 if [ "${1:-}" = "-n" ]; then
+  [ $# -ge 2 ] || usage
   PAIRS="$2"
   shift 2
 fi
-if [ $# -ne 2 ]; then
-  sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'
-  exit 2
-fi
+[[ "$PAIRS" =~ ^[0-9]+$ ]] && [ "$PAIRS" -ge 2 ] || usage
+[ $# -eq 2 ] || usage
 A="$1"
 B="$2"
+read -r CPU0 CPU1 <<<"${CPUS:-0 1}"
 command -v taskset >/dev/null || { echo "ab.sh: needs taskset (util-linux)" >&2; exit 2; }
-[ "$(nproc)" -ge 2 ] || { echo "ab.sh: needs two cores" >&2; exit 2; }
-
-# CPU seconds (user + system) of one command pinned to core $2.
-cpu_time() {
-  local out
-  out=$( { TIMEFORMAT='%U %S'; time taskset -c "$2" bash -c "$1" >/dev/null 2>&1; } 2>&1 | tail -1)
-  awk '{ print $1 + $2 }' <<<"$out"
-}
 
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
+
+# CPU seconds (user + system) of command $1 pinned to core $2, its output in
+# $3; fails if the command fails.
+cpu_time() {
+  local t
+  t=$( { TIMEFORMAT='%U %S'; time taskset -c "$2" bash -c "$1" >"$3" 2>&1; } 2>&1 | tail -1) || return 1
+  awk '{ print $1 + $2 }' <<<"$t"
+}
+
+# Fails with the output of a command that failed.
+check() {
+  if ! wait "$1" || ! awk '{ exit !($1 > 0) }' "$TMP/$2"; then
+    echo "ab.sh: command $2 failed (or took no CPU time); its output:" >&2
+    tail -20 "$TMP/$2.log" >&2
+    exit 1
+  fi
+}
+
 printf '%-5s %10s %10s %8s\n' pair "A cpu s" "B cpu s" "A/B"
 for i in $(seq 1 "$PAIRS"); do
-  if [ $((i % 2)) = 1 ]; then ca=0 cb=1; else ca=1 cb=0; fi
-  cpu_time "$A" "$ca" >"$TMP/a" &
+  if [ $((i % 2)) = 1 ]; then ca=$CPU0 cb=$CPU1; else ca=$CPU1 cb=$CPU0; fi
+  cpu_time "$A" "$ca" "$TMP/A.log" >"$TMP/A" &
   pa=$!
-  cpu_time "$B" "$cb" >"$TMP/b" &
+  cpu_time "$B" "$cb" "$TMP/B.log" >"$TMP/B" &
   pb=$!
-  wait "$pa" "$pb"
-  ta=$(cat "$TMP/a")
-  tb=$(cat "$TMP/b")
+  check "$pa" A
+  check "$pb" B
+  ta=$(cat "$TMP/A")
+  tb=$(cat "$TMP/B")
   printf '%-5s %10s %10s %8s\n' "$i" "$ta" "$tb" "$(awk -v a="$ta" -v b="$tb" 'BEGIN { printf "%.4f", a / b }')"
   echo "$ta $tb" >>"$TMP/pairs"
 done
+# The mean and standard error of the log ratios; the interval uses
+# Student's t for n - 1 degrees of freedom (a few pairs are not many), and
+# the s.e. printed is on the ratio's scale (geometric mean × s.e. of the logs).
 awk '{ l = log($1 / $2); s += l; ss += l * l; n++ }
   END {
-    m = s / n; sd = n > 1 ? sqrt((ss - n * m * m) / (n - 1)) : 0; se = sd / sqrt(n)
+    split("12.71 4.30 3.18 2.78 2.57 2.45 2.36 2.31 2.26 2.23 2.20 2.18 2.16 2.14 2.13 2.12 2.11 2.10 2.09 2.09 2.08 2.07 2.07 2.06 2.06 2.06 2.05 2.05 2.05 2.04", tq, " ")
+    df = n - 1; t = df <= 30 ? tq[df] : (df <= 60 ? 2.00 : 1.98)
+    m = s / n; v = (ss - n * m * m) / df; if (v < 0) v = 0; se = sqrt(v / n)
     printf "A/B geometric mean %.4f, s.e. %.4f, 95%% interval %.4f to %.4f (%d pairs)\n",
-      exp(m), exp(m) * se, exp(m - 1.96 * se), exp(m + 1.96 * se), n
+      exp(m), exp(m) * se, exp(m - t * se), exp(m + t * se), n
   }' "$TMP/pairs"
