@@ -55,11 +55,20 @@ cpu_time() {
   awk '{ print $1 + $2 }' <<<"$t"
 }
 
-# Fails with the output of a command that failed.
+# Stops process $1 and everything it started.
+kill_tree() {
+  local c
+  for c in $(pgrep -P "$1" 2>/dev/null || true); do kill_tree "$c"; done
+  kill "$1" 2>/dev/null || true
+}
+
+# Fails with the output of a command that failed, stopping the pair's
+# other command (so that nothing is left running on a core).
 check() {
   if ! wait "$1" || ! awk '{ exit !($1 > 0) }' "$TMP/$2"; then
     echo "ab.sh: command $2 failed (or took no CPU time); its output:" >&2
     tail -20 "$TMP/$2.log" >&2
+    kill_tree "$3"
     exit 1
   fi
 }
@@ -71,8 +80,8 @@ for i in $(seq 1 "$PAIRS"); do
   pa=$!
   cpu_time "$B" "$cb" "$TMP/B.log" >"$TMP/B" &
   pb=$!
-  check "$pa" A
-  check "$pb" B
+  check "$pa" A "$pb"
+  check "$pb" B "$pa"
   ta=$(cat "$TMP/A")
   tb=$(cat "$TMP/B")
   printf '%-5s %10s %10s %8s\n' "$i" "$ta" "$tb" "$(awk -v a="$ta" -v b="$tb" 'BEGIN { printf "%.4f", a / b }')"
