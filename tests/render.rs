@@ -480,11 +480,13 @@ fn any_batch_width_renders_the_same_image() {
         "diffuse",
     );
     let pl = Pipeline::load(&p, &[]).unwrap();
-    let prep = run::prepare(&pl, &RunOptions::default(), &mut Quiet).unwrap();
+    let mut prep = run::prepare(&pl, &RunOptions::default(), &mut Quiet).unwrap();
     assert!(
         prep.integrator.li_n.is_some(),
         "the path integrator has li_n"
     );
+    // The batch entry is the plugins' path: the diffuse kernel would skip it.
+    prep.integrator.kernel = None;
     let films = [1, 5, 16].map(|lanes| {
         let job = Job {
             lanes,
@@ -497,4 +499,105 @@ fn any_batch_width_renders_the_same_image() {
     assert!(films[0].pixels.iter().any(|p| p.n > 0));
     assert!(films[0] == films[1], "5 lanes differ from 1");
     assert!(films[0] == films[2], "16 lanes differ from 1");
+}
+
+/// The host's diffuse kernel stands in for the shipped `path` and `diffuse`
+/// plugins only because it renders their film bit for bit: on scenes that
+/// reach each of its branches (one sphere light, several lights of mixed
+/// shapes, shading normals, emitters inside and behind surfaces, a tiny
+/// light) and under every option `path` reads, the film with the kernel
+/// equals the film through the plugins, sample counts and all.
+#[test]
+fn the_diffuse_kernel_renders_the_plugins_bits() {
+    use snell::pipeline::Pipeline;
+    use snell::pipeline::run::{self, RunOptions};
+    use snell::render::kernel;
+    let room = root().join("pipelines/cornell.toml");
+    let scene = |s: &str| format!("load.scene={}", root().join(s).display());
+    let size = ["render.width=24", "render.height=18", "render.passes=3"];
+    let mut cases: Vec<Vec<String>> = [
+        "scenes/cornell.scn",
+        "scenes/two-lights.scn",
+        "scenes/hard/coarse-sphere.scn",
+        "scenes/hard/light-in-smooth-mesh.scn",
+        "scenes/hard/emitter-sphere-plane.scn",
+        "scenes/hard/light-in-box.scn",
+        "scenes/hard/tiny-light.scn",
+        "scenes/hard/veach-mis.scn",
+    ]
+    .iter()
+    .map(|s| vec![scene(s)])
+    .collect();
+    for opts in [
+        "mis=\"balance\"",
+        "mis=\"half\"",
+        "mis=\"light\"",
+        "mis=\"bsdf\"",
+        "rr=0.8",
+        "rr_depth=0",
+        "rr_in_mis=true",
+        "max_depth=3",
+    ] {
+        cases.push(vec![format!("render.params.{opts}")]);
+    }
+    cases.push(vec!["render.sampler=\"independent\"".into()]);
+    for case in cases {
+        let sets: Vec<String> = size.iter().map(|s| s.to_string()).chain(case).collect();
+        let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let p = Pipeline::load(&room, &sets).unwrap_or_else(|e| panic!("{e}"));
+        let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
+        assert!(
+            kernel::for_job(&prep.job(&p)).is_some(),
+            "{sets:?}: the kernel does not run"
+        );
+        let (with, dropped) = render_counted(&room, &refs);
+        let plugins: Vec<&str> = refs
+            .iter()
+            .copied()
+            .chain(["render.kernel=\"plugins\""])
+            .collect();
+        let (without, dropped_plugins) = render_counted(&room, &plugins);
+        assert!(with.pixels.iter().any(|p| p.n > 0), "{sets:?}: empty film");
+        assert!(
+            with == without,
+            "{sets:?}: the kernel's film differs from the plugins'"
+        );
+        assert_eq!(dropped, dropped_plugins, "{sets:?}");
+    }
+}
+
+/// The kernel runs only where it is the plugins' equal: not for another
+/// BRDF, not under an environment, not when the pipeline asks for plugins.
+#[test]
+fn the_diffuse_kernel_stays_out_of_scenes_it_does_not_model() {
+    use snell::pipeline::Pipeline;
+    use snell::pipeline::run::{self, RunOptions};
+    use snell::render::kernel;
+    let room = root().join("pipelines/cornell.toml");
+    // A user's `path` found before the shipped one: the same code, but not
+    // the code the kernel is held to.
+    let dir = tempdir();
+    let name = snell::plugin::file_name("path");
+    std::fs::copy(
+        std::path::Path::new(env!("SNELL_BUILTIN_PLUGIN_DIR")).join(&name),
+        dir.path().join(&name),
+    )
+    .unwrap();
+    let own = format!(
+        "pipeline.plugin_dirs=[{:?}]",
+        dir.path().display().to_string()
+    );
+    for sets in [
+        vec!["materials.brdf=\"ggx\"".to_string()],
+        vec!["render.kernel=\"plugins\"".into()],
+        vec!["environment.color=[0.5, 0.5, 0.5]".into()],
+        vec![own],
+    ] {
+        let p = Pipeline::load(&room, &sets).unwrap_or_else(|e| panic!("{e}"));
+        let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
+        assert!(
+            kernel::for_job(&prep.job(&p)).is_none(),
+            "{sets:?}: the kernel runs"
+        );
+    }
 }

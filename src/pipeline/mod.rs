@@ -210,6 +210,8 @@ struct RenderSection {
     seed: u64,
     #[serde(default)]
     sampler: SamplerName,
+    #[serde(default)]
+    kernel: KernelName,
     #[serde(default = "unwritten")]
     pass_timeout: Spanned<f64>,
     params: Option<Spanned<BTreeMap<String, toml::Value>>>,
@@ -300,6 +302,16 @@ enum SamplerName {
     #[default]
     Sobol,
     Independent,
+}
+
+/// `render.kernel`: whether the host's own kernels may stand in for the
+/// shipped plugins whose code they are held to (the same image either way).
+#[derive(Deserialize, Debug, Clone, Copy, Default)]
+#[serde(rename_all = "lowercase")]
+enum KernelName {
+    #[default]
+    Auto,
+    Plugins,
 }
 
 fn default_integrator() -> Spanned<String> {
@@ -541,6 +553,10 @@ pub struct Pipeline {
     pub seed: u64,
     /// Owen-scrambled Sobol points (default) or independent numbers
     pub sampler: SamplerKind,
+    /// `render.kernel = "auto"`: the host's diffuse kernel runs in place of
+    /// the shipped `path` and `diffuse` plugins where the scene allows it;
+    /// `"plugins"` always calls the plugins
+    pub kernels: bool,
     /// seconds one pass may take before the render is declared stuck (0: no limit)
     pub pass_timeout: f64,
     /// display transform
@@ -1094,6 +1110,7 @@ impl Pipeline {
                 SamplerName::Sobol => SamplerKind::Sobol,
                 SamplerName::Independent => SamplerKind::Independent,
             },
+            kernels: matches!(f.render.kernel, KernelName::Auto),
             pass_timeout,
             tonemap: ToneMap {
                 operator: f.tonemap.operator,

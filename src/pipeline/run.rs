@@ -762,9 +762,12 @@ pub fn prepare(
         opts.allow_plugin_path,
     )
     .map_err(|e| plugin_error(&p.integrator, e))?;
-    let integrator = integrator_plugin
+    let mut integrator = integrator_plugin
         .create_integrator(&plugin_params(&p.integrator)?)
         .map_err(|e| plugin_error(&p.integrator, e))?;
+    if !p.kernels {
+        integrator.kernel = None;
+    }
     let mut plugins = vec![format!(
         "integrator {} {}",
         integrator_plugin.name, integrator_plugin.version
@@ -858,7 +861,7 @@ pub fn prepare(
         Stage::Bvh,
         t.elapsed(),
         &format!(
-            "{} primitives ({} triangles, {} analytic, {} lights), {} nodes, built in {:.1} ms, {} node test; {}{}",
+            "{} primitives ({} triangles, {} analytic, {} lights), {} nodes, built in {:.1} ms, {} node test; {}{}{}",
             s.primitives,
             summary.triangles,
             summary.analytic,
@@ -867,7 +870,11 @@ pub fn prepare(
             s.time.as_secs_f64() * 1e3,
             world.accel.simd().name(),
             summary.features(),
-            assigned
+            assigned,
+            match crate::render::kernel::applies(&integrator, &world) {
+                Some(_) => format!("; {}", crate::render::kernel::LOG_NAME),
+                None => String::new(),
+            }
         ),
     );
     let prep = Prepared {

@@ -497,6 +497,18 @@ impl Plugin {
         unsafe { &*(self.table as *const IntegratorTable) }
     }
 
+    /// True if this is the shipped plugin `name`: the one built with this
+    /// snell (or carried inside it), not a user's plugin of that name found
+    /// first. The host's own kernels stand in only for shipped plugins,
+    /// whose code they are held to.
+    pub fn is_shipped(&self, name: &str) -> bool {
+        self.name == name
+            && self
+                .path
+                .parent()
+                .is_some_and(|d| builtin_dir().as_deref() == Some(d))
+    }
+
     /// Creates a BRDF instance for one material.
     pub fn create_brdf(
         &self,
@@ -599,11 +611,18 @@ impl Plugin {
             // SAFETY: a v1.6 table of this size is an IntegratorTableBatch.
             unsafe { (*(self.table as *const IntegratorTableBatch)).li_n }
         });
+        // The shipped `path` reads its options as the host reads them here.
+        let kernel = self.is_shipped("path").then(|| {
+            // SAFETY: `options` owns the list for this call.
+            let mut params = unsafe { snell_plugin::Params::from_abi(options.list()) };
+            snell_transport::PathTracer::path(&mut params).ok()
+        });
         Ok(IntegratorInstance {
             table,
             li_n,
             inst,
             name: self.name.clone(),
+            kernel: kernel.flatten(),
         })
     }
 }
@@ -639,6 +658,9 @@ pub struct IntegratorInstance {
     pub inst: *mut c_void,
     /// plugin name, for messages
     pub name: String,
+    /// the estimator, where the host's diffuse kernel may run in the
+    /// plugin's place (the shipped `path`, [`crate::render::kernel`])
+    pub kernel: Option<snell_transport::PathTracer>,
 }
 
 // SAFETY: integrator instances are immutable after create (the trait is Send + Sync).

@@ -48,35 +48,39 @@ fn world<'a>(ctx: *const c_void) -> &'a World {
     unsafe { &*(ctx as *const World) }
 }
 
-/// The world and the ray of a callback, counted; `None` for a non-finite ray.
+/// Counts a ray traced by this thread (no shared counter per ray).
 #[inline]
-fn intake<'a>(ctx: *const c_void, ray: *const Ray) -> Option<(&'a World, RayPre, f32)> {
-    let w = world(ctx);
-    // SAFETY: valid for the call (ABI contract).
-    let ray = unsafe { &*ray };
+fn count_ray() {
     RAYS.with(|r| r.set(r.get() + 1));
-    let (o, d) = (vec(ray.o), vec(ray.d));
-    (o.is_finite() && d.is_finite()).then(|| (w, RayPre::new(o, d), ray.tmax))
 }
 
 extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 {
-    let Some((w, pre, tmax)) = intake(ctx, ray) else {
-        return 0;
-    };
-    let (o, d) = (pre.o, pre.d);
-    let hit = if w.alpha_cut {
-        closest_uncut(w, o, d, tmax)
-    } else {
-        w.accel.closest(&pre, tmax)
-    };
-    match hit {
-        Some((prim, h)) => {
+    // SAFETY: valid for the call (ABI contract).
+    match closest_hit(world(ctx), unsafe { &*ray }) {
+        Some(hit) => {
             // SAFETY: `out` is valid for writing (ABI contract).
-            unsafe { *out = w.hit_record(prim, h, o, d) };
+            unsafe { *out = hit };
             1
         }
         None => 0,
     }
+}
+
+/// The hit record of the closest surface along `ray` (counted; `None` for a
+/// non-finite ray): the `trace` callback, and the diffuse kernel's trace.
+#[inline]
+pub(crate) fn closest_hit(w: &World, ray: &Ray) -> Option<HitC> {
+    count_ray();
+    let (o, d) = (vec(ray.o), vec(ray.d));
+    if !(o.is_finite() && d.is_finite()) {
+        return None;
+    }
+    let (prim, h) = if w.alpha_cut {
+        closest_uncut(w, o, d, ray.tmax)
+    } else {
+        w.accel.closest(&RayPre::new(o, d), ray.tmax)
+    }?;
+    Some(w.hit_record(prim, h, o, d))
 }
 
 /// Most cut-out surfaces a ray looks past before it gives up (and stops
@@ -121,26 +125,37 @@ fn hash_unit(o: Vec3, d: Vec3, prim: u32) -> f32 {
 }
 
 extern "C" fn trace_cost(ctx: *const c_void, ray: *const Ray, out: *mut TraceCost) -> u32 {
-    let Some((w, pre, tmax)) = intake(ctx, ray) else {
+    let w = world(ctx);
+    // SAFETY: valid for the call (ABI contract).
+    let ray = unsafe { &*ray };
+    count_ray();
+    let (o, d) = (vec(ray.o), vec(ray.d));
+    if !(o.is_finite() && d.is_finite()) {
         return 0;
-    };
-    let (hit, [nodes, prims]) = w.accel.closest_counted(&pre, tmax);
+    }
+    let (hit, [nodes, prims]) = w.accel.closest_counted(&RayPre::new(o, d), ray.tmax);
     // SAFETY: `out` is valid for writing (ABI contract).
     unsafe { *out = TraceCost { nodes, prims } };
     hit.is_some() as u32
 }
 
 extern "C" fn occluded(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
-    let w = world(ctx);
-    RAYS.with(|r| r.set(r.get() + 1));
+    blocked(world(ctx), o, d, tmax) as u32
+}
+
+/// True if anything lies on the segment from `o` along `d` up to `tmax`
+/// (counted): the `occluded` callback, and the diffuse kernel's shadow ray.
+#[inline]
+pub(crate) fn blocked(w: &World, o: V3, d: V3, tmax: f32) -> bool {
+    count_ray();
     let (o, d) = (vec(o), vec(d));
     if !(o.is_finite() && d.is_finite() && tmax > 0.0) {
-        return 0;
+        return false;
     }
     if w.alpha_cut {
-        return closest_uncut(w, o, d, tmax).is_some() as u32;
+        return closest_uncut(w, o, d, tmax).is_some();
     }
-    w.accel.occluded(&RayPre::new(o, d), tmax) as u32
+    w.accel.occluded(&RayPre::new(o, d), tmax)
 }
 
 extern "C" fn sample_light(
@@ -149,15 +164,25 @@ extern "C" fn sample_light(
     u: U3,
     out: *mut LightSampleC,
 ) -> u32 {
-    let w = world(ctx);
     // SAFETY: valid for the call (ABI contract).
-    let hit = unsafe { &*hit };
+    match light_sample(world(ctx), unsafe { &*hit }, u) {
+        Some(s) => {
+            // SAFETY: `out` is valid for writing (ABI contract).
+            unsafe { *out = s };
+            1
+        }
+        None => 0,
+    }
+}
+
+/// A light point sampled from `hit` with `u`, with its shadow ray's
+/// length: the `sample_light` callback, and the diffuse kernel's.
+#[inline]
+pub(crate) fn light_sample(w: &World, hit: &HitC, u: U3) -> Option<LightSampleC> {
     let p = vec(hit.p);
-    let Some(s) = w.lights.sample(&w.accel, p, [u.u1, u.u2, u.u3]) else {
-        return 0;
-    };
+    let s = w.lights.sample(&w.accel, p, [u.u1, u.u2, u.u3])?;
     if !(s.dist > 0.0) || !(s.pdf > 0.0) || !s.pdf.is_finite() {
-        return 0;
+        return None;
     }
     let tmax = if s.light_prim == ENVIRONMENT {
         f32::INFINITY
@@ -165,16 +190,12 @@ extern "C" fn sample_light(
         shadow_tmax(w, hit, &s)
     };
     let wi = s.wi;
-    // SAFETY: `out` is valid for writing (ABI contract).
-    unsafe {
-        *out = LightSampleC {
-            wi: V3::new(wi.x, wi.y, wi.z),
-            le: Rgb::new(s.le.x, s.le.y, s.le.z),
-            pdf: s.pdf,
-            tmax,
-        }
-    };
-    1
+    Some(LightSampleC {
+        wi: V3::new(wi.x, wi.y, wi.z),
+        le: Rgb::new(s.le.x, s.le.y, s.le.z),
+        pdf: s.pdf,
+        tmax,
+    })
 }
 
 extern "C" fn light_pdf(
@@ -183,9 +204,16 @@ extern "C" fn light_pdf(
     on_light: *const HitC,
     _wi: V3,
 ) -> f32 {
-    let w = world(ctx);
     // SAFETY: valid for the call (ABI contract).
     let (from, on) = unsafe { (&*from, &*on_light) };
+    light_pdf_of(world(ctx), from, on)
+}
+
+/// Solid-angle pdf that [`light_sample`] from `from` picks the point of
+/// `on` (0 unless `on` is on a light): the `light_pdf` callback, and the
+/// diffuse kernel's.
+#[inline]
+pub(crate) fn light_pdf_of(w: &World, from: &HitC, on: &HitC) -> f32 {
     if on.light == u32::MAX {
         return 0.0;
     }

@@ -7,6 +7,7 @@ pub mod distribution;
 pub mod environment;
 pub mod film;
 pub mod host;
+pub mod kernel;
 pub mod lights;
 pub mod textured;
 pub mod world;
@@ -201,12 +202,16 @@ pub fn render(
     let mut totals = film.totals();
     let mut census_run = Census::default();
     let mut done = first_pass;
+    let kernel = kernel::for_job(job);
     for pass in (first_pass..job.passes).filter(|&p| job.shard.owns(p)) {
         let t0 = Instant::now();
         let result = scratch
             .par_chunks_mut(w * BAND_ROWS)
             .enumerate()
-            .map(|(band, out)| render_band(job, &api, band * BAND_ROWS, w, pass, out))
+            .map(|(band, out)| match kernel {
+                Some(pt) => Ok(kernel_band(job, pt, band * BAND_ROWS, w, pass, out)),
+                None => render_band(job, &api, band * BAND_ROWS, w, pass, out),
+            })
             .try_reduce(|| (0, 0), |a, b| Ok((a.0 + b.0, a.1 + b.1)));
         let (dropped, rays) = result.map_err(|message| RenderError {
             pass: pass + 1,
@@ -262,6 +267,33 @@ pub fn trace_log(
 struct SharedApi(snell_plugin::abi::HostApi);
 // SAFETY: its context is a `&World`, which is Sync; the callbacks are plain functions.
 unsafe impl Sync for SharedApi {}
+
+/// One band of rows for one pass through the diffuse kernel, the same
+/// samples as [`render_band`]'s; returns (dropped samples, rays traced).
+fn kernel_band(
+    job: &Job,
+    pt: &snell_transport::PathTracer,
+    y0: usize,
+    w: usize,
+    pass: u32,
+    out: &mut [Rgb],
+) -> (u64, u64) {
+    let mut dropped = 0;
+    host::take_ray_count();
+    for (i, px) in out.iter_mut().enumerate() {
+        let (x, y) = (i % w, y0 + i / w);
+        let pixel = (y * w + x) as u64;
+        let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
+        let (jx, jy) = s.next_2d();
+        let ray = job.camera.ray(x as f32 + jx, y as f32 + jy);
+        let l = kernel::li(job.world, pt, ray, &mut s);
+        if !l.is_finite() {
+            dropped += 1;
+        }
+        *px = l;
+    }
+    (dropped, host::take_ray_count())
+}
 
 /// One band of rows for one pass; returns (dropped samples, rays traced).
 fn render_band(

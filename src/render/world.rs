@@ -38,6 +38,9 @@ pub struct SurfaceRt {
     pub two_sided: bool,
     /// index into `World::textured` or `u32::MAX`: what varies over it
     pub textured: u32,
+    /// Kd, where the BRDF is the shipped `diffuse` plugin's (made from the
+    /// material alone): the diffuse kernel shades such a surface itself
+    pub lambert: Option<Rgb>,
 }
 
 /// Everything the render callbacks read; immutable during a render.
@@ -66,6 +69,9 @@ pub struct World {
     pub extent: f32,
     /// the batch entries of each BRDF plugin the surfaces use (ABI v1.6)
     pub batches: Vec<BrdfBatchHandle>,
+    /// every surface with a BRDF has the shipped `diffuse` one, and none
+    /// has textures or alpha: what the diffuse kernel needs of the surfaces
+    pub lambert_only: bool,
     _brdfs: Vec<BrdfInstance>,
 }
 
@@ -168,6 +174,7 @@ impl World {
                 attenuation: Rgb::WHITE,
                 two_sided: s.two_sided(),
                 textured: u32::MAX,
+                lambert: None,
             };
             let mut bind = None;
             if let Some(m) = s.material() {
@@ -187,6 +194,8 @@ impl World {
                     inst: inst.inst,
                     lobes: inst.lobes,
                 };
+                // The Kd its `create` takes (it reads nothing else).
+                rt.lambert = (bind.is_none() && plugin.is_shipped("diffuse")).then_some(m.kd);
                 // A thin wall has no inside to absorb in.
                 rt.attenuation = if pbr.is_some_and(|g| g.factors.thin != 0) {
                     Rgb::WHITE
@@ -269,6 +278,10 @@ impl World {
             }
         }
         let alpha_cut = textured.iter().any(Textured::cuts);
+        let lambert_only = textured.is_empty()
+            && surfaces
+                .iter()
+                .all(|s| s.bsdf.table.is_null() || s.lambert.is_some());
         Ok(World {
             accel,
             attrs,
@@ -281,6 +294,7 @@ impl World {
             lights: Lights::new(lights),
             extent,
             batches,
+            lambert_only,
             _brdfs: brdfs,
         })
     }

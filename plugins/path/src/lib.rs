@@ -17,23 +17,19 @@
 //!   (Russian roulette alone ends paths and the estimator stays unbiased).
 
 use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
-use snell_transport::{Mis, PathTracer, Strategy};
+use snell_transport::{PATH_OPTIONS, PathTracer};
 
 /// The `path` integrator.
 pub struct Path(PathTracer);
-
-/// Options `path` reads.
-const KEYS: &[&str] = &["mis", "rr", "rr_depth", "rr_in_mis", "max_depth"];
 
 impl Integrator for Path {
     const NAME: &'static str = "path";
     const DESCRIPTION: &'static str =
         "path tracing: light sampling + BRDF sampling with MIS, Russian roulette";
-    const OPTIONS: &'static [&'static str] = KEYS;
+    const OPTIONS: &'static [&'static str] = PATH_OPTIONS;
 
     fn create(options: &mut Params) -> Result<Self, String> {
-        let defaults = PathTracer::new(Strategy::Mis(Mis::Power));
-        Ok(Path(defaults.read(options, KEYS)?))
+        Ok(Path(PathTracer::path(options)?))
     }
 
     fn li(&self, host: &Host, ray: Ray, s: &mut Sampler) -> Rgb {

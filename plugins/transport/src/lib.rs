@@ -87,7 +87,7 @@ impl Strategy {
     }
     /// Weight of a light sample with pdf `p_light` against the BRDF's `p_bsdf`.
     #[inline]
-    fn light_weight(self, p_light: f32, p_bsdf: f32) -> f32 {
+    pub fn light_weight(self, p_light: f32, p_bsdf: f32) -> f32 {
         match self {
             Strategy::Mis(m) => m.weight(p_light, p_bsdf),
             Strategy::Light => 1.0,
@@ -96,7 +96,7 @@ impl Strategy {
     }
     /// Weight of emission found by a BRDF sample with pdf `p_bsdf` against `p_light`.
     #[inline]
-    fn bsdf_weight(self, p_bsdf: f32, p_light: f32) -> f32 {
+    pub fn bsdf_weight(self, p_bsdf: f32, p_light: f32) -> f32 {
         match self {
             Strategy::Mis(m) => m.weight(p_bsdf, p_light),
             Strategy::Light => 0.0,
@@ -115,7 +115,7 @@ impl Strategy {
 /// transmission is decided by the geometric normal. (`facing` already put wo
 /// on the same side in both.)
 #[inline]
-fn agrees_with_face(hit: &Hit, wi: snell_plugin::V3, wi_world: snell_plugin::V3) -> bool {
+pub fn agrees_with_face(hit: &Hit, wi: snell_plugin::V3, wi_world: snell_plugin::V3) -> bool {
     (wi.z > 0.0) == (wi_world.dot(hit.c.ng) > 0.0)
 }
 
@@ -183,7 +183,18 @@ pub struct PathTracer {
     pub max_depth: u32,
 }
 
+/// The options the `path` plugin reads (its `[render.params]` keys).
+pub const PATH_OPTIONS: &[&str] = &["mis", "rr", "rr_depth", "rr_in_mis", "max_depth"];
+
 impl PathTracer {
+    /// The `path` plugin's estimator for `options`: power-heuristic MIS and
+    /// the shipped defaults, overridden by the options it names. The host's
+    /// diffuse kernel reads a pipeline's options with this same function,
+    /// so the two cannot disagree on what an option means.
+    pub fn path(options: &mut Params) -> Result<PathTracer, String> {
+        PathTracer::new(Strategy::Mis(Mis::Power)).read(options, PATH_OPTIONS)
+    }
+
     /// The shipped defaults for `strategy`: throughput Russian roulette from
     /// the second bounce, the continuation probability outside the MIS
     /// pdfs, unbounded paths.
