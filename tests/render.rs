@@ -505,7 +505,7 @@ fn any_batch_width_renders_the_same_image() {
 /// plugins only because it renders their film bit for bit: on scenes that
 /// reach each of its branches (one sphere light, several lights of mixed
 /// shapes, shading normals, emitters inside and behind surfaces, a tiny
-/// light) and under every option `path` reads, the film with the kernel
+/// light, environments) and under every option `path` reads, the film with the kernel
 /// equals the film through the plugins, sample counts and all.
 #[test]
 fn the_diffuse_kernel_renders_the_plugins_bits() {
@@ -528,6 +528,15 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
     .iter()
     .map(|s| vec![scene(s)])
     .collect();
+    // An environment: a uniform one around the room, a map alone.
+    cases.push(vec!["environment.color=[0.3, 0.4, 0.5]".into()]);
+    cases.push(vec![
+        scene("scenes/sky.scn"),
+        format!(
+            "environment.map={:?}",
+            root().join("scenes/sky.exr").display().to_string()
+        ),
+    ]);
     for opts in [
         "mis=\"balance\"",
         "mis=\"half\"",
@@ -567,31 +576,45 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
 }
 
 /// The kernel runs only where it is the plugins' equal: not for another
-/// BRDF, not under an environment, not when the pipeline asks for plugins.
+/// BRDF or glTF's own model, not for a user's `path` or `diffuse`, not when
+/// the pipeline asks for the plugins.
 #[test]
 fn the_diffuse_kernel_stays_out_of_scenes_it_does_not_model() {
     use snell::pipeline::Pipeline;
     use snell::pipeline::run::{self, RunOptions};
     use snell::render::kernel;
     let room = root().join("pipelines/cornell.toml");
-    // A user's `path` found before the shipped one: the same code, but not
-    // the code the kernel is held to.
-    let dir = tempdir();
-    let name = snell::plugin::file_name("path");
-    std::fs::copy(
-        std::path::Path::new(env!("SNELL_BUILTIN_PLUGIN_DIR")).join(&name),
-        dir.path().join(&name),
-    )
-    .unwrap();
-    let own = format!(
-        "pipeline.plugin_dirs=[{:?}]",
-        dir.path().display().to_string()
+    // A user's `path` or `diffuse` found before the shipped one: the same
+    // code, but not the code the kernel is held to.
+    let own = |plugin: &str| {
+        let dir = tempdir();
+        let name = snell::plugin::file_name(plugin);
+        std::fs::copy(
+            std::path::Path::new(env!("SNELL_BUILTIN_PLUGIN_DIR")).join(&name),
+            dir.path().join(&name),
+        )
+        .unwrap();
+        let set = format!(
+            "pipeline.plugin_dirs=[{:?}]",
+            dir.path().display().to_string()
+        );
+        (dir, set)
+    };
+    let (_path_dir, own_path) = own("path");
+    let (_diffuse_dir, own_diffuse) = own("diffuse");
+    let gltf = format!(
+        "load.scene={:?}",
+        root()
+            .join("scenes/hard/furnace.gltf")
+            .display()
+            .to_string()
     );
     for sets in [
         vec!["materials.brdf=\"ggx\"".to_string()],
+        vec![gltf, "materials.brdf=\"gltf-pbr\"".into()],
         vec!["render.kernel=\"plugins\"".into()],
-        vec!["environment.color=[0.5, 0.5, 0.5]".into()],
-        vec![own],
+        vec![own_path],
+        vec![own_diffuse],
     ] {
         let p = Pipeline::load(&room, &sets).unwrap_or_else(|e| panic!("{e}"));
         let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();

@@ -206,35 +206,40 @@ extern "C" fn light_pdf(
 ) -> f32 {
     // SAFETY: valid for the call (ABI contract).
     let (from, on) = unsafe { (&*from, &*on_light) };
-    light_pdf_of(world(ctx), from, on)
+    light_pdf_of(world(ctx), from.p, on)
 }
 
-/// Solid-angle pdf that [`light_sample`] from `from` picks the point of
-/// `on` (0 unless `on` is on a light): the `light_pdf` callback, and the
-/// diffuse kernel's.
+/// Solid-angle pdf that [`light_sample`] from the point `from` picks the
+/// point of `on` (0 unless `on` is on a light): the `light_pdf` callback,
+/// and the diffuse kernel's.
 #[inline]
-pub(crate) fn light_pdf_of(w: &World, from: &HitC, on: &HitC) -> f32 {
+pub(crate) fn light_pdf_of(w: &World, from: V3, on: &HitC) -> f32 {
     if on.light == u32::MAX {
         return 0.0;
     }
     w.lights
-        .pdf(&w.accel, on.light, vec(from.p), vec(on.p), vec(on.ng))
+        .pdf(&w.accel, on.light, vec(from), vec(on.p), vec(on.ng))
 }
 
 extern "C" fn environment(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> u32 {
-    let w = world(ctx);
-    if w.lights.environment().is_none() {
-        return 0;
-    }
-    let (le, pdf) = w.lights.environment_le(vec(d));
-    // SAFETY: `out` is valid for writing (ABI contract).
-    unsafe {
-        *out = EnvironmentC {
-            le: Rgb::new(le.x, le.y, le.z),
-            pdf,
+    match environment_seen(world(ctx), d) {
+        Some((le, pdf)) => {
+            // SAFETY: `out` is valid for writing (ABI contract).
+            unsafe { *out = EnvironmentC { le, pdf } };
+            1
         }
-    };
-    1
+        None => 0,
+    }
+}
+
+/// What a ray escaping along `d` sees: the environment's radiance and the
+/// pdf [`light_sample`] picks `d` with; `None` without an environment (the
+/// `environment` callback, and the diffuse kernel's).
+#[inline]
+pub(crate) fn environment_seen(w: &World, d: V3) -> Option<(Rgb, f32)> {
+    w.lights.environment()?;
+    let (le, pdf) = w.lights.environment_le(vec(d));
+    Some((Rgb::new(le.x, le.y, le.z), pdf))
 }
 
 extern "C" fn brdf_batch(ctx: *const c_void, table: *const BrdfTable) -> *const BrdfBatchTable {

@@ -141,6 +141,19 @@ impl Lights {
             + self.environment.as_ref().map_or(0, |(e, _)| e.bytes())
     }
 
+    /// The centre, radius and radiance of the scene's one light if it is a
+    /// sphere and there is no environment (what the diffuse kernel samples
+    /// eight lanes at a time; `sample` picks it with probability 1 then).
+    pub fn lone_sphere(&self, accel: &Accel) -> Option<(Vec3, f32, Vec3)> {
+        match (self.lights.as_slice(), &self.environment) {
+            ([l], None) => match accel.prims[l.prim as usize] {
+                Prim::Sphere { center, radius } => Some((center, radius, l.le)),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
     /// True if the scene has no lights and no environment.
     pub fn is_empty(&self) -> bool {
         self.lights.is_empty() && self.environment.is_none()

@@ -278,20 +278,15 @@ fn kernel_band(
     pass: u32,
     out: &mut [Rgb],
 ) -> (u64, u64) {
-    let mut dropped = 0;
     host::take_ray_count();
-    for (i, px) in out.iter_mut().enumerate() {
+    let first = |i: usize| {
         let (x, y) = (i % w, y0 + i / w);
         let pixel = (y * w + x) as u64;
         let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
         let (jx, jy) = s.next_2d();
-        let ray = job.camera.ray(x as f32 + jx, y as f32 + jy);
-        let l = kernel::li(job.world, pt, ray, &mut s);
-        if !l.is_finite() {
-            dropped += 1;
-        }
-        *px = l;
-    }
+        (s, job.camera.ray(x as f32 + jx, y as f32 + jy))
+    };
+    let dropped = kernel::band(job.world, pt, out, first);
     (dropped, host::take_ray_count())
 }
 

@@ -1,0 +1,330 @@
+//! The diffuse kernel: the shipped `path` integrator's estimator with the
+//! shipped `diffuse` BRDF, run in the host with no plugin call, for scenes
+//! that need nothing else (every material Lambertian, no textures or alpha).
+//!
+//! Each path does `PathTracer::li`'s operations in `li`'s order, on the
+//! values the callbacks and `Diffuse` would have computed, through the same
+//! host functions (`closest_hit`, `light_sample`, `light_pdf_of`, `blocked`,
+//! `environment_seen`) and the same shared math (`Hit::facing`, frames,
+//! `cosine_hemisphere`, the MIS weights), so its film is the plugins' film
+//! bit for bit (tests/render.rs holds it to that). What it leaves out is
+//! what a diffuse-only scene never reaches in `li`: media (Lambert does not
+//! transmit), delta lobes, and η² in the roulette (1 without refraction).
+//!
+//! Eight paths are in flight at once ([`band`]), each stage of a vertex run
+//! for every lane before the next, and a lane whose path ends takes the
+//! band's next pixel. Where one sphere lights the scene, the light samples
+//! of all eight lanes are computed in SIMD lanes ([`sphere_light`]): that
+//! stage is a chain of square roots and divisions, which eight lanes share.
+//! The other stages stay scalar per lane: in SIMD lanes too they measured
+//! no faster (docs/performance.md, "The diffuse kernel").
+//!
+//! Whoever changes `plugins/diffuse` or `snell-transport` changes this file
+//! with them: tests/render.rs compares the two films and fails until they
+//! agree again.
+
+// Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+mod simd;
+mod sphere_light;
+
+use super::host::{blocked, closest_hit, environment_seen, light_pdf_of, light_sample};
+use super::world::World;
+use snell_plugin::abi::HitC;
+use snell_plugin::math::Frame;
+use snell_plugin::sampling::cosine_hemisphere;
+use snell_plugin::{Hit, Ray, Rgb, Sampler, V3};
+use snell_transport::{PathTracer, Roulette, Strategy, agrees_with_face};
+use std::f32::consts::FRAC_1_PI;
+
+/// The kernel `job` may run in place of its integrator plugin, if any.
+pub fn for_job<'a>(job: &'a super::Job) -> Option<&'a PathTracer> {
+    applies(job.integrator, job.world)
+}
+
+/// The estimator of `integrator` if the diffuse kernel can stand in for it
+/// on `world`: the shipped `path` (unless the pipeline asked for the
+/// plugins), every material the shipped `diffuse` without textures or alpha.
+pub fn applies<'a>(
+    integrator: &'a crate::plugin::IntegratorInstance,
+    world: &World,
+) -> Option<&'a PathTracer> {
+    integrator.kernel.as_ref().filter(|_| world.lambert_only)
+}
+
+/// What the log says of the kernel that renders: the host's diffuse
+/// kernel, or nothing when the plugins do.
+pub const LOG_NAME: &str = "diffuse kernel in the host, in place of the path and diffuse plugins";
+
+/// `PathTracer::found_weight` for Lambert's lobe, which is never a delta:
+/// the weight of emission a BRDF sample from `prev` found, against `q`, the
+/// pdf a light sample from that vertex would have had for it.
+#[inline]
+fn found_weight(pt: &PathTracer, prev: &Option<(V3, f32)>, q: impl FnOnce(V3) -> f32) -> f32 {
+    match prev {
+        None => 1.0,
+        Some((from, pdf)) => {
+            let q = if pt.strategy != Strategy::Bsdf {
+                q(*from)
+            } else {
+                0.0
+            };
+            pt.strategy.bsdf_weight(*pdf, q)
+        }
+    }
+}
+
+/// Kd of the surface `hit` is on, or `None` if it only emits.
+#[inline]
+fn lambert(world: &World, hit: &HitC) -> Option<Rgb> {
+    let surface = world.attrs[hit.prim as usize].surface;
+    world.surfaces[surface as usize].lambert
+}
+
+/// Paths in flight together in [`band`].
+const LANES: usize = 8;
+
+/// One path in flight: its pixel, random numbers and state between vertices.
+#[derive(Clone, Copy)]
+struct Path {
+    pixel: usize,
+    s: Sampler,
+    ray: Ray,
+    beta: Rgb,
+    l: Rgb,
+    /// the previous vertex's point and the pdf its BRDF sampled `ray`
+    /// with (all a light's pdf needs of it)
+    prev: Option<(V3, f32)>,
+    depth: u32,
+}
+
+/// What a vertex's stages hand on to the next, per lane.
+#[derive(Clone, Copy)]
+struct Vertex {
+    hit: Hit,
+    kd: Rgb,
+    wo: V3,
+    q_cont: f32,
+    rr_active: bool,
+    q_rr: f32,
+    light: Option<snell_plugin::abi::LightSampleC>,
+}
+
+/// The film values of `out`'s pixels, `LANES` paths at a time (`first(i)`
+/// starts pixel `i`'s path: its sampler after the camera jitter, and its
+/// camera ray); returns the samples that were NaN or infinite.
+pub fn band(
+    world: &World,
+    pt: &PathTracer,
+    out: &mut [Rgb],
+    first: impl Fn(usize) -> (Sampler, Ray),
+) -> u64 {
+    let within = |segments: u32| pt.max_depth == 0 || segments <= pt.max_depth;
+    let sample_lights = pt.strategy != Strategy::Bsdf;
+    let start = |pixel: usize| {
+        let (s, ray) = first(pixel);
+        Path {
+            pixel,
+            s,
+            ray,
+            beta: Rgb::WHITE,
+            l: Rgb::BLACK,
+            prev: None,
+            depth: 1,
+        }
+    };
+    let mut next = 0;
+    let mut lanes: [Option<Path>; LANES] = [None; LANES];
+    for lane in lanes.iter_mut() {
+        if next < out.len() {
+            *lane = Some(start(next));
+            next += 1;
+        }
+    }
+    let mut vertices: [Option<Vertex>; LANES] = [None; LANES];
+    let sphere = world
+        .lights
+        .lone_sphere(&world.accel)
+        .map(|(center, radius, le)| sphere_light::SphereLight { center, radius, le });
+    let mut dropped = 0;
+    loop {
+        // Trace, emission, the vertex's roulette and its light sample's numbers.
+        let mut any = false;
+        for (lane, vertex) in lanes.iter_mut().zip(vertices.iter_mut()) {
+            *vertex = None;
+            let Some(p) = lane else { continue };
+            any = true;
+            let Some(c) = closest_hit(world, &p.ray) else {
+                if let Some((le, q)) = environment_seen(world, p.ray.d) {
+                    let w = found_weight(pt, &p.prev, |_| q);
+                    if w > 0.0 {
+                        p.l += p.beta * le * w;
+                    }
+                }
+                continue;
+            };
+            let hit = Hit {
+                c,
+                frame: Frame::from_normal(c.ns),
+            }
+            .facing(-p.ray.d);
+            if hit.is_light() {
+                let w = found_weight(pt, &p.prev, |from| light_pdf_of(world, from, &hit.c));
+                if w > 0.0 {
+                    p.l += p.beta * hit.le() * w;
+                }
+            }
+            let Some(kd) = lambert(world, &hit.c) else {
+                continue;
+            };
+            let wo = hit.to_local(-p.ray.d);
+            let q_cont = if p.depth < pt.rr_depth {
+                1.0
+            } else {
+                match pt.rr {
+                    Roulette::Fixed(q) => q,
+                    Roulette::Throughput => p.beta.r.max(p.beta.g).max(p.beta.b).min(0.95),
+                }
+            };
+            let rr_active = q_cont < 1.0;
+            *vertex = Some(Vertex {
+                hit,
+                kd,
+                wo,
+                q_cont,
+                rr_active,
+                q_rr: if rr_active && pt.rr_in_mis {
+                    q_cont
+                } else {
+                    1.0
+                },
+                light: None,
+            });
+        }
+        if !any {
+            break;
+        }
+        // Light samples.
+        if sample_lights {
+            let mut want = 0u32;
+            let mut queries = [sphere_light::Query::default(); LANES];
+            for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter()).enumerate() {
+                if let (Some(p), Some(v)) = (lane, vertex)
+                    && within(p.depth + 1)
+                {
+                    let u = p.s.next_u3();
+                    queries[k] = sphere_light::Query {
+                        p: v.hit.c.p,
+                        ng: v.hit.c.ng,
+                        offset: v.hit.c.offset,
+                        u: [u.u1, u.u2, u.u3],
+                    };
+                    want |= 1 << k;
+                }
+            }
+            let mut samples = [None; LANES];
+            let todo = match &sphere {
+                Some(light) if want != 0 => {
+                    sphere_light::sample(light, world.extent, &queries, want, &mut samples)
+                }
+                _ => want,
+            };
+            for (k, vertex) in vertices.iter_mut().enumerate() {
+                if let Some(v) = vertex {
+                    v.light = if todo & (1 << k) != 0 {
+                        let u = queries[k].u;
+                        light_sample(
+                            world,
+                            &v.hit.c,
+                            snell_plugin::abi::U3 {
+                                u1: u[0],
+                                u2: u[1],
+                                u3: u[2],
+                            },
+                        )
+                    } else {
+                        samples[k]
+                    };
+                }
+            }
+            // Their shadow rays and contributions.
+            for (lane, vertex) in lanes.iter_mut().zip(vertices.iter()) {
+                let (Some(p), Some(v)) = (lane, vertex) else {
+                    continue;
+                };
+                let Some(ls) = v.light else { continue };
+                let (hit, wo) = (&v.hit, v.wo);
+                let wi = hit.to_local(ls.wi);
+                let f = if agrees_with_face(hit, wi, ls.wi) && wo.z * wi.z > 0.0 {
+                    v.kd * FRAC_1_PI
+                } else {
+                    Rgb::BLACK
+                };
+                if !f.is_black() && !blocked(world, hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
+                    let pdf = if wo.z * wi.z > 0.0 {
+                        wi.z.abs() * FRAC_1_PI
+                    } else {
+                        0.0
+                    };
+                    let w = pt.strategy.light_weight(ls.pdf, pdf * v.q_rr);
+                    p.l += p.beta * f * ls.le * (wi.z.abs() * w / ls.pdf);
+                }
+            }
+        }
+        // The BRDF samples that continue the paths; ended paths hand
+        // their lane to the next pixel.
+        for (lane, vertex) in lanes.iter_mut().zip(vertices.iter()) {
+            let Some(p) = lane else { continue };
+            if let Some(v) = vertex
+                && continues(p, v, within(p.depth + 1))
+            {
+                continue;
+            }
+            if !p.l.is_finite() {
+                dropped += 1;
+            }
+            out[p.pixel] = p.l;
+            *lane = (next < out.len()).then(|| start(next));
+            next += 1;
+        }
+    }
+    dropped
+}
+
+/// The BRDF sample at `v` that continues path `p` (`li`'s last stage):
+/// false if the path ends here.
+#[inline]
+fn continues(p: &mut Path, v: &Vertex, within: bool) -> bool {
+    if !within {
+        return false;
+    }
+    let (u_bsdf, u_rr) = p.s.next_u3_and_1d();
+    let (hit, wo) = (&v.hit, v.wo);
+    if wo.z == 0.0 {
+        return false;
+    }
+    let mut wi = cosine_hemisphere(u_bsdf.u1, u_bsdf.u2);
+    if wo.z < 0.0 {
+        wi.z = -wi.z;
+    }
+    let pdf = wi.z.abs() * FRAC_1_PI;
+    if !(pdf > 0.0) || v.kd.is_black() {
+        return false;
+    }
+    let wi_world = hit.to_world(wi);
+    if !agrees_with_face(hit, wi, wi_world) {
+        return false;
+    }
+    p.beta *= v.kd;
+    if v.rr_active {
+        if !(u_rr < v.q_cont) {
+            return false;
+        }
+        p.beta = p.beta / v.q_cont;
+    }
+    p.prev = Some((hit.c.p, pdf * v.q_rr));
+    p.ray = hit.spawn_ray(wi_world);
+    p.depth += 1;
+    true
+}
