@@ -68,7 +68,7 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
 
 /// The hit record of the closest surface along `ray` (counted; `None` for a
 /// non-finite ray): the `trace` callback, and the diffuse kernel's trace.
-#[inline]
+#[inline(always)]
 pub(crate) fn closest_hit(w: &World, ray: &Ray) -> Option<HitC> {
     count_ray();
     let (o, d) = (vec(ray.o), vec(ray.d));
@@ -145,7 +145,7 @@ extern "C" fn occluded(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
 
 /// True if anything lies on the segment from `o` along `d` up to `tmax`
 /// (counted): the `occluded` callback, and the diffuse kernel's shadow ray.
-#[inline]
+#[inline(always)]
 pub(crate) fn blocked(w: &World, o: V3, d: V3, tmax: f32) -> bool {
     count_ray();
     let (o, d) = (vec(o), vec(d));
@@ -177,7 +177,7 @@ extern "C" fn sample_light(
 
 /// A light point sampled from `hit` with `u`, with its shadow ray's
 /// length: the `sample_light` callback, and the diffuse kernel's.
-#[inline]
+#[inline(always)]
 pub(crate) fn light_sample(w: &World, hit: &HitC, u: U3) -> Option<LightSampleC> {
     let p = vec(hit.p);
     let s = w.lights.sample(&w.accel, p, [u.u1, u.u2, u.u3])?;
@@ -212,7 +212,7 @@ extern "C" fn light_pdf(
 /// Solid-angle pdf that [`light_sample`] from the point `from` picks the
 /// point of `on` (0 unless `on` is on a light): the `light_pdf` callback,
 /// and the diffuse kernel's.
-#[inline]
+#[inline(always)]
 pub(crate) fn light_pdf_of(w: &World, from: V3, on: &HitC) -> f32 {
     if on.light == u32::MAX {
         return 0.0;
@@ -235,7 +235,7 @@ extern "C" fn environment(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> 
 /// What a ray escaping along `d` sees: the environment's radiance and the
 /// pdf [`light_sample`] picks `d` with; `None` without an environment (the
 /// `environment` callback, and the diffuse kernel's).
-#[inline]
+#[inline(always)]
 pub(crate) fn environment_seen(w: &World, d: V3) -> Option<(Rgb, f32)> {
     w.lights.environment()?;
     let (le, pdf) = w.lights.environment_le(vec(d));
@@ -262,6 +262,7 @@ extern "C" fn brdf_batch(ctx: *const c_void, table: *const BrdfTable) -> *const 
 /// sample): near a sphere's silhouette the offset origin moves the first
 /// hit by √(2 r δ), far beyond any tolerance, and treating those samples as
 /// hidden lost 0.3% of a sphere light subtending 60° (0.75% at 88°).
+#[inline(always)]
 fn shadow_tmax(w: &World, hit: &HitC, s: &Sampled) -> f32 {
     let (wi, dist) = (s.wi, s.dist);
     let light_offset = offset_at(s.p, w.extent);

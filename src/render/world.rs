@@ -357,7 +357,7 @@ impl World {
     }
 
     /// The full hit record for primitive `prim` hit at `t` along `(o, d)`.
-    #[inline]
+    #[inline(always)]
     pub fn hit_record(&self, prim: u32, h: crate::geometry::PrimHit, o: Vec3, d: Vec3) -> HitC {
         let shape = &self.accel.prims[prim as usize];
         let attr = &self.attrs[prim as usize];
