@@ -1,5 +1,6 @@
 //! Render throughput on the default scene: camera samples per second for one
-//! pass (the path integrator and diffuse BRDF through the plugin ABI).
+//! pass (the path integrator and the diffuse BRDF, through the host's
+//! diffuse kernel and through the plugin ABI).
 //! Run with `cargo bench --bench render`; rays/s are printed alongside.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -49,6 +50,15 @@ fn cornell(c: &mut Criterion) {
             .expect("render")
         })
     });
+    // The same pass through the plugins (`render.kernel = "plugins"`).
+    let (p, plugins) = prepared(&["render.kernel=\"plugins\"".to_string()]);
+    let job = self::job(&p, &plugins);
+    group.bench_function("pass_160x120_plugins", |b| {
+        b.iter(|| {
+            let mut film = Film::new(plugins.width, plugins.height);
+            render::render(&job, &mut film, 0, &mut |_, _| Control::Continue).expect("render")
+        })
+    });
     group.finish();
     eprintln!(
         "rays per camera sample: {:.2}",
@@ -58,12 +68,16 @@ fn cornell(c: &mut Criterion) {
 
 /// Model only what a scene needs: the diffuse room through the full seed
 /// material (`ggx`, whose glossy and transmission lobes the room's Ks = Kt
-/// = 0 switch off) must cost what the plain `diffuse` plugin costs.
+/// = 0 switch off) must cost what the plain `diffuse` plugin costs (both
+/// through the plugins: the diffuse kernel would run for `diffuse` alone).
 fn diffuse_scene_with_transmission_plugins(c: &mut Criterion) {
     let mut group = c.benchmark_group("diffuse_room_by_brdf");
     group.sample_size(20);
     for brdf in ["diffuse", "ggx"] {
-        let (p, prep) = prepared(&[format!("materials.brdf=\"{brdf}\"")]);
+        let (p, prep) = prepared(&[
+            format!("materials.brdf=\"{brdf}\""),
+            "render.kernel=\"plugins\"".into(),
+        ]);
         let job = job(&p, &prep);
         group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
         group.bench_function(brdf, |b| {
@@ -78,9 +92,10 @@ fn diffuse_scene_with_transmission_plugins(c: &mut Criterion) {
 
 /// One integrator call per camera sample against one per 16 (ABI v1.6
 /// `li_n`; the `path` integrator's is still the default, `li` lane by lane):
-/// what the crossing costs a pass.
+/// what the crossing costs a pass (through the plugins, which the lanes
+/// are for).
 fn samples_per_integrator_call(c: &mut Criterion) {
-    let (p, prep) = prepared(&[]);
+    let (p, prep) = prepared(&["render.kernel=\"plugins\"".to_string()]);
     let mut group = c.benchmark_group("cornell_lanes");
     group.throughput(Throughput::Elements((prep.width * prep.height) as u64));
     group.sample_size(20);

@@ -501,7 +501,8 @@ pub fn measure(
         .reduce(|| [0, 0], |a, b| [a[0] + b[0], a[1] + b[1]]);
     let per_ray = |k: u64| k as f64 / incoherent.len().max(1) as f64;
 
-    // End to end: the integrator through the plugin ABI.
+    // End to end, as `snell run` renders: through the diffuse kernel where
+    // it applies, else the integrator through the plugin ABI.
     let mut film = Film::new(width, height);
     let job = Job {
         seed: 1,
