@@ -659,7 +659,7 @@ pub struct IntegratorInstance {
     /// plugin name, for messages
     pub name: String,
     /// the estimator, where the host's diffuse kernel may run in the
-    /// plugin's place (the shipped `path`, [`crate::render::kernel`])
+    /// plugin's place (the shipped `path`; `render/kernel`)
     pub kernel: Option<snell_transport::PathTracer>,
 }
 
