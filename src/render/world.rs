@@ -165,11 +165,7 @@ impl World {
             let le = Rgb::new(le.x, le.y, le.z);
             let pbr = scene.pbr.get(i).and_then(Option::as_ref);
             let mut rt = SurfaceRt {
-                bsdf: BsdfRef {
-                    table: std::ptr::null(),
-                    inst: std::ptr::null(),
-                    lobes: 0,
-                },
+                bsdf: BsdfRef::NONE,
                 le,
                 attenuation: Rgb::WHITE,
                 two_sided: s.two_sided(),

@@ -505,6 +505,15 @@ pub struct BsdfRef {
     pub lobes: u32,
 }
 
+impl BsdfRef {
+    /// No BRDF: the surface only emits.
+    pub const NONE: BsdfRef = BsdfRef {
+        table: std::ptr::null(),
+        inst: std::ptr::null(),
+        lobes: 0,
+    };
+}
+
 /// A ray–surface intersection as the host reports it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
@@ -699,11 +708,7 @@ mod contract {
             attenuation: Rgb::WHITE,
             light: u32::MAX,
             prim: 0,
-            bsdf: BsdfRef {
-                table: std::ptr::null(),
-                inst: std::ptr::null(),
-                lobes: 0,
-            },
+            bsdf: BsdfRef::NONE,
         };
         // Out along +ng for a direction on its side, in along −ng otherwise
         // (the shading normal plays no part), by `offset` exactly.

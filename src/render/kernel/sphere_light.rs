@@ -231,11 +231,7 @@ mod tests {
                     attenuation: snell_plugin::Rgb::WHITE,
                     light: u32::MAX,
                     prim: 0,
-                    bsdf: BsdfRef {
-                        table: std::ptr::null(),
-                        inst: std::ptr::null(),
-                        lobes: 0,
-                    },
+                    bsdf: BsdfRef::NONE,
                 };
                 let [u1, u2, u3] = q.u;
                 let want = light_sample(&world, &hit, U3 { u1, u2, u3 });
