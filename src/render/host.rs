@@ -54,6 +54,15 @@ fn count_ray() {
     RAYS.with(|r| r.set(r.get() + 1));
 }
 
+/// A closest-hit query's ray, counted: its origin and direction, `None` if
+/// either is not finite.
+#[inline(always)]
+fn intake(ray: &Ray) -> Option<(Vec3, Vec3)> {
+    count_ray();
+    let (o, d) = (vec(ray.o), vec(ray.d));
+    (o.is_finite() && d.is_finite()).then_some((o, d))
+}
+
 extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 {
     // SAFETY: valid for the call (ABI contract).
     match closest_hit(world(ctx), unsafe { &*ray }) {
@@ -70,11 +79,7 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
 /// non-finite ray): the `trace` callback, and the diffuse kernel's trace.
 #[inline(always)]
 pub(crate) fn closest_hit(w: &World, ray: &Ray) -> Option<HitC> {
-    count_ray();
-    let (o, d) = (vec(ray.o), vec(ray.d));
-    if !(o.is_finite() && d.is_finite()) {
-        return None;
-    }
+    let (o, d) = intake(ray)?;
     let (prim, h) = if w.alpha_cut {
         closest_uncut(w, o, d, ray.tmax)
     } else {
@@ -128,11 +133,9 @@ extern "C" fn trace_cost(ctx: *const c_void, ray: *const Ray, out: *mut TraceCos
     let w = world(ctx);
     // SAFETY: valid for the call (ABI contract).
     let ray = unsafe { &*ray };
-    count_ray();
-    let (o, d) = (vec(ray.o), vec(ray.d));
-    if !(o.is_finite() && d.is_finite()) {
+    let Some((o, d)) = intake(ray) else {
         return 0;
-    }
+    };
     let (hit, [nodes, prims]) = w.accel.closest_counted(&RayPre::new(o, d), ray.tmax);
     // SAFETY: `out` is valid for writing (ABI contract).
     unsafe { *out = TraceCost { nodes, prims } };

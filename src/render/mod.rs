@@ -279,15 +279,20 @@ fn kernel_band(
     out: &mut [Rgb],
 ) -> (u64, u64) {
     host::take_ray_count();
-    let first = |i: usize| {
-        let (x, y) = (i % w, y0 + i / w);
-        let pixel = (y * w + x) as u64;
-        let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
-        let (jx, jy) = s.next_2d();
-        (s, job.camera.ray(x as f32 + jx, y as f32 + jy))
-    };
-    let dropped = kernel::band(job.world, pt, out, first);
+    let dropped = kernel::band(job.world, pt, out, |i| camera_sample(job, y0, w, pass, i));
     (dropped, host::take_ray_count())
+}
+
+/// The camera sample of pass `pass` at pixel `i` of the band starting at
+/// row `y0` (`w` wide): the pixel's sampler after its jitter, and the ray.
+/// Both render paths start every sample here, so they draw the same numbers.
+#[inline]
+fn camera_sample(job: &Job, y0: usize, w: usize, pass: u32, i: usize) -> (Sampler, Ray) {
+    let (x, y) = (i % w, y0 + i / w);
+    let pixel = (y * w + x) as u64;
+    let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
+    let (jx, jy) = s.next_2d();
+    (s, job.camera.ray(x as f32 + jx, y as f32 + jy))
 }
 
 /// One band of rows for one pass; returns (dropped samples, rays traced).
@@ -315,12 +320,8 @@ fn render_band(
     for (c, chunk) in out.chunks_mut(lanes).enumerate() {
         let n = chunk.len();
         for k in 0..n {
-            let i = c * lanes + k;
-            let (x, y) = (i % w, y0 + i / w);
-            let pixel = (y * w + x) as u64;
-            let mut s = Sampler::new(job.sampler, job.seed, pixel, pass as u64);
-            let (jx, jy) = s.next_2d();
-            rays[k] = job.camera.ray(x as f32 + jx, y as f32 + jy);
+            let (s, ray) = camera_sample(job, y0, w, pass, c * lanes + k);
+            rays[k] = ray;
             samplers[k] = s.to_c();
         }
         // A plugin that fails to write a lane must not leave another pixel's radiance there.

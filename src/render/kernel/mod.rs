@@ -213,12 +213,11 @@ pub fn band(
                 if let (Some(p), Some(v)) = (lane, vertex)
                     && within(p.depth + 1)
                 {
-                    let u = p.s.next_u3();
                     queries[k] = sphere_light::Query {
                         p: v.hit.c.p,
                         ng: v.hit.c.ng,
                         offset: v.hit.c.offset,
-                        u: [u.u1, u.u2, u.u3],
+                        u: p.s.next_u3(),
                     };
                     want |= 1 << k;
                 }
@@ -233,16 +232,7 @@ pub fn band(
             for (k, vertex) in vertices.iter_mut().enumerate() {
                 if let Some(v) = vertex {
                     v.light = if todo & (1 << k) != 0 {
-                        let u = queries[k].u;
-                        light_sample(
-                            world,
-                            &v.hit.c,
-                            snell_plugin::abi::U3 {
-                                u1: u[0],
-                                u2: u[1],
-                                u3: u[2],
-                            },
-                        )
+                        light_sample(world, &v.hit.c, queries[k].u)
                     } else {
                         samples[k]
                     };

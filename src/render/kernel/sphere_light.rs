@@ -12,7 +12,7 @@
 use super::LANES;
 use super::simd::V8;
 use glam::Vec3;
-use snell_plugin::abi::LightSampleC;
+use snell_plugin::abi::{LightSampleC, U3};
 use snell_plugin::{Rgb, V3};
 use std::f32::consts::PI;
 use wide::{CmpGe, CmpGt, CmpLt, CmpNe, f32x8};
@@ -39,7 +39,7 @@ pub struct Query {
     /// its spawn offset
     pub offset: f32,
     /// the sample's numbers
-    pub u: [f32; 3],
+    pub u: U3,
 }
 
 /// `light_sample` for each lane of `q` that `want` has a bit for:
@@ -59,7 +59,7 @@ pub fn sample(
         y: lane(&|q| q.p.y),
         z: lane(&|q| q.p.z),
     };
-    let (u0, u1) = (lane(&|q| q.u[0]), lane(&|q| q.u[1]));
+    let (u0, u1) = (lane(&|q| q.u.u1), lane(&|q| q.u.u2));
     let one = f32x8::splat(1.0);
     let zero = f32x8::splat(0.0);
     let radius = f32x8::splat(light.radius);
@@ -179,7 +179,7 @@ mod tests {
     use crate::render::host::light_sample;
     use crate::render::world::World;
     use snell_plugin::Sampler;
-    use snell_plugin::abi::{BsdfRef, HitC, U3};
+    use snell_plugin::abi::{BsdfRef, HitC};
 
     /// Every lane's sample equals `light_sample`'s to the bit, from points
     /// near, far, grazing and inside the sphere, with any normal.
@@ -205,7 +205,11 @@ mod tests {
                     p: V3::new(center.x, center.y, center.z) + d * r,
                     ng: n,
                     offset: 1e-4 * u(),
-                    u: [u(), u(), u()],
+                    u: U3 {
+                        u1: u(),
+                        u2: u(),
+                        u3: u(),
+                    },
                 };
             }
             let want = (u() * 256.0) as u32 | 1;
@@ -233,8 +237,7 @@ mod tests {
                     prim: 0,
                     bsdf: BsdfRef::NONE,
                 };
-                let [u1, u2, u3] = q.u;
-                let want = light_sample(&world, &hit, U3 { u1, u2, u3 });
+                let want = light_sample(&world, &hit, q.u);
                 let bits = |s: Option<LightSampleC>| {
                     s.map(|s| {
                         [
