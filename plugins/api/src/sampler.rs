@@ -20,6 +20,9 @@ use crate::abi::{SAMPLER_INDEPENDENT, SAMPLER_SOBOL, SamplerC, U3};
 use sobol_burley::parts::{hash, owen_scramble_rev, sobol_rev};
 use std::sync::OnceLock;
 
+mod lanes;
+pub use lanes::{LANES, next_u3_and_1d_lanes, next_u3_lanes};
+
 /// Which numbers a [`Sampler`] draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SamplerKind {
@@ -158,13 +161,19 @@ impl Sampler {
     /// The first `N` dimensions of the next 4-D set of this sample's Sobol point.
     #[inline]
     fn next_set<const N: usize>(&mut self) -> [f32; N] {
+        sobol_nd(self.index_rev, self.next_key())
+    }
+
+    /// The scramble key of the next 4-D set (advancing to the one after).
+    #[inline]
+    fn next_key(&mut self) -> u32 {
         let block = (self.index >> SOBOL_BITS) as u64;
         let key = mix64(
             ((self.seed as u64) << 32 | self.set as u64)
                 ^ block.wrapping_mul(0x9e37_79b9_7f4a_7c15),
         );
         self.set = self.set.wrapping_add(1);
-        sobol_nd(self.index_rev, key as u32)
+        key as u32
     }
 
     /// Next 32 random bits (always independent: for choices, not integrands).

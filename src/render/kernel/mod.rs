@@ -32,7 +32,9 @@ mod sphere_light;
 use super::host::{blocked, closest_hit, environment_seen, light_pdf_of, light_sample};
 use super::world::World;
 use snell_plugin::abi::HitC;
+use snell_plugin::abi::U3;
 use snell_plugin::math::Frame;
+use snell_plugin::sampler::{next_u3_and_1d_lanes, next_u3_lanes};
 use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Hit, Ray, Rgb, Sampler, V3};
 use snell_transport::{PathTracer, Roulette, Strategy, agrees_with_face};
@@ -209,15 +211,17 @@ pub fn band(
         if sample_lights {
             let mut want = 0u32;
             let mut queries = [sphere_light::Query::default(); LANES];
-            for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter()).enumerate() {
+            let wants = |p: &Path, v: &Option<Vertex>| v.is_some() && within(p.depth + 1);
+            let u = samplers_where(&mut lanes, |k, p| wants(p, &vertices[k]), next_u3_lanes);
+            for (k, (lane, vertex)) in lanes.iter().zip(vertices.iter()).enumerate() {
                 if let (Some(p), Some(v)) = (lane, vertex)
-                    && within(p.depth + 1)
+                    && wants(p, vertex)
                 {
                     queries[k] = sphere_light::Query {
                         p: v.hit.c.p,
                         ng: v.hit.c.ng,
                         offset: v.hit.c.offset,
-                        u: p.s.next_u3(),
+                        u: u[k],
                     };
                     want |= 1 << k;
                 }
@@ -264,10 +268,16 @@ pub fn band(
         }
         // The BRDF samples that continue the paths; ended paths hand
         // their lane to the next pixel.
-        for (lane, vertex) in lanes.iter_mut().zip(vertices.iter()) {
+        let u = samplers_where(
+            &mut lanes,
+            |k, p| vertices[k].is_some() && within(p.depth + 1),
+            next_u3_and_1d_lanes,
+        );
+        for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter()).enumerate() {
             let Some(p) = lane else { continue };
             if let Some(v) = vertex
-                && continues(p, v, within(p.depth + 1))
+                && within(p.depth + 1)
+                && continues(p, v, u[k])
             {
                 continue;
             }
@@ -282,14 +292,26 @@ pub fn band(
     dropped
 }
 
-/// The BRDF sample at `v` that continues path `p` (`li`'s last stage):
-/// false if the path ends here.
+/// The next request of the samplers of the paths that `pick` chooses, drawn
+/// eight at a time by `draw` (the others draw nothing): each path's own
+/// numbers, bit for bit, as if it drew them alone.
 #[inline]
-fn continues(p: &mut Path, v: &Vertex, within: bool) -> bool {
-    if !within {
-        return false;
-    }
-    let (u_bsdf, u_rr) = p.s.next_u3_and_1d();
+fn samplers_where<T>(
+    lanes: &mut [Option<Path>; LANES],
+    pick: impl Fn(usize, &Path) -> bool,
+    draw: fn([Option<&mut Sampler>; LANES]) -> [T; LANES],
+) -> [T; LANES] {
+    let mut it = lanes.iter_mut().enumerate();
+    draw(std::array::from_fn(|_| {
+        let (k, lane) = it.next()?;
+        lane.as_mut().filter(|p| pick(k, p)).map(|p| &mut p.s)
+    }))
+}
+
+/// The BRDF sample at `v` that continues path `p` (`li`'s last stage),
+/// with the request `(u_bsdf, u_rr)` it drew: false if the path ends here.
+#[inline]
+fn continues(p: &mut Path, v: &Vertex, (u_bsdf, u_rr): (U3, f32)) -> bool {
     let (hit, wo) = (&v.hit, v.wo);
     if wo.z == 0.0 {
         return false;
