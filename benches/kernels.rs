@@ -178,5 +178,43 @@ fn film(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, primitives, bvh, film);
+/// The next light-sample and BRDF-sample requests of eight Sobol samples
+/// (distinct pixels, one pass), one sample at a time and eight at once
+/// (`next_u3_lanes`, as the diffuse kernel draws them).
+fn sampler(c: &mut Criterion) {
+    use snell_plugin::sampler::{LANES, next_u3_and_1d_lanes, next_u3_lanes};
+    use snell_plugin::{Sampler, SamplerKind};
+    let fresh = || -> [Sampler; LANES] {
+        std::array::from_fn(|k| Sampler::new(SamplerKind::Sobol, 1, 1000 + k as u64 * 7, 37))
+    };
+    let mut g = c.benchmark_group("sampler");
+    g.throughput(Throughput::Elements(2 * LANES as u64));
+    g.bench_function("two_requests_of_8_samples_one_by_one", |b| {
+        b.iter_batched_ref(
+            fresh,
+            |s| {
+                let mut acc = 0.0;
+                for s in s.iter_mut() {
+                    acc += s.next_u3().u1 + s.next_u3_and_1d().1;
+                }
+                acc
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.bench_function("two_requests_of_8_samples_in_lanes", |b| {
+        b.iter_batched_ref(
+            fresh,
+            |s| {
+                let u = next_u3_lanes(s.each_mut().map(Some));
+                let v = next_u3_and_1d_lanes(s.each_mut().map(Some));
+                u.iter().zip(&v).map(|(u, v)| u.u1 + v.1).sum::<f32>()
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, primitives, bvh, film, sampler);
 criterion_main!(benches);
