@@ -180,10 +180,12 @@ fn film(c: &mut Criterion) {
 
 /// The next light-sample and BRDF-sample requests of eight Sobol samples
 /// (distinct pixels, one pass), one sample at a time and eight at once
-/// (`next_u3_lanes`, as the diffuse kernel draws them).
+/// (`next_u3_lanes` and `next_u3_and_1d_lanes`, as the diffuse kernel
+/// draws them); every number drawn is kept, so none can be optimised away.
 fn sampler(c: &mut Criterion) {
-    use snell_plugin::sampler::{LANES, next_u3_and_1d_lanes, next_u3_lanes};
+    use snell_plugin::sampler::{REQUEST_LANES as LANES, next_u3_and_1d_lanes, next_u3_lanes};
     use snell_plugin::{Sampler, SamplerKind};
+    use std::hint::black_box;
     let fresh = || -> [Sampler; LANES] {
         std::array::from_fn(|k| Sampler::new(SamplerKind::Sobol, 1, 1000 + k as u64 * 7, 37))
     };
@@ -193,11 +195,10 @@ fn sampler(c: &mut Criterion) {
         b.iter_batched_ref(
             fresh,
             |s| {
-                let mut acc = 0.0;
                 for s in s.iter_mut() {
-                    acc += s.next_u3().u1 + s.next_u3_and_1d().1;
+                    black_box(s.next_u3());
+                    black_box(s.next_u3_and_1d());
                 }
-                acc
             },
             BatchSize::SmallInput,
         )
@@ -206,9 +207,8 @@ fn sampler(c: &mut Criterion) {
         b.iter_batched_ref(
             fresh,
             |s| {
-                let u = next_u3_lanes(s.each_mut().map(Some));
-                let v = next_u3_and_1d_lanes(s.each_mut().map(Some));
-                u.iter().zip(&v).map(|(u, v)| u.u1 + v.1).sum::<f32>()
+                black_box(next_u3_lanes(s.each_mut().map(Some)));
+                black_box(next_u3_and_1d_lanes(s.each_mut().map(Some)));
             },
             BatchSize::SmallInput,
         )

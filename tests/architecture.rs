@@ -194,11 +194,23 @@ fn the_plugin_api_stays_lean() {
             "lib.rs",
             "math.rs",
             "params.rs",
+            // the sampler's submodules (its requests drawn in lanes)
+            "sampler",
             "sampler.rs",
             "sampling.rs",
             "shim.rs"
         ],
         "plugins/api/src holds the ABI, its safe layer, shared math and the sampler; a model or a test kit is a crate of its own"
+    );
+    let mut sampler: Vec<String> = std::fs::read_dir(plugins.join("api/src/sampler"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    sampler.sort();
+    assert_eq!(
+        sampler,
+        ["lanes.rs"],
+        "plugins/api/src/sampler holds the sampler's own parts"
     );
     for manifest in plugin_manifests() {
         let text = std::fs::read_to_string(&manifest).unwrap();

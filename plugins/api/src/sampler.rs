@@ -21,7 +21,7 @@ use sobol_burley::parts::{hash, owen_scramble_rev, sobol_rev};
 use std::sync::OnceLock;
 
 mod lanes;
-pub use lanes::{LANES, next_u3_and_1d_lanes, next_u3_lanes};
+pub use lanes::{REQUEST_LANES, next_u3_and_1d_lanes, next_u3_lanes};
 
 /// Which numbers a [`Sampler`] draws.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -109,8 +109,8 @@ fn rev_to_f32(n_rev: u32) -> f32 {
 }
 
 /// The first `N` of `sobol_burley::sample_4d(index, 0, seed)` (index <
-/// 2¹⁶, passed bit-reversed) through [`sobol_table`]: only the lanes asked
-/// for are scrambled (each costs a hash and a bit reversal).
+/// 2¹⁶, passed bit-reversed) through [`sobol_table`]: only the dimensions
+/// asked for are scrambled (each costs a hash and a bit reversal).
 #[inline]
 fn sobol_nd<const N: usize>(index_rev: u32, seed: u32) -> [f32; N] {
     // Shuffle the index, then Owen-scramble each dimension: the crate's

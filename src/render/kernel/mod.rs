@@ -16,8 +16,11 @@
 //! band's next pixel. Where one sphere lights the scene, the light samples
 //! of all eight lanes are computed in SIMD lanes ([`sphere_light`]): that
 //! stage is a chain of square roots and divisions, which eight lanes share.
-//! The other stages stay scalar per lane: in SIMD lanes too they measured
-//! no faster (docs/performance.md, "The diffuse kernel").
+//! The lanes' sampler requests are drawn together too
+//! ([`snell_plugin::sampler::next_u3_lanes`]: their scrambles are integer
+//! multiplies, which eight lanes share). The other stages stay scalar per
+//! lane: in SIMD lanes too they measured no faster (docs/performance.md,
+//! "The diffuse kernel").
 //!
 //! Whoever changes `plugins/diffuse` or `snell-transport` changes this file
 //! with them: tests/render.rs compares the two films and fails until they
@@ -31,10 +34,9 @@ mod sphere_light;
 
 use super::host::{blocked, closest_hit, environment_seen, light_pdf_of, light_sample};
 use super::world::World;
-use snell_plugin::abi::HitC;
-use snell_plugin::abi::U3;
+use snell_plugin::abi::{HitC, U3};
 use snell_plugin::math::Frame;
-use snell_plugin::sampler::{next_u3_and_1d_lanes, next_u3_lanes};
+use snell_plugin::sampler::{REQUEST_LANES, next_u3_and_1d_lanes, next_u3_lanes};
 use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Hit, Ray, Rgb, Sampler, V3};
 use snell_transport::{PathTracer, Roulette, Strategy, agrees_with_face};
@@ -84,8 +86,9 @@ fn lambert(world: &World, hit: &HitC) -> Option<Rgb> {
     world.surfaces[surface as usize].lambert
 }
 
-/// Paths in flight together in [`band`].
-const LANES: usize = 8;
+/// Paths in flight together in [`band`]: as many as the sampler draws
+/// requests for at once, and `f32x8`'s lanes for the light samples.
+const LANES: usize = REQUEST_LANES;
 
 /// One path in flight: its pixel, random numbers and state between vertices.
 #[derive(Clone, Copy)]
@@ -151,7 +154,7 @@ pub fn band(
         .map(|(center, radius, le)| sphere_light::SphereLight { center, radius, le });
     let mut dropped = 0;
     loop {
-        // Trace, emission, the vertex's roulette and its light sample's numbers.
+        // Trace, emission and the vertex's roulette.
         let mut any = false;
         for (lane, vertex) in lanes.iter_mut().zip(vertices.iter_mut()) {
             *vertex = None;
@@ -301,10 +304,10 @@ fn samplers_where<T>(
     pick: impl Fn(usize, &Path) -> bool,
     draw: fn([Option<&mut Sampler>; LANES]) -> [T; LANES],
 ) -> [T; LANES] {
-    let mut it = lanes.iter_mut().enumerate();
-    draw(std::array::from_fn(|_| {
-        let (k, lane) = it.next()?;
-        lane.as_mut().filter(|p| pick(k, p)).map(|p| &mut p.s)
+    let mut k = 0;
+    draw(lanes.each_mut().map(|lane| {
+        k += 1;
+        lane.as_mut().filter(|p| pick(k - 1, p)).map(|p| &mut p.s)
     }))
 }
 

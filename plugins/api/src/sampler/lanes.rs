@@ -6,8 +6,11 @@
 use super::{Sampler, SamplerKind, sobol_nd};
 use crate::abi::U3;
 
-/// Samples drawn together.
-pub const LANES: usize = 8;
+/// Samples whose requests are drawn together.
+pub const REQUEST_LANES: usize = 8;
+
+/// Short for [`REQUEST_LANES`] inside this module.
+const LANES: usize = REQUEST_LANES;
 
 /// A Sobol request of one sample: its point and the request's scramble key.
 #[derive(Clone, Copy, Default)]
@@ -69,6 +72,8 @@ fn next_sets<const N: usize>(
     samplers: [Option<&mut Sampler>; LANES],
     mut independent: impl FnMut(usize, &mut Sampler),
 ) -> ([[f32; LANES]; N], u32) {
+    // A 4-D Sobol set serves requests of at most four dimensions.
+    const { assert!(N >= 1 && N <= 4) };
     let mut requests = [Request::default(); LANES];
     let mut sobol = 0u32;
     for (k, s) in samplers.into_iter().enumerate() {
@@ -102,6 +107,22 @@ mod avx2 {
     use super::{LANES, Request};
     use std::arch::x86_64::*;
 
+    /// Each nibble bit-reversed, in the low nibble of a byte.
+    const REV4_LOW: [u8; 16] = rev4_table(0);
+    /// Each nibble bit-reversed, in the high nibble of a byte.
+    const REV4_HIGH: [u8; 16] = rev4_table(4);
+
+    /// The nibbles' bit reversals, shifted left by `shift`.
+    const fn rev4_table(shift: u32) -> [u8; 16] {
+        let mut t = [0u8; 16];
+        let mut i = 0;
+        while i < 16 {
+            t[i] = ((i as u8).reverse_bits() >> 4) << shift;
+            i += 1;
+        }
+        t
+    }
+
     /// `sobol_burley::parts::hash` in each lane.
     #[target_feature(enable = "avx2")]
     #[inline]
@@ -133,19 +154,16 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     #[inline]
     fn rev_to_f32(n: __m256i) -> __m256 {
-        let rev4 = |shift: u32| {
-            let t: [i8; 16] =
-                std::array::from_fn(|i| (((i as u8).reverse_bits() >> 4) << shift) as i8);
+        let rev4 = |t: &[u8; 16]| {
             // SAFETY: a 16-byte load from a 16-byte array.
-            let t = unsafe { _mm_loadu_si128(t.as_ptr() as *const __m128i) };
-            _mm256_broadcastsi128_si256(t)
+            _mm256_broadcastsi128_si256(unsafe { _mm_loadu_si128(t.as_ptr() as *const __m128i) })
         };
         let low = _mm256_set1_epi8(0x0f);
         let lo = _mm256_and_si256(n, low);
         let hi = _mm256_and_si256(_mm256_srli_epi32::<4>(n), low);
         let bytes = _mm256_or_si256(
-            _mm256_shuffle_epi8(rev4(4), lo),
-            _mm256_shuffle_epi8(rev4(0), hi),
+            _mm256_shuffle_epi8(rev4(&REV4_HIGH), lo),
+            _mm256_shuffle_epi8(rev4(&REV4_LOW), hi),
         );
         let swap = _mm256_setr_epi8(
             3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12, 3, 2, 1, 0, 7, 6, 5, 4, 11, 10,
@@ -164,7 +182,9 @@ mod avx2 {
     /// # Safety
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
-    pub unsafe fn sobol_lanes<const N: usize>(requests: &[Request; LANES]) -> [[f32; LANES]; N] {
+    pub(super) unsafe fn sobol_lanes<const N: usize>(
+        requests: &[Request; LANES],
+    ) -> [[f32; LANES]; N] {
         let lanes = |f: &dyn Fn(&Request) -> u32| {
             let v: [u32; LANES] = std::array::from_fn(|k| f(&requests[k]));
             // SAFETY: a 32-byte load from a 32-byte array.
@@ -189,7 +209,8 @@ mod avx2 {
         let (lo, hi) = (byte(16), _mm256_add_epi32(byte(24), _mm256_set1_epi32(512)));
         let words = |half: i32| {
             let at = |i: __m256i| {
-                // SAFETY: every offset is below 1024 + 2, inside the 4 KiB table.
+                // SAFETY: offsets are at most 1022, plus `half` ≤ 1: at most
+                // word 1023 of the table's 1024.
                 unsafe { _mm256_i32gather_epi32::<4>(table.add(half as usize), i) }
             };
             _mm256_xor_si256(at(lo), at(hi))
@@ -203,7 +224,7 @@ mod avx2 {
             },
         ];
         let seed = _mm256_mullo_epi32(key, _mm256_set1_epi32(0x9c8f_2d3bu32 as i32));
-        let lane_key = [0x912f_69bau32, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
+        let dim_key = [0x912f_69bau32, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
         let mut out = [[0.0f32; LANES]; N];
         for (d, out) in out.iter_mut().enumerate().take(4) {
             let pair = pairs[d / 2];
@@ -212,10 +233,7 @@ mod avx2 {
             } else {
                 _mm256_srli_epi32::<16>(pair)
             };
-            let scramble = hash(_mm256_xor_si256(
-                seed,
-                _mm256_set1_epi32(lane_key[d] as i32),
-            ));
+            let scramble = hash(_mm256_xor_si256(seed, _mm256_set1_epi32(dim_key[d] as i32)));
             // SAFETY: a 32-byte store into a 32-byte array.
             unsafe {
                 _mm256_storeu_ps(out.as_mut_ptr(), rev_to_f32(owen_scramble_rev(v, scramble)))
