@@ -164,6 +164,16 @@ fn plugins_depend_on_the_plugin_api_alone() {
     }
 }
 
+/// The names of the entries of `dir`, sorted.
+fn sorted_names(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
 /// `snell-plugin` is the ABI, its safe layer, shared math and the sampler
 /// contract: no material model or test kit grows back into it, and shipped
 /// plugins carry the test kit only into their tests.
@@ -178,11 +188,7 @@ fn the_plugin_api_stays_lean() {
         ["sobol_burley"],
         "snell-plugin depends on the sampler's crate alone"
     );
-    let mut sources: Vec<String> = std::fs::read_dir(plugins.join("api/src"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    sources.sort();
+    let sources = sorted_names(&plugins.join("api/src"));
     // A new module here is a new part of the ABI crate: decide it, then list it.
     assert_eq!(
         sources,
@@ -202,13 +208,8 @@ fn the_plugin_api_stays_lean() {
         ],
         "plugins/api/src holds the ABI, its safe layer, shared math and the sampler; a model or a test kit is a crate of its own"
     );
-    let mut sampler: Vec<String> = std::fs::read_dir(plugins.join("api/src/sampler"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    sampler.sort();
     assert_eq!(
-        sampler,
+        sorted_names(&plugins.join("api/src/sampler")),
         ["lanes.rs"],
         "plugins/api/src/sampler holds the sampler's own parts"
     );
