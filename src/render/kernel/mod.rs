@@ -156,7 +156,10 @@ pub fn band(
     loop {
         // Trace, emission and the vertex's roulette.
         let mut any = false;
-        for (lane, vertex) in lanes.iter_mut().zip(vertices.iter_mut()) {
+        // Lanes whose path may go on past its vertex: they draw a light
+        // sample's and a BRDF sample's numbers there.
+        let mut drawing = 0u32;
+        for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter_mut()).enumerate() {
             *vertex = None;
             let Some(p) = lane else { continue };
             any = true;
@@ -206,19 +209,21 @@ pub fn band(
                 },
                 light: None,
             });
+            if within(p.depth + 1) {
+                drawing |= 1 << k;
+            }
         }
         if !any {
             break;
         }
         // Light samples.
         if sample_lights {
-            let mut want = 0u32;
+            let want = drawing;
             let mut queries = [sphere_light::Query::default(); LANES];
-            let wants = |p: &Path, v: &Option<Vertex>| v.is_some() && within(p.depth + 1);
-            let u = samplers_where(&mut lanes, |k, p| wants(p, &vertices[k]), next_u3_lanes);
-            for (k, (lane, vertex)) in lanes.iter().zip(vertices.iter()).enumerate() {
-                if let (Some(p), Some(v)) = (lane, vertex)
-                    && wants(p, vertex)
+            let u = samplers_where(&mut lanes, drawing, next_u3_lanes);
+            for (k, vertex) in vertices.iter().enumerate() {
+                if let Some(v) = vertex
+                    && drawing & (1 << k) != 0
                 {
                     queries[k] = sphere_light::Query {
                         p: v.hit.c.p,
@@ -226,7 +231,6 @@ pub fn band(
                         offset: v.hit.c.offset,
                         u: u[k],
                     };
-                    want |= 1 << k;
                 }
             }
             let mut samples = [None; LANES];
@@ -271,15 +275,11 @@ pub fn band(
         }
         // The BRDF samples that continue the paths; ended paths hand
         // their lane to the next pixel.
-        let u = samplers_where(
-            &mut lanes,
-            |k, p| vertices[k].is_some() && within(p.depth + 1),
-            next_u3_and_1d_lanes,
-        );
+        let u = samplers_where(&mut lanes, drawing, next_u3_and_1d_lanes);
         for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter()).enumerate() {
             let Some(p) = lane else { continue };
             if let Some(v) = vertex
-                && within(p.depth + 1)
+                && drawing & (1 << k) != 0
                 && continues(p, v, u[k])
             {
                 continue;
@@ -295,19 +295,20 @@ pub fn band(
     dropped
 }
 
-/// The next request of the samplers of the paths that `pick` chooses, drawn
-/// eight at a time by `draw` (the others draw nothing): each path's own
-/// numbers, bit for bit, as if it drew them alone.
+/// The next request of the samplers of the paths in the lanes of `mask`,
+/// drawn eight at a time by `draw` (the others draw nothing): each path's
+/// own numbers, bit for bit, as if it drew them alone.
 #[inline]
 fn samplers_where<T>(
     lanes: &mut [Option<Path>; LANES],
-    pick: impl Fn(usize, &Path) -> bool,
+    mask: u32,
     draw: fn([Option<&mut Sampler>; LANES]) -> [T; LANES],
 ) -> [T; LANES] {
-    let mut k = 0;
+    let mut bit = 1;
     draw(lanes.each_mut().map(|lane| {
-        k += 1;
-        lane.as_mut().filter(|p| pick(k - 1, p)).map(|p| &mut p.s)
+        let picked = mask & bit != 0;
+        bit <<= 1;
+        lane.as_mut().filter(|_| picked).map(|p| &mut p.s)
     }))
 }
 
