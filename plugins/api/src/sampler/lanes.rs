@@ -37,11 +37,7 @@ pub fn next_u3_lanes(samplers: [Option<&mut Sampler>; LANES]) -> [U3; LANES] {
     let mut out = [U3::default(); LANES];
     let (sets, sobol) = next_sets::<3>(samplers, |k, s| out[k] = s.next_u3());
     for k in (0..LANES).filter(|k| sobol & (1 << k) != 0) {
-        out[k] = U3 {
-            u1: sets[0][k],
-            u2: sets[1][k],
-            u3: sets[2][k],
-        };
+        out[k] = u3(&sets, k);
     }
     out
 }
@@ -52,16 +48,19 @@ pub fn next_u3_and_1d_lanes(samplers: [Option<&mut Sampler>; LANES]) -> [(U3, f3
     let mut out = [(U3::default(), 0.0); LANES];
     let (sets, sobol) = next_sets::<4>(samplers, |k, s| out[k] = s.next_u3_and_1d());
     for k in (0..LANES).filter(|k| sobol & (1 << k) != 0) {
-        out[k] = (
-            U3 {
-                u1: sets[0][k],
-                u2: sets[1][k],
-                u3: sets[2][k],
-            },
-            sets[3][k],
-        );
+        out[k] = (u3(&sets, k), sets[3][k]);
     }
     out
+}
+
+/// Lane `k` of the first three dimensions of `sets`.
+#[inline(always)]
+fn u3(sets: &[[f32; LANES]], k: usize) -> U3 {
+    U3 {
+        u1: sets[0][k],
+        u2: sets[1][k],
+        u3: sets[2][k],
+    }
 }
 
 /// The next `N`-D sets of the Sobol samples among `samplers` (dimension by
@@ -197,16 +196,16 @@ mod avx2 {
         let shuffle = hash(_mm256_xor_si256(key, _mm256_set1_epi32(0x79c6_8e4a)));
         let shuffled = owen_scramble_rev(index_rev, shuffle);
         let table = sobol_table().as_ptr() as *const i32;
-        let byte = |shift: i32| {
-            let b = _mm256_and_si256(
-                _mm256_srl_epi32(shuffled, _mm_cvtsi32_si128(shift)),
-                _mm256_set1_epi32(0xff),
-            );
-            _mm256_slli_epi32::<1>(b)
-        };
-        // Word offsets of the entries: the low byte's in the first table,
-        // the high byte's 256 entries on.
-        let (lo, hi) = (byte(16), _mm256_add_epi32(byte(24), _mm256_set1_epi32(512)));
+        // Word offsets of the entries (two words each): bits 16–23's in
+        // the first table, bits 24–31's in the second, 256 entries on.
+        let lo = _mm256_slli_epi32::<1>(_mm256_and_si256(
+            _mm256_srli_epi32::<16>(shuffled),
+            _mm256_set1_epi32(0xff),
+        ));
+        let hi = _mm256_add_epi32(
+            _mm256_slli_epi32::<1>(_mm256_srli_epi32::<24>(shuffled)),
+            _mm256_set1_epi32(512),
+        );
         let words = |half: i32| {
             let at = |i: __m256i| {
                 // SAFETY: offsets are at most 1022, plus `half` ≤ 1: at most
@@ -226,7 +225,7 @@ mod avx2 {
         let seed = _mm256_mullo_epi32(key, _mm256_set1_epi32(0x9c8f_2d3bu32 as i32));
         let dim_key = [0x912f_69bau32, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
         let mut out = [[0.0f32; LANES]; N];
-        for (d, out) in out.iter_mut().enumerate().take(4) {
+        for (d, out) in out.iter_mut().enumerate() {
             let pair = pairs[d / 2];
             let v = if d % 2 == 0 {
                 _mm256_and_si256(pair, _mm256_set1_epi32(0xffff))
