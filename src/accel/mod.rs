@@ -12,6 +12,7 @@
 mod balance;
 mod collapse;
 mod packet;
+mod pages;
 mod wide;
 
 pub use packet::{PACKET, PacketHits};
@@ -196,7 +197,10 @@ impl Accel {
         // Primitives move into leaf order, so traversal indexes them
         // directly and the BVH's own index list is not kept.
         let order = std::mem::take(&mut bvh.primitive_indices);
-        let prims: Vec<Prim> = order.par_iter().map(|&i| prims[i as usize]).collect();
+        let mut leaf_order = pages::with_huge_capacity(order.len());
+        leaf_order.par_extend(order.par_iter().map(|&i| prims[i as usize]));
+        let prims: Vec<Prim> = leaf_order;
+        bvh.nodes = pages::on_huge_pages(std::mem::take(&mut bvh.nodes));
         let prefetch =
             size_of_val(bvh.nodes.as_slice()) + size_of_val(prims.as_slice()) > PREFETCH_BYTES;
         let stats = BuildStats {
