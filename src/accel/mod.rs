@@ -292,9 +292,9 @@ impl Accel {
             };
         }
         if self.prefetch {
-            return self.occluded_impl::<false, true>(pre, tmax);
+            return self.occluded_impl::<true>(pre, tmax);
         }
-        self.occluded_impl::<false, false>(pre, tmax)
+        self.occluded_impl::<false>(pre, tmax)
     }
 
     /// [`Accel::closest_impl`] compiled for AVX2, with the wide node test.
@@ -311,14 +311,62 @@ impl Accel {
         self.closest_impl::<COUNT, true, PREFETCH>(pre, tmax)
     }
 
-    /// [`Accel::occluded_impl`] compiled for AVX2, with the wide node test.
+    /// Any-hit traversal with the AVX2 node test: a walk of its own, as
+    /// [`Accel::closest_culled`]'s without the culling (any hit ends it, so
+    /// the order children are taken in cannot change the answer), on an
+    /// uninitialised stack of node indices. obvhs's loop, which keeps a
+    /// node's children as one group to decode again as they come off, took
+    /// 1.6% more of the room's instructions.
     ///
     /// # Safety
     /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     unsafe fn occluded_avx2<const PREFETCH: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
-        self.occluded_impl::<true, PREFETCH>(pre, tmax)
+        if self.bvh.nodes.is_empty() {
+            return false;
+        }
+        let (k, inv_k) = (self.scale, 1.0 / self.scale);
+        let ray = bvh_ray(pre, k, tmax);
+        let t = ray.tmax * inv_k;
+        let oct_inv4 = wide::octant_inv4(ray.direction);
+        let octant = oct_inv4 & 0xff;
+        // Only entries below `sp` are read.
+        let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); WALK_STACK];
+        stack[0].write(0);
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            // SAFETY: entries below the old `sp` were written.
+            let index = unsafe { stack[sp].assume_init() };
+            let node = &self.bvh.nodes[index as usize];
+            // SAFETY: AVX2 is present (this function's contract).
+            let hits = unsafe { wide::node_hits_avx2(node, &ray, oct_inv4) };
+            if PREFETCH {
+                self.prefetch_next(node, hits);
+            }
+            let mut prims = hits & 0x00ff_ffff;
+            while prims != 0 {
+                let j = 31 - prims.leading_zeros();
+                prims &= !(1 << j);
+                let id = node.primitive_base_idx + j;
+                if self.prims[id as usize]
+                    .intersect(pre, t, &self.cylinders)
+                    .is_some()
+                {
+                    return true;
+                }
+            }
+            let mut inner = hits >> 24;
+            while inner != 0 {
+                let slot = inner.trailing_zeros() ^ octant;
+                inner &= inner - 1;
+                let relative = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
+                stack[sp].write(node.child_base_idx + relative);
+                sp += 1;
+            }
+        }
+        false
     }
 
     /// Closest-hit traversal; counts the work only when `COUNT` (compiled
@@ -495,13 +543,10 @@ impl Accel {
         keep_nearer(id, hit, k, tmax, best);
     }
 
-    /// Any-hit traversal, with the AVX2 node test when `WIDE`, prefetching when `PREFETCH`.
+    /// Any-hit traversal through obvhs's loop with its own node test
+    /// (where AVX2 is absent), prefetching when `PREFETCH`.
     #[inline(always)]
-    fn occluded_impl<const WIDE: bool, const PREFETCH: bool>(
-        &self,
-        pre: &RayPre,
-        tmax: f32,
-    ) -> bool {
+    fn occluded_impl<const PREFETCH: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
         if self.bvh.nodes.is_empty() {
             return false;
         }
@@ -518,7 +563,7 @@ impl Accel {
                     node,
                     state,
                     {
-                        let hits = node_hits::<WIDE>(node, &ray, state.oct_inv4);
+                        let hits = node_hits::<false>(node, &ray, state.oct_inv4);
                         if PREFETCH {
                             self.prefetch_next(node, hits);
                         }
@@ -658,10 +703,9 @@ mod tests {
             let want = accel.closest_impl::<false, false, false>(&pre, tmax).0;
             let got = accel.closest_impl::<false, false, true>(&pre, tmax).0;
             assert_eq!(got.map(|(i, h)| (i, h.t)), want.map(|(i, h)| (i, h.t)));
-            assert_eq!(
-                accel.occluded_impl::<false, true>(&pre, tmax),
-                accel.occluded_impl::<false, false>(&pre, tmax)
-            );
+            let blocked = accel.occluded_impl::<false>(&pre, tmax);
+            assert_eq!(accel.occluded_impl::<true>(&pre, tmax), blocked);
+            assert_eq!(accel.occluded(&pre, tmax), blocked);
             hits += want.is_some() as u32;
         }
         assert!(hits > 400 && hits < 3600, "{hits} of 4000 rays hit");
@@ -717,6 +761,11 @@ mod tests {
                 bits(want),
                 "ray {i}"
             );
+            // The any-hit walk, up to just before and just past the hit.
+            for t in want.map_or(vec![f32::INFINITY], |(_, h)| vec![h.t * 0.999, h.t * 1.001]) {
+                let blocked = accel.occluded_impl::<false>(&pre, t);
+                assert_eq!(accel.occluded(&pre, t), blocked, "ray {i} to {t}");
+            }
         }
     }
 

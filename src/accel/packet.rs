@@ -357,6 +357,14 @@ mod tests {
                     h.map(|(id, h)| (id, h.t.to_bits(), h.uv.0.to_bits(), h.uv.1.to_bits()))
                 };
                 assert_eq!(bits(got[i]), bits(want), "packet {k}, lane {i} of {n}");
+                // The AVX2 any-hit walk answers as obvhs's loop does, on
+                // the grid's shared edges and past the sphere, box and
+                // cylinder too.
+                assert_eq!(
+                    accel.occluded(&rays[i], tmax[i]),
+                    accel.occluded_impl::<false>(&rays[i], tmax[i]),
+                    "shadow ray {k}, lane {i}"
+                );
                 lanes += 1;
                 hits += want.is_some() as u32;
                 // A tie: more than one primitive hit at the very same t,
