@@ -134,10 +134,26 @@ fn bvh_scale(extent: f32) -> f32 {
 /// −1/ε, so the slab test saw its interval reversed and rays along a
 /// coordinate plane (say, from the centre of a mesh to a vertex at x = 0)
 /// missed every node.
+///
+/// Its inverse direction is obvhs's `safe_inverse` of each component,
+/// without dividing again: `pre` holds 1/d already (the same quotient
+/// wherever obvhs divides, since only −0.0 changed), and obvhs's
+/// ±1/ε for tiny components is an exact scaling by 2²³.
 #[inline]
 fn bvh_ray(pre: &RayPre, k: f32, tmax: f32) -> Ray {
     let d = Vec3A::from(pre.d) + Vec3A::ZERO;
-    Ray::new((pre.o * k).into(), d, 0.0, tmax * k)
+    let tiny = d.abs().cmple(Vec3A::splat(f32::EPSILON));
+    Ray {
+        origin: (pre.o * k).into(),
+        direction: d,
+        inv_direction: Vec3A::select(
+            tiny,
+            d.signum() * (1.0 / f32::EPSILON),
+            Vec3A::from(pre.inv_d),
+        ),
+        tmin: 0.0,
+        tmax: tmax * k,
+    }
 }
 
 impl Accel {
@@ -709,6 +725,49 @@ mod tests {
             hits += want.is_some() as u32;
         }
         assert!(hits > 400 && hits < 3600, "{hits} of 4000 rays hit");
+    }
+
+    /// The BVH-space ray's inverse direction, taken from `RayPre`'s, is
+    /// obvhs's own (`Ray::new`) to the bit: ordinary directions, tiny and
+    /// zero components of either sign, axis directions.
+    #[test]
+    fn bvh_ray_inverts_as_obvhs_does() {
+        let mut rng = snell_plugin::Sampler::for_pixel(21, 0, 0);
+        let mut r = || rng.next_f32();
+        let specials = [
+            0.0,
+            -0.0,
+            1e-9,
+            -1e-9,
+            f32::EPSILON,
+            -f32::EPSILON,
+            1e-7,
+            1.0,
+        ];
+        for i in 0..20_000 {
+            let mut d = crate::geometry::sphere::uniform_direction(r(), r());
+            if i % 3 == 0 {
+                d[i % 3] = specials[(i / 3) % specials.len()];
+            }
+            if i % 7 == 0 {
+                d[(i + 1) % 3] = specials[(i / 7) % specials.len()];
+            }
+            // Not normalised, so that the specials stay exact.
+            if d.length_squared() == 0.0 {
+                continue;
+            }
+            let pre = RayPre::new(Vec3::new(r(), r(), r()), d);
+            let ours = bvh_ray(&pre, 4.0, 2.0);
+            let theirs = Ray::new(ours.origin, ours.direction, 0.0, 8.0);
+            for a in 0..3 {
+                assert_eq!(
+                    ours.inv_direction[a].to_bits(),
+                    theirs.inv_direction[a].to_bits(),
+                    "{d:?} axis {a}"
+                );
+            }
+            assert_eq!(ours.tmax, theirs.tmax);
+        }
     }
 
     /// The culled closest-hit walk finds obvhs's loop's hits to the bit,

@@ -2,7 +2,7 @@
 //! no ray slips through the shared edge of two triangles.
 
 use super::{PrimHit, SurfacePoint};
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec3, Vec3A};
 
 /// Per-ray values shared by every triangle test along one traversal.
 #[derive(Clone, Copy, Debug)]
@@ -38,13 +38,17 @@ impl RayPre {
         let ky = (kx + 1) % 3;
         // The shear is the paper's, divisions and all: reusing 1/d[kz]
         // (d[kx]·(1/d[kz])) let a ray aimed at a shared vertex slip
-        // between two triangles in `shared_edge_is_watertight`.
+        // between two triangles in `shared_edge_is_watertight`. Each set
+        // of three is one vector division (the same quotients, lane by
+        // lane): six scalar divisions per ray were a chain every trace
+        // waited on.
+        let s = Vec3A::new(d[kx], d[ky], 1.0) / Vec3A::splat(d[kz]);
         RayPre {
             o,
             d,
-            inv_d: d.recip(),
+            inv_d: Vec3::from(Vec3A::from(d).recip()),
             kz: kz as u8,
-            s: Vec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]),
+            s: Vec3::from(s),
         }
     }
 }
