@@ -40,8 +40,8 @@ impl RayPre {
         // (d[kx]·(1/d[kz])) let a ray aimed at a shared vertex slip
         // between two triangles in `shared_edge_is_watertight`. Each set
         // of three is one vector division (the same quotients, lane by
-        // lane): six scalar divisions per ray were a chain every trace
-        // waited on.
+        // lane): six scalar divisions per ray queued on the divider at the
+        // start of every trace.
         let s = Vec3A::new(d[kx], d[ky], 1.0) / Vec3A::splat(d[kz]);
         RayPre {
             o,
