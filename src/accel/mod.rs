@@ -358,14 +358,8 @@ impl Accel {
             let index = unsafe { stack[sp].assume_init() };
             let node = &self.bvh.nodes[index as usize];
             // SAFETY: AVX2 is present (this function's contract).
-            let hits = unsafe { wide::node_hits_avx2(node, &ray, oct_inv4) };
-            if PREFETCH {
-                self.prefetch_next(node, hits);
-            }
-            let mut prims = hits & 0x00ff_ffff;
-            while prims != 0 {
-                let j = 31 - prims.leading_zeros();
-                prims &= !(1 << j);
+            let (hits, _) = unsafe { self.visit::<PREFETCH>(node, &ray, oct_inv4) };
+            for j in HighFirst(hits & 0x00ff_ffff) {
                 let id = node.primitive_base_idx + j;
                 if self.prims[id as usize]
                     .intersect(pre, t, &self.cylinders)
@@ -511,14 +505,8 @@ impl Accel {
                 nodes += 1;
             }
             // SAFETY: AVX2 is present (this function's contract).
-            let (hits, near) = unsafe { wide::node_hits_near_avx2(node, &ray, oct_inv4) };
-            if PREFETCH {
-                self.prefetch_next(node, hits);
-            }
-            let mut prims = hits & 0x00ff_ffff;
-            while prims != 0 {
-                let j = 31 - prims.leading_zeros();
-                prims &= !(1 << j);
+            let (hits, near) = unsafe { self.visit::<PREFETCH>(node, &ray, oct_inv4) };
+            for j in HighFirst(hits & 0x00ff_ffff) {
                 if COUNT {
                     tested += 1;
                 }
@@ -542,6 +530,29 @@ impl Accel {
             }
         }
         (best, [nodes, tested])
+    }
+
+    /// The AVX2 node test of the walks below (the hit mask and the
+    /// children's entry distances), asking for what it leads to when
+    /// `PREFETCH`.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn visit<const PREFETCH: bool>(
+        &self,
+        node: &CwBvhNode,
+        ray: &Ray,
+        oct_inv4: u32,
+    ) -> (u32, [f32; 8]) {
+        // SAFETY: the caller's contract.
+        let (hits, near) = unsafe { wide::node_hits_near_avx2(node, ray, oct_inv4) };
+        if PREFETCH {
+            self.prefetch_next(node, hits);
+        }
+        (hits, near)
     }
 
     /// Tests primitive `id` below `tmax` (BVH space; `k` and `inv_k` the
@@ -635,6 +646,25 @@ impl Accel {
                 fetch(prims.as_ptr() as *const u8, size_of_val(prims));
             }
         }
+    }
+}
+
+/// The set bits of a mask, highest first: the order obvhs's loop takes a
+/// node's primitives in, which the walks keep so that ties resolve alike.
+#[derive(Clone, Copy)]
+struct HighFirst(u32);
+
+impl Iterator for HighFirst {
+    type Item = u32;
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<u32> {
+        if self.0 == 0 {
+            return None;
+        }
+        let j = 31 - self.0.leading_zeros();
+        self.0 &= !(1 << j);
+        Some(j)
     }
 }
 
