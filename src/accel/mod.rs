@@ -372,8 +372,7 @@ impl Accel {
             while inner != 0 {
                 let slot = inner.trailing_zeros() ^ octant;
                 inner &= inner - 1;
-                let relative = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
-                stack[sp].write(node.child_base_idx + relative);
+                stack[sp].write(inner_child(node, slot));
                 sp += 1;
             }
         }
@@ -409,12 +408,13 @@ impl Accel {
             // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
             return unsafe { self.closest_culled::<COUNT, PREFETCH>(root, pre, tmax) };
         }
-        self.closest_loop::<COUNT, WIDE, PREFETCH>(root, pre, tmax)
+        self.closest_loop::<COUNT, PREFETCH>(root, pre, tmax)
     }
 
-    /// [`Accel::closest_below`] through obvhs's traversal loop.
+    /// [`Accel::closest_below`] through obvhs's traversal loop and node test
+    /// (where AVX2 is absent).
     #[inline(always)]
-    fn closest_loop<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+    fn closest_loop<const COUNT: bool, const PREFETCH: bool>(
         &self,
         root: u32,
         pre: &RayPre,
@@ -436,7 +436,7 @@ impl Accel {
                 if COUNT {
                     nodes += 1;
                 }
-                let hits = node_hits::<WIDE>(node, &ray, state.oct_inv4);
+                let hits = node.intersect_ray(&ray, state.oct_inv4);
                 if PREFETCH {
                     self.prefetch_next(node, hits);
                 }
@@ -524,8 +524,7 @@ impl Accel {
                 if near[slot as usize] > cull {
                     continue;
                 }
-                let relative = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
-                stack[sp].write((node.child_base_idx + relative, near[slot as usize]));
+                stack[sp].write((inner_child(node, slot), near[slot as usize]));
                 sp += 1;
             }
         }
@@ -591,7 +590,7 @@ impl Accel {
                     node,
                     state,
                     {
-                        let hits = node_hits::<false>(node, &ray, state.oct_inv4);
+                        let hits = node.intersect_ray(&ray, state.oct_inv4);
                         if PREFETCH {
                             self.prefetch_next(node, hits);
                         }
@@ -688,16 +687,12 @@ fn keep_nearer(
     }
 }
 
-/// The children of `node` that `ray` enters: the AVX2 test when `WIDE` (only
-/// ever inside a function compiled for AVX2), else obvhs's.
+/// The index of `node`'s inner child in `slot`: a node's inner children
+/// are stored one after another in slot order, so it is the first one's
+/// index plus the inner slots below `slot`.
 #[inline(always)]
-fn node_hits<const WIDE: bool>(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
-    #[cfg(target_arch = "x86_64")]
-    if WIDE {
-        // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
-        return unsafe { wide::node_hits_avx2(node, ray, oct_inv4) };
-    }
-    node.intersect_ray(ray, oct_inv4)
+fn inner_child(node: &CwBvhNode, slot: u32) -> u32 {
+    node.child_base_idx + (node.imask as u32 & !(u32::MAX << slot)).count_ones()
 }
 
 #[cfg(test)]

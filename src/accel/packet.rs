@@ -21,7 +21,7 @@ use crate::geometry::{PrimHit, RayPre};
 #[cfg(target_arch = "x86_64")]
 use {
     super::wide::{ChildPlanes, octant_inv4},
-    super::{WALK_STACK, bvh_ray, keep_nearer},
+    super::{WALK_STACK, bvh_ray, inner_child, keep_nearer},
     crate::geometry::{Prim, triangle},
     obvhs::cwbvh::node::CwBvhNode,
     std::arch::x86_64::*,
@@ -141,8 +141,7 @@ impl Accel {
                     return None;
                 }
                 let slot_index = (slot_bit as u32) ^ (oct_inv4 & 0xff);
-                let relative = (node.imask as u32 & !(u32::MAX << slot_index)).count_ones();
-                stack[sp].write((node.child_base_idx + relative, *lanes));
+                stack[sp].write((inner_child(node, slot_index), *lanes));
                 sp += 1;
             }
         }

@@ -61,19 +61,6 @@ impl Simd {
 #[cfg(target_arch = "x86_64")]
 const EPSILON: f32 = 0.0001;
 
-/// The hit mask of `node`'s children for `ray`, as `CwBvhNode::intersect_ray`
-/// returns it: child bits shifted into traversal-order slots.
-///
-/// # Safety
-/// The CPU must support AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-pub unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
-    // SAFETY: the caller's contract.
-    unsafe { node_hits_near_avx2(node, ray, oct_inv4).0 }
-}
-
 /// obvhs's `ray_get_octant_inv4`: the direction's octant, inverted, in
 /// each byte (it fixes the order a traversal takes a node's children in).
 #[cfg(target_arch = "x86_64")]
@@ -158,9 +145,11 @@ impl ChildPlanes {
     }
 }
 
-/// [`node_hits_avx2`]'s mask, and each child slot's entry distance along
-/// the ray (meaningful where the mask enters the child): once a closer hit
-/// is found, a child that starts beyond it holds nothing nearer.
+/// The hit mask of `node`'s children for `ray`, as `CwBvhNode::intersect_ray`
+/// returns it (child bits shifted into traversal-order slots), and each
+/// child slot's entry distance along the ray (meaningful where the mask
+/// enters the child): once a closer hit is found, a child that starts
+/// beyond it holds nothing nearer.
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -273,7 +262,7 @@ mod tests {
                 let oct_inv4 = accel.bvh.new_traversal(ray.direction).oct_inv4;
                 let want = node.intersect_ray(&ray, oct_inv4);
                 // SAFETY: the CPU has AVX2 (checked above).
-                let got = unsafe { node_hits_avx2(node, &ray, oct_inv4) };
+                let got = unsafe { node_hits_near_avx2(node, &ray, oct_inv4).0 };
                 assert_eq!(got, want, "ray {o} {d} tmax {tmax}, node {node:?}");
                 tested += 1;
                 hit += (want >> 24 != 0) as u64;

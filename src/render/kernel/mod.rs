@@ -218,7 +218,6 @@ pub fn band(
         }
         // Light samples.
         if sample_lights {
-            let want = drawing;
             let mut queries = [sphere_light::Query::default(); LANES];
             let u = samplers_where(&mut lanes, drawing, next_u3_lanes);
             for (k, vertex) in vertices.iter().enumerate() {
@@ -235,10 +234,10 @@ pub fn band(
             }
             let mut samples = [None; LANES];
             let todo = match &sphere {
-                Some(light) if want != 0 => {
-                    sphere_light::sample(light, world.extent, &queries, want, &mut samples)
+                Some(light) if drawing != 0 => {
+                    sphere_light::sample(light, world.extent, &queries, drawing, &mut samples)
                 }
-                _ => want,
+                _ => drawing,
             };
             for (k, vertex) in vertices.iter_mut().enumerate() {
                 if let Some(v) = vertex {
