@@ -17,9 +17,11 @@ mod wide;
 
 pub use packet::{PACKET, PacketHits};
 pub use wide::Simd;
+use wide::octant_inv4;
 
 use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
-// `obvhs::traverse!` names `UVec2` unqualified.
+// `obvhs::traverse!` (in the tests' reference) names `UVec2` unqualified.
+#[cfg(test)]
 use glam::UVec2;
 use glam::Vec3A;
 use obvhs::{
@@ -117,7 +119,6 @@ const CULL_MARGIN: f32 = 1.0 + 1e-5;
 /// with up to eight children, and the build keeps the tree within
 /// [`balance::height_bound`] levels for any primitive count, so the walk
 /// cannot outgrow it.
-#[cfg(target_arch = "x86_64")]
 const WALK_STACK: usize = 7 * balance::height_bound(u32::MAX) as usize + 1;
 
 /// The power of two that maps a scene of size `extent` to about 1024 units.
@@ -308,10 +309,13 @@ impl Accel {
                 }
             };
         }
-        if self.prefetch {
-            return self.occluded_impl::<true>(pre, tmax);
+        // SAFETY: not WIDE, so no instruction beyond the baseline's.
+        unsafe {
+            if self.prefetch {
+                return self.occluded_walk::<false, true>(pre, tmax);
+            }
+            self.occluded_walk::<false, false>(pre, tmax)
         }
-        self.occluded_impl::<false>(pre, tmax)
     }
 
     /// [`Accel::closest_impl`] compiled for AVX2, with the wide node test.
@@ -328,25 +332,41 @@ impl Accel {
         self.closest_impl::<COUNT, true, PREFETCH>(pre, tmax)
     }
 
-    /// Any-hit traversal with the AVX2 node test: a walk of its own, as
-    /// [`Accel::closest_culled`]'s without the culling (any hit ends it, so
-    /// the order children are taken in cannot change the answer), on an
-    /// uninitialised stack of node indices. obvhs's loop, which keeps a
-    /// node's children as one group to decode again as they come off, took
-    /// 1.6% more of the room's instructions.
+    /// [`Accel::occluded_walk`] compiled for AVX2, with the wide node test.
     ///
     /// # Safety
     /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
     unsafe fn occluded_avx2<const PREFETCH: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
+        // SAFETY: AVX2 is present (this function's contract).
+        unsafe { self.occluded_walk::<true, PREFETCH>(pre, tmax) }
+    }
+
+    /// Any-hit traversal: a walk of its own, as [`Accel::closest_walk`]'s
+    /// without the culling (any hit ends it, so the order children are
+    /// taken in cannot change the answer), on an uninitialised stack of
+    /// node indices, with the AVX2 node test when `WIDE`. obvhs's loop,
+    /// which keeps a node's children as one group to decode again as they
+    /// come off, took 1.6% more of the room's instructions, and its stack
+    /// of 32 groups overwrites its top when full.
+    ///
+    /// # Safety
+    /// When `WIDE`, the CPU must support AVX2, BMI1/2, LZCNT and POPCNT
+    /// ([`Simd::Avx2`]).
+    #[inline(always)]
+    unsafe fn occluded_walk<const WIDE: bool, const PREFETCH: bool>(
+        &self,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> bool {
         if self.bvh.nodes.is_empty() {
             return false;
         }
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let ray = bvh_ray(pre, k, tmax);
         let t = ray.tmax * inv_k;
-        let oct_inv4 = wide::octant_inv4(ray.direction);
+        let oct_inv4 = octant_inv4(ray.direction);
         let octant = oct_inv4 & 0xff;
         // Only entries below `sp` are read.
         let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); WALK_STACK];
@@ -357,8 +377,8 @@ impl Accel {
             // SAFETY: entries below the old `sp` were written.
             let index = unsafe { stack[sp].assume_init() };
             let node = &self.bvh.nodes[index as usize];
-            // SAFETY: AVX2 is present (this function's contract).
-            let (hits, _) = unsafe { self.visit::<PREFETCH>(node, &ray, oct_inv4) };
+            // SAFETY: the caller's contract.
+            let (hits, _) = unsafe { self.node_test::<WIDE, PREFETCH>(node, &ray, oct_inv4) };
             for j in HighFirst(hits & 0x00ff_ffff) {
                 let id = node.primitive_base_idx + j;
                 if self.prims[id as usize]
@@ -403,49 +423,28 @@ impl Accel {
         if self.bvh.nodes.is_empty() {
             return (None, [0, 0]);
         }
-        #[cfg(target_arch = "x86_64")]
-        if WIDE {
-            // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
-            return unsafe { self.closest_culled::<COUNT, PREFETCH>(root, pre, tmax) };
-        }
-        self.closest_loop::<COUNT, PREFETCH>(root, pre, tmax)
+        // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
+        unsafe { self.closest_walk::<COUNT, WIDE, PREFETCH>(root, pre, tmax) }
     }
 
-    /// [`Accel::closest_below`] through obvhs's traversal loop and node test
-    /// (where AVX2 is absent).
-    #[inline(always)]
-    fn closest_loop<const COUNT: bool, const PREFETCH: bool>(
-        &self,
-        root: u32,
-        pre: &RayPre,
-        tmax: f32,
-    ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
+    /// The closest hit through obvhs's own traversal loop and node test:
+    /// the tests' reference, which every walk here must agree with.
+    #[cfg(test)]
+    fn closest_loop(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
+        if self.bvh.nodes.is_empty() {
+            return None;
+        }
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
         let state = &mut self.bvh.new_traversal(ray.direction);
-        // A group of one inner child, `root` itself, as obvhs starts at node 0.
-        state.current_group.x = root;
-        let (mut nodes, mut tested) = (0u32, 0u32);
         let mut best = None;
         let mut node;
         obvhs::traverse!(
             self.bvh,
             node,
             state,
+            node.intersect_ray(&ray, state.oct_inv4),
             {
-                if COUNT {
-                    nodes += 1;
-                }
-                let hits = node.intersect_ray(&ray, state.oct_inv4);
-                if PREFETCH {
-                    self.prefetch_next(node, hits);
-                }
-                hits
-            },
-            {
-                if COUNT {
-                    tested += 1;
-                }
                 self.test_nearer(
                     state.primitive_id,
                     pre,
@@ -455,24 +454,27 @@ impl Accel {
                 );
             }
         );
-        (best, [nodes, tested])
+        best
     }
 
-    /// [`Accel::closest_below`] with the AVX2 node test, in obvhs's order,
-    /// that skips a child once a hit nearer than its entry distance is
-    /// found (obvhs's loop keeps a node's remaining children as one group,
-    /// and fetches and tests each of them to find that out). Children are
-    /// stacked one by one, highest hit bit on top, so they come off in the
-    /// loop's order. A child is skipped only where it starts beyond the hit
-    /// by more than [`CULL_MARGIN`], so it holds no hit as near, and the
-    /// hit, ties included, is the loop's.
+    /// [`Accel::closest_below`]'s walk, in obvhs's order, with the AVX2
+    /// node test when `WIDE`. With it, a child is skipped once a hit nearer
+    /// than its entry distance is found (obvhs's loop keeps a node's
+    /// remaining children as one group, and fetches and tests each of them
+    /// to find that out). Children are stacked one by one, highest hit bit
+    /// on top, so they come off in the loop's order. A child is skipped
+    /// only where it starts beyond the hit by more than [`CULL_MARGIN`], so
+    /// it holds no hit as near, and the hit, ties included, is the loop's.
+    /// obvhs's test gives no entry distances, so without `WIDE` the walk
+    /// skips nothing and visits the loop's nodes; it is still the walk, not
+    /// the loop, because the loop's stack of 32 groups overwrites its top
+    /// when full, which a tree deeper than that would reach.
     ///
     /// # Safety
-    /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-    #[inline]
-    unsafe fn closest_culled<const COUNT: bool, const PREFETCH: bool>(
+    /// When `WIDE`, the CPU must support AVX2, BMI1/2, LZCNT and POPCNT
+    /// ([`Simd::Avx2`]).
+    #[inline(always)]
+    unsafe fn closest_walk<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
         &self,
         root: u32,
         pre: &RayPre,
@@ -481,7 +483,7 @@ impl Accel {
         use std::mem::MaybeUninit;
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
-        let oct_inv4 = wide::octant_inv4(ray.direction);
+        let oct_inv4 = octant_inv4(ray.direction);
         let octant = oct_inv4 & 0xff;
         // Nodes still to visit with their entry distances; only entries
         // below `sp` are read.
@@ -504,8 +506,8 @@ impl Accel {
             if COUNT {
                 nodes += 1;
             }
-            // SAFETY: AVX2 is present (this function's contract).
-            let (hits, near) = unsafe { self.visit::<PREFETCH>(node, &ray, oct_inv4) };
+            // SAFETY: the caller's contract.
+            let (hits, near) = unsafe { self.node_test::<WIDE, PREFETCH>(node, &ray, oct_inv4) };
             for j in HighFirst(hits & 0x00ff_ffff) {
                 if COUNT {
                     tested += 1;
@@ -531,9 +533,34 @@ impl Accel {
         (best, [nodes, tested])
     }
 
-    /// The AVX2 node test of the walks below (the hit mask and the
-    /// children's entry distances), asking for what it leads to when
-    /// `PREFETCH`.
+    /// The node test of the walks: the hit mask in obvhs's form and the
+    /// children's entry distances, from the AVX2 test when `WIDE`, else
+    /// from obvhs's, which has no distances (all -∞: none is skipped);
+    /// asking for what it leads to when `PREFETCH`.
+    ///
+    /// # Safety
+    /// When `WIDE`, the CPU must support AVX2.
+    #[inline(always)]
+    unsafe fn node_test<const WIDE: bool, const PREFETCH: bool>(
+        &self,
+        node: &CwBvhNode,
+        ray: &Ray,
+        oct_inv4: u32,
+    ) -> (u32, [f32; 8]) {
+        #[cfg(target_arch = "x86_64")]
+        if WIDE {
+            // SAFETY: the caller's contract.
+            return unsafe { self.visit::<PREFETCH>(node, ray, oct_inv4) };
+        }
+        let hits = node.intersect_ray(ray, oct_inv4);
+        if PREFETCH {
+            self.prefetch_next(node, hits);
+        }
+        (hits, [f32::NEG_INFINITY; 8])
+    }
+
+    /// The AVX2 node test of the walks (the hit mask and the children's
+    /// entry distances), asking for what it leads to when `PREFETCH`.
     ///
     /// # Safety
     /// The CPU must support AVX2.
@@ -570,10 +597,9 @@ impl Accel {
         keep_nearer(id, hit, k, tmax, best);
     }
 
-    /// Any-hit traversal through obvhs's loop with its own node test
-    /// (where AVX2 is absent), prefetching when `PREFETCH`.
-    #[inline(always)]
-    fn occluded_impl<const PREFETCH: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
+    /// Any-hit through obvhs's own traversal loop: the tests' reference.
+    #[cfg(test)]
+    fn occluded_loop(&self, pre: &RayPre, tmax: f32) -> bool {
         if self.bvh.nodes.is_empty() {
             return false;
         }
@@ -589,13 +615,7 @@ impl Accel {
                     self.bvh,
                     node,
                     state,
-                    {
-                        let hits = node.intersect_ray(&ray, state.oct_inv4);
-                        if PREFETCH {
-                            self.prefetch_next(node, hits);
-                        }
-                        hits
-                    },
+                    node.intersect_ray(&ray, state.oct_inv4),
                     {
                         if self.prims[state.primitive_id as usize]
                             .intersect(pre, t, &self.cylinders)
@@ -745,8 +765,12 @@ mod tests {
             let want = accel.closest_impl::<false, false, false>(&pre, tmax).0;
             let got = accel.closest_impl::<false, false, true>(&pre, tmax).0;
             assert_eq!(got.map(|(i, h)| (i, h.t)), want.map(|(i, h)| (i, h.t)));
-            let blocked = accel.occluded_impl::<false>(&pre, tmax);
-            assert_eq!(accel.occluded_impl::<true>(&pre, tmax), blocked);
+            // SAFETY: not WIDE.
+            let blocked = unsafe { accel.occluded_walk::<false, false>(&pre, tmax) };
+            assert_eq!(
+                unsafe { accel.occluded_walk::<false, true>(&pre, tmax) },
+                blocked
+            );
             assert_eq!(accel.occluded(&pre, tmax), blocked);
             hits += want.is_some() as u32;
         }
@@ -799,8 +823,9 @@ mod tests {
         }
     }
 
-    /// The culled closest-hit walk finds obvhs's loop's hits to the bit,
-    /// where near ties are likeliest: coplanar duplicates (a triangle on
+    /// The culled closest-hit walk and the baseline's find obvhs's loop's
+    /// hits to the bit, and the any-hit walks its answers, where near ties
+    /// are likeliest: coplanar duplicates (a triangle on
     /// a box face, two copies of a floor at y = 0 seen from afar), and a
     /// soup of small triangles over them.
     #[test]
@@ -841,18 +866,21 @@ mod tests {
             let o = Vec3::new(r() - 0.5, 0.2 + r(), r() - 0.5) * far;
             let target = Vec3::new(r() * 4.0 - 2.0, r() * 0.3, r() * 4.0 - 2.0);
             let pre = RayPre::new(o, (target - o).normalize());
-            let want = accel
-                .closest_impl::<false, false, false>(&pre, f32::INFINITY)
-                .0;
+            let want = accel.closest_loop(&pre, f32::INFINITY);
             assert_eq!(
                 bits(accel.closest(&pre, f32::INFINITY)),
                 bits(want),
                 "ray {i}"
             );
-            // The any-hit walk, up to just before and just past the hit.
+            let baseline = accel.closest_impl::<false, false, false>(&pre, f32::INFINITY);
+            assert_eq!(bits(baseline.0), bits(want), "ray {i}, baseline");
+            // The any-hit walks, up to just before and just past the hit.
             for t in want.map_or(vec![f32::INFINITY], |(_, h)| vec![h.t * 0.999, h.t * 1.001]) {
-                let blocked = accel.occluded_impl::<false>(&pre, t);
+                let blocked = accel.occluded_loop(&pre, t);
                 assert_eq!(accel.occluded(&pre, t), blocked, "ray {i} to {t}");
+                // SAFETY: not WIDE.
+                let baseline = unsafe { accel.occluded_walk::<false, false>(&pre, t) };
+                assert_eq!(baseline, blocked, "ray {i} to {t}, baseline");
             }
         }
     }

@@ -356,14 +356,23 @@ mod tests {
                     h.map(|(id, h)| (id, h.t.to_bits(), h.uv.0.to_bits(), h.uv.1.to_bits()))
                 };
                 assert_eq!(bits(got[i]), bits(want), "packet {k}, lane {i} of {n}");
-                // The AVX2 any-hit walk answers as obvhs's loop does, on
-                // the grid's shared edges and past the sphere, box and
-                // cylinder too.
+                // The any-hit walks (AVX2's and the baseline's) answer as
+                // obvhs's loop does, on the grid's shared edges and past
+                // the sphere, box and cylinder too; so does the baseline's
+                // closest-hit walk.
+                let blocked = accel.occluded_loop(&rays[i], tmax[i]);
                 assert_eq!(
                     accel.occluded(&rays[i], tmax[i]),
-                    accel.occluded_impl::<false>(&rays[i], tmax[i]),
+                    blocked,
                     "shadow ray {k}, lane {i}"
                 );
+                // SAFETY: not WIDE.
+                let baseline = unsafe { accel.occluded_walk::<false, false>(&rays[i], tmax[i]) };
+                assert_eq!(baseline, blocked, "shadow ray {k}, lane {i}, baseline");
+                let baseline = accel
+                    .closest_impl::<false, false, false>(&rays[i], tmax[i])
+                    .0;
+                assert_eq!(bits(baseline), bits(want), "packet {k}, lane {i}, baseline");
                 lanes += 1;
                 hits += want.is_some() as u32;
                 // A tie: more than one primitive hit at the very same t,

@@ -63,7 +63,6 @@ const EPSILON: f32 = 0.0001;
 
 /// obvhs's `ray_get_octant_inv4`: the direction's octant, inverted, in
 /// each byte (it fixes the order a traversal takes a node's children in).
-#[cfg(target_arch = "x86_64")]
 #[inline]
 pub fn octant_inv4(d: glam::Vec3A) -> u32 {
     (if d.x < 0.0 { 0 } else { 0x0404_0404 })
