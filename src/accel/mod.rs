@@ -107,6 +107,20 @@ pub struct Accel {
 /// cost instructions (about 0.9× on the room's 2300 primitives).
 const PREFETCH_BYTES: usize = 1 << 20;
 
+/// Cache lines prefetched from a node's first child on: 576 B, seven of
+/// the 80-byte nodes at least, for any node (a fixed count, branch-free:
+/// the loop over just the children's lines mispredicted at its end, and
+/// so did the test for inner children at all: igea renders in 0.93–0.94
+/// of the time without them; lines past the children are cheap).
+#[cfg(target_arch = "x86_64")]
+const NODE_LINES: usize = 9;
+
+/// Cache lines prefetched from the first primitive a node's test enters
+/// on: 256 B, six of the 40-byte primitives (a leaf holds one to three;
+/// branch-free, as [`NODE_LINES`]).
+#[cfg(target_arch = "x86_64")]
+const PRIM_LINES: usize = 4;
+
 /// How far (relative) beyond the hit found a child must start to be
 /// skipped: its entry distance comes from the quantized box's slab test
 /// in BVH space and the hit's from the triangle test, and near a
@@ -632,38 +646,37 @@ impl Accel {
     }
 
     /// Asks for the memory traversal reads next, so the cache misses
-    /// overlap: when `hits` enters any inner child, all of `node`'s inner
-    /// children (they are contiguous; fetching only the hit ones, child by
-    /// child, traced 0.9× as fast on igea), and the primitives of the hit
-    /// leaves.
+    /// overlap: `node`'s inner children (they are contiguous; fetching only
+    /// the hit ones, child by child, traced 0.9× as fast on igea) and the
+    /// primitives from the first hit leaf's on, a fixed span of each
+    /// ([`NODE_LINES`], [`PRIM_LINES`]) whatever `hits` holds. Addresses
+    /// past an array's end are computed with wrapping arithmetic and only
+    /// prefetched, never read.
     #[inline(always)]
     fn prefetch_next(&self, node: &CwBvhNode, hits: u32) {
         let _ = (node, hits);
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let fetch = |p: *const u8, bytes: usize| {
-                let mut a = p as usize & !63;
-                while a < p as usize + bytes {
+            let fetch = |p: *const u8, lines: usize| {
+                let a = p as usize & !63;
+                for i in 0..lines {
                     // SAFETY: prefetching never faults.
-                    unsafe { _mm_prefetch::<_MM_HINT_T0>(a as *const i8) };
-                    a += 64;
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>((a + 64 * i) as *const i8) };
                 }
             };
-            if hits & 0xff00_0000 != 0 {
-                let base = node.child_base_idx as usize;
-                let n = (node.imask as u32).count_ones() as usize;
-                let nodes = &self.bvh.nodes[base..base + n];
-                fetch(nodes.as_ptr() as *const u8, size_of_val(nodes));
-            }
+            let nodes = self
+                .bvh
+                .nodes
+                .as_ptr()
+                .wrapping_add(node.child_base_idx as usize);
+            fetch(nodes as *const u8, NODE_LINES);
             let leaves = hits & 0x00ff_ffff;
-            if leaves != 0 {
-                let base = node.primitive_base_idx as usize;
-                let first = base + leaves.trailing_zeros() as usize;
-                let last = base + 31 - leaves.leading_zeros() as usize;
-                let prims = &self.prims[first..=last];
-                fetch(prims.as_ptr() as *const u8, size_of_val(prims));
-            }
+            let first = node.primitive_base_idx as usize + leaves.trailing_zeros() as usize;
+            fetch(
+                self.prims.as_ptr().wrapping_add(first) as *const u8,
+                PRIM_LINES,
+            );
         }
     }
 }
