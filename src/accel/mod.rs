@@ -107,17 +107,18 @@ pub struct Accel {
 /// cost instructions (about 0.9× on the room's 2300 primitives).
 const PREFETCH_BYTES: usize = 1 << 20;
 
-/// Cache lines prefetched from a node's first child on: 576 B, seven of
-/// the 80-byte nodes at least, for any node (a fixed count, branch-free:
-/// the loop over just the children's lines mispredicted at its end, and
-/// so did the test for inner children at all: igea renders in 0.93–0.94
-/// of the time without them; lines past the children are cheap).
+/// Cache lines prefetched from the line of a node's first child on.
+/// A fixed count, 576 B (six or seven of the 80-byte nodes, by where the
+/// first starts in its line), asked for whatever the node test found:
+/// a loop over just the children's lines mispredicted at its end, as did
+/// the test for any inner child at all, and igea renders in 0.93–0.94 of
+/// the time without them. Nine lines measured faster than 4, 6 or 11.
 #[cfg(target_arch = "x86_64")]
 const NODE_LINES: usize = 9;
 
-/// Cache lines prefetched from the first primitive a node's test enters
-/// on: 256 B, six of the 40-byte primitives (a leaf holds one to three;
-/// branch-free, as [`NODE_LINES`]).
+/// Cache lines prefetched from the line of the first primitive a node's
+/// test enters on: 256 B, five or six of the 40-byte primitives (a leaf
+/// holds one to three), branch-free as [`NODE_LINES`].
 #[cfg(target_arch = "x86_64")]
 const PRIM_LINES: usize = 4;
 
@@ -291,10 +292,13 @@ impl Accel {
                 }
             };
         }
-        if self.prefetch {
-            return self.closest_impl::<false, false, true>(pre, tmax).0;
+        // SAFETY: not WIDE, so no instruction beyond the baseline's.
+        unsafe {
+            if self.prefetch {
+                return self.closest_impl::<false, false, true>(pre, tmax).0;
+            }
+            self.closest_impl::<false, false, false>(pre, tmax).0
         }
-        self.closest_impl::<false, false, false>(pre, tmax).0
     }
 
     /// Like [`Accel::closest`], also counting the BVH nodes and primitives
@@ -305,7 +309,8 @@ impl Accel {
             // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
             return unsafe { self.closest_avx2::<true, false>(pre, tmax) };
         }
-        self.closest_impl::<true, false, false>(pre, tmax)
+        // SAFETY: not WIDE.
+        unsafe { self.closest_impl::<true, false, false>(pre, tmax) }
     }
 
     /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
@@ -343,7 +348,8 @@ impl Accel {
         pre: &RayPre,
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
-        self.closest_impl::<COUNT, true, PREFETCH>(pre, tmax)
+        // SAFETY: AVX2 is present (this function's contract).
+        unsafe { self.closest_impl::<COUNT, true, PREFETCH>(pre, tmax) }
     }
 
     /// [`Accel::occluded_walk`] compiled for AVX2, with the wide node test.
@@ -416,19 +422,27 @@ impl Accel {
     /// Closest-hit traversal; counts the work only when `COUNT` (compiled
     /// out of the render's queries), with the AVX2 node test when `WIDE`,
     /// prefetching when `PREFETCH` (a constant, so cached scenes pay nothing).
+    ///
+    /// # Safety
+    /// When `WIDE`, the CPU must support AVX2, BMI1/2, LZCNT and POPCNT
+    /// ([`Simd::Avx2`]).
     #[inline(always)]
-    fn closest_impl<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+    unsafe fn closest_impl<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
         &self,
         pre: &RayPre,
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
-        self.closest_below::<COUNT, WIDE, PREFETCH>(0, pre, tmax)
+        // SAFETY: the caller's contract.
+        unsafe { self.closest_below::<COUNT, WIDE, PREFETCH>(0, pre, tmax) }
     }
 
     /// [`Accel::closest_impl`] over the subtree of node `root` alone (the
     /// whole tree from node 0).
+    ///
+    /// # Safety
+    /// As [`Accel::closest_impl`].
     #[inline(always)]
-    fn closest_below<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+    unsafe fn closest_below<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
         &self,
         root: u32,
         pre: &RayPre,
@@ -437,7 +451,7 @@ impl Accel {
         if self.bvh.nodes.is_empty() {
             return (None, [0, 0]);
         }
-        // SAFETY: WIDE traversal runs only from `*_avx2`, entered on AVX2 CPUs.
+        // SAFETY: the caller's contract.
         unsafe { self.closest_walk::<COUNT, WIDE, PREFETCH>(root, pre, tmax) }
     }
 
@@ -649,7 +663,7 @@ impl Accel {
     /// overlap: `node`'s inner children (they are contiguous; fetching only
     /// the hit ones, child by child, traced 0.9× as fast on igea) and the
     /// primitives from the first hit leaf's on, a fixed span of each
-    /// ([`NODE_LINES`], [`PRIM_LINES`]) whatever `hits` holds. Addresses
+    /// (`NODE_LINES`, `PRIM_LINES`) whatever `hits` holds. Addresses
     /// past an array's end are computed with wrapping arithmetic and only
     /// prefetched, never read.
     #[inline(always)]
@@ -752,10 +766,10 @@ mod tests {
         }
     }
 
-    /// A mesh that outgrows the caches is traversed with prefetching, and
-    /// finds the very hits the plain traversal finds (the prefetch reads
-    /// the children and leaves of every node it enters, at the mesh's edges
-    /// too).
+    /// A mesh that outgrows the caches is traversed with prefetching (which
+    /// asks for lines past the arrays' ends at the last nodes and
+    /// primitives), and every walk, prefetching or not, finds obvhs's
+    /// loop's hits.
     #[test]
     fn prefetching_traversal_finds_the_same_hits() {
         let mut rng = snell_plugin::Sampler::for_pixel(5, 0, 0);
@@ -775,15 +789,27 @@ mod tests {
             let d = crate::geometry::sphere::uniform_direction(r(), r());
             let pre = RayPre::new(o, d);
             let tmax = if r() < 0.5 { f32::INFINITY } else { r() };
-            let want = accel.closest_impl::<false, false, false>(&pre, tmax).0;
-            let got = accel.closest_impl::<false, false, true>(&pre, tmax).0;
-            assert_eq!(got.map(|(i, h)| (i, h.t)), want.map(|(i, h)| (i, h.t)));
+            let want = accel.closest_loop(&pre, tmax);
+            let key = |h: Option<(u32, PrimHit)>| h.map(|(i, h)| (i, h.t));
             // SAFETY: not WIDE.
-            let blocked = unsafe { accel.occluded_walk::<false, false>(&pre, tmax) };
-            assert_eq!(
-                unsafe { accel.occluded_walk::<false, true>(&pre, tmax) },
-                blocked
-            );
+            let (plain, fetching) = unsafe {
+                (
+                    accel.closest_impl::<false, false, false>(&pre, tmax).0,
+                    accel.closest_impl::<false, false, true>(&pre, tmax).0,
+                )
+            };
+            assert_eq!(key(plain), key(want));
+            assert_eq!(key(fetching), key(want));
+            assert_eq!(key(accel.closest(&pre, tmax)), key(want));
+            let blocked = accel.occluded_loop(&pre, tmax);
+            // SAFETY: not WIDE.
+            let (plain, fetching) = unsafe {
+                (
+                    accel.occluded_walk::<false, false>(&pre, tmax),
+                    accel.occluded_walk::<false, true>(&pre, tmax),
+                )
+            };
+            assert_eq!((plain, fetching), (blocked, blocked));
             assert_eq!(accel.occluded(&pre, tmax), blocked);
             hits += want.is_some() as u32;
         }
@@ -885,7 +911,9 @@ mod tests {
                 bits(want),
                 "ray {i}"
             );
-            let baseline = accel.closest_impl::<false, false, false>(&pre, f32::INFINITY);
+            // SAFETY: not WIDE.
+            let baseline =
+                unsafe { accel.closest_impl::<false, false, false>(&pre, f32::INFINITY) };
             assert_eq!(bits(baseline.0), bits(want), "ray {i}, baseline");
             // The any-hit walks, up to just before and just past the hit.
             for t in want.map_or(vec![f32::INFINITY], |(_, h)| vec![h.t * 0.999, h.t * 1.001]) {

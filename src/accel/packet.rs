@@ -90,9 +90,23 @@ impl Accel {
                 // walks the subtree in the same order.
                 let lane = active.trailing_zeros() as usize;
                 let (hit, _) = if self.prefetch {
-                    self.closest_below::<false, true, true>(index, &pre[lane], t_far[lane] * inv_k)
+                    // SAFETY: AVX2 is present (this function's contract).
+                    unsafe {
+                        self.closest_below::<false, true, true>(
+                            index,
+                            &pre[lane],
+                            t_far[lane] * inv_k,
+                        )
+                    }
                 } else {
-                    self.closest_below::<false, true, false>(index, &pre[lane], t_far[lane] * inv_k)
+                    // SAFETY: as above.
+                    unsafe {
+                        self.closest_below::<false, true, false>(
+                            index,
+                            &pre[lane],
+                            t_far[lane] * inv_k,
+                        )
+                    }
                 };
                 if let Some((id, h)) = hit {
                     best[lane] = Some((id, h));
@@ -369,10 +383,20 @@ mod tests {
                 // SAFETY: not WIDE.
                 let baseline = unsafe { accel.occluded_walk::<false, false>(&rays[i], tmax[i]) };
                 assert_eq!(baseline, blocked, "shadow ray {k}, lane {i}, baseline");
-                let baseline = accel
-                    .closest_impl::<false, false, false>(&rays[i], tmax[i])
-                    .0;
-                assert_eq!(bits(baseline), bits(want), "packet {k}, lane {i}, baseline");
+                // SAFETY: not WIDE.
+                let baseline =
+                    unsafe { accel.closest_impl::<false, false, false>(&rays[i], tmax[i]) };
+                let reference = accel.closest_loop(&rays[i], tmax[i]);
+                assert_eq!(
+                    bits(baseline.0),
+                    bits(reference),
+                    "packet {k}, lane {i}, baseline"
+                );
+                assert_eq!(
+                    bits(want),
+                    bits(reference),
+                    "packet {k}, lane {i}, the loop"
+                );
                 lanes += 1;
                 hits += want.is_some() as u32;
                 // A tie: more than one primitive hit at the very same t,
