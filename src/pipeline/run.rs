@@ -352,7 +352,18 @@ pub struct RunReport {
 pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     use crate::scene::{Geometry, Surface};
     let mut h = xxhash_rust::xxh3::Xxh3::new();
-    let mut f = |v: &[f32]| v.iter().for_each(|x| h.update(&x.to_bits().to_le_bytes()));
+    // The numbers' bytes are gathered and hashed 64 KiB at a time: the
+    // same stream (so the same hash) as four bytes per update, which cost
+    // igea's 268k triangles 0.15 s per run in the updates' overhead.
+    let mut bytes = Vec::with_capacity(1 << 16);
+    let mut f = |v: &[f32]| {
+        v.iter()
+            .for_each(|x| bytes.extend_from_slice(&x.to_bits().to_le_bytes()));
+        if bytes.len() >= 1 << 16 {
+            h.update(&bytes);
+            bytes.clear();
+        }
+    };
     for s in &scene.shapes {
         match s.geometry {
             Geometry::Sphere { center, radius } => f(&[0.0, center.x, center.y, center.z, radius]),
@@ -408,13 +419,11 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     }
     for t in &scene.textures {
         f(&[t.width as f32, t.height as f32]);
-        let mut th = xxhash_rust::xxh3::Xxh3::new();
-        for px in &t.texels {
-            th.update(px);
-        }
+        // One update over all texels: the stream of one per texel.
+        let digest = xxhash_rust::xxh3::xxh3_64(t.texels.as_flattened());
         f(&[
-            f32::from_bits(th.digest() as u32),
-            f32::from_bits((th.digest() >> 32) as u32),
+            f32::from_bits(digest as u32),
+            f32::from_bits((digest >> 32) as u32),
         ]);
     }
     if let Some(c) = scene.camera {
@@ -429,6 +438,7 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
             c.ry,
         ]);
     }
+    h.update(&bytes);
     // Plugin options in a canonical form of their own, not the toml
     // crate's Debug text, which an upgrade may change (and resumes break).
     let mut text = Vec::new();
@@ -1316,5 +1326,25 @@ mod canonical_tests {
         let mut out = Vec::new();
         canonical(&toml::Value::Boolean(true), &mut out);
         assert_eq!(out, b"b\x01");
+    }
+}
+
+#[cfg(test)]
+mod hash_tests {
+    use super::config_hash;
+    use crate::pipeline::Pipeline;
+    use crate::scene::Scene;
+    use std::path::Path;
+
+    /// The shipped room hashes as it did when its checkpoints were written
+    /// (0.1.0, 2026-12-24): a change to what the hash reads, or to how it
+    /// gathers the bytes, would refuse every older checkpoint's `--resume`
+    /// and `merge`, so it must be made on purpose, with this value.
+    #[test]
+    fn the_room_keeps_its_checkpoints_hash() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let p = Pipeline::load(&root.join("pipelines/cornell.toml"), &[]).unwrap();
+        let scene = Scene::load(&p.scene).unwrap();
+        assert_eq!(config_hash(&scene, &p), 0x4eaf_9abf_5192_57cf);
     }
 }
