@@ -49,7 +49,7 @@ pub fn cone_pdf(radius: f32, dist2: f32) -> f32 {
 }
 
 /// A direction uniformly inside the cone around `axis` with `1 − cos θmax` given
-/// by the sphere's geometry, as local (cos θ, sin θ, φ).
+/// by the sphere's geometry, as local (cos θ, sin θ, φ), φ in [−π, π).
 #[inline]
 pub fn sample_cone(radius: f32, dist2: f32, u1: f32, u2: f32) -> (f32, f32, f32) {
     let sin2 = (radius * radius / dist2).min(1.0);
@@ -59,7 +59,8 @@ pub fn sample_cone(radius: f32, dist2: f32, u1: f32, u2: f32) -> (f32, f32, f32)
     // samples still cover the cone instead of collapsing onto its axis.
     let h = u1 * one_minus_cos_max;
     let sin_theta = (h * (2.0 - h)).max(0.0).sqrt();
-    (1.0 - h, sin_theta, 2.0 * PI * u2)
+    // φ in [−π, π), the range of `sin_cos`.
+    (1.0 - h, sin_theta, 2.0 * PI * u2 - PI)
 }
 
 #[cfg(test)]

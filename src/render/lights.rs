@@ -215,8 +215,8 @@ impl Lights {
                 let w = to_c / dc;
                 let (cos_t, sin_t, phi) = sphere::sample_cone(radius, dist2, u[0], u[1]);
                 let (a, b) = w.any_orthonormal_pair();
-                let dir =
-                    (a * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + w * cos_t).normalize();
+                let (sin, cos) = snell_plugin::sampling::sin_cos(phi);
+                let dir = (a * (sin_t * cos) + b * (sin_t * sin) + w * cos_t).normalize();
                 // Distance to the near side of the sphere along `dir`.
                 let ds = dc * cos_t - (radius * radius - dist2 * sin_t * sin_t).max(0.0).sqrt();
                 return Some(Sampled {

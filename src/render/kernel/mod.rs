@@ -6,7 +6,7 @@
 //! values the callbacks and `Diffuse` would have computed, through the same
 //! host functions (`closest_hit`, `light_sample`, `light_pdf_of`, `blocked`,
 //! `environment_seen`) and the same shared math (`Hit::facing`, frames,
-//! `cosine_hemisphere`, the MIS weights), so its film is the plugins' film
+//! `cosine_hemisphere`, in lanes, the MIS weights), so its film is the plugins' film
 //! bit for bit (tests/render.rs holds it to that). What it leaves out is
 //! what a diffuse-only scene never reaches in `li`: media (Lambert does not
 //! transmit), delta lobes, and η² in the roulette (1 without refraction).
@@ -18,7 +18,10 @@
 //! stage is a chain of square roots and divisions, which eight lanes share.
 //! The lanes' sampler requests are drawn together too
 //! ([`snell_plugin::sampler::next_u3_lanes`]: their scrambles are integer
-//! multiplies, which eight lanes share). The other stages stay scalar per
+//! multiplies, which eight lanes share), and so are the BRDF's cosine
+//! samples ([`simd::cosine_hemisphere`]: the sines and cosines of eight
+//! lanes are one polynomial, `snell_plugin::sampling::sin_cos`, which the
+//! plugins' scalar warp evaluates too). The other stages stay scalar per
 //! lane: in SIMD lanes too they measured no faster (docs/performance.md,
 //! "The diffuse kernel").
 //!
@@ -37,7 +40,6 @@ use super::world::World;
 use snell_plugin::abi::{HitC, U3};
 use snell_plugin::math::Frame;
 use snell_plugin::sampler::{REQUEST_LANES, next_u3_and_1d_lanes, next_u3_lanes};
-use snell_plugin::sampling::cosine_hemisphere;
 use snell_plugin::{Hit, Ray, Rgb, Sampler, V3};
 use snell_transport::{PathTracer, Roulette, Strategy, agrees_with_face};
 use std::f32::consts::FRAC_1_PI;
@@ -275,11 +277,16 @@ pub fn band(
         // The BRDF samples that continue the paths; ended paths hand
         // their lane to the next pixel.
         let u = samplers_where(&mut lanes, drawing, next_u3_and_1d_lanes);
+        // The lanes' cosine samples together: a polynomial for eight
+        // sines and cosines in place of eight libm calls.
+        let lane = |f: &dyn Fn(&(U3, f32)) -> f32| simd::F8::from(u.each_ref().map(f));
+        let wi = simd::cosine_hemisphere(lane(&|u| u.0.u1), lane(&|u| u.0.u2));
+        let (x, y, z) = (wi.x.to_array(), wi.y.to_array(), wi.z.to_array());
         for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter()).enumerate() {
             let Some(p) = lane else { continue };
             if let Some(v) = vertex
                 && drawing & (1 << k) != 0
-                && continues(p, v, u[k])
+                && continues(p, v, V3::new(x[k], y[k], z[k]), u[k].1)
             {
                 continue;
             }
@@ -312,14 +319,14 @@ fn samplers_where<T>(
 }
 
 /// The BRDF sample at `v` that continues path `p` (`li`'s last stage),
-/// with the request `(u_bsdf, u_rr)` it drew: false if the path ends here.
+/// with the cosine sample `wi` of the request it drew and the request's
+/// roulette number `u_rr`: false if the path ends here.
 #[inline]
-fn continues(p: &mut Path, v: &Vertex, (u_bsdf, u_rr): (U3, f32)) -> bool {
+fn continues(p: &mut Path, v: &Vertex, mut wi: V3, u_rr: f32) -> bool {
     let (hit, wo) = (&v.hit, v.wo);
     if wo.z == 0.0 {
         return false;
     }
-    let mut wi = cosine_hemisphere(u_bsdf.u1, u_bsdf.u2);
     if wo.z < 0.0 {
         wi.z = -wi.z;
     }

@@ -78,7 +78,7 @@ pub fn sample(
     // `f32::max(x, 0)` is 0 for a NaN x: `wide`'s max keeps its receiver then.
     let sin_t = zero.max(h * (f32x8::splat(2.0) - h)).sqrt();
     let cos_t = one - h;
-    let phi = f32x8::splat(2.0 * PI) * u1;
+    let phi = f32x8::splat(2.0 * PI) * u1 - f32x8::splat(PI);
     // glam's `any_orthonormal_pair` (Duff et al.)
     let sign = one.copysign(w.z);
     let a_ = f32x8::splat(-1.0) / (sign + w.z);
@@ -93,15 +93,7 @@ pub fn sample(
         y: sign + w.y * w.y * a_,
         z: -w.y,
     };
-    // One libm call per lane, as the scalar code makes.
-    let phis = phi.to_array();
-    let (mut cos, mut sin) = ([0.0f32; LANES], [0.0f32; LANES]);
-    for k in 0..LANES {
-        if want & (1 << k) != 0 {
-            (sin[k], cos[k]) = (phis[k].sin(), phis[k].cos());
-        }
-    }
-    let (cos, sin) = (f32x8::from(cos), f32x8::from(sin));
+    let (sin, cos) = snell_plugin::sampling::sin_cos(phi);
     let v = a
         .scale(sin_t * cos)
         .add(b.scale(sin_t * sin))
