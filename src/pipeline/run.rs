@@ -353,8 +353,8 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     use crate::scene::{Geometry, Surface};
     let mut h = xxhash_rust::xxh3::Xxh3::new();
     // The numbers' bytes are gathered and hashed 64 KiB at a time: the
-    // same stream (so the same hash) as four bytes per update, which cost
-    // igea's 268k triangles 0.15 s per run in the updates' overhead.
+    // same stream (so the same hash) as four bytes per update, whose
+    // overhead was 263 M of igea's instructions, about 0.1 s per run.
     let mut bytes = Vec::with_capacity(1 << 16);
     let mut f = |v: &[f32]| {
         v.iter()
@@ -481,8 +481,17 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
             h.update(&std::fs::read(path).unwrap_or_default());
         }
     }
+    h.update(&SAMPLES.to_le_bytes());
     h.digest()
 }
+
+/// The generation of how a build draws a pixel's samples (the sampler and
+/// the warps it feeds), in [`config_hash`]: bumped when a build would
+/// continue a checkpoint with other numbers than the build that wrote it,
+/// so that `--resume` and `merge` refuse the older film instead of mixing
+/// two sample streams. 2: sampled directions' sines and cosines from
+/// `snell_plugin::sampling::sin_cos`.
+const SAMPLES: u32 = 2;
 
 /// Appends a TOML value in a form fixed by snell, not by a crate's
 /// formatting: a type tag, then the value (lengths before strings and
@@ -1336,15 +1345,36 @@ mod hash_tests {
     use crate::scene::Scene;
     use std::path::Path;
 
-    /// The shipped room hashes as it did when its checkpoints were written
-    /// (0.1.0, 2026-12-24): a change to what the hash reads, or to how it
-    /// gathers the bytes, would refuse every older checkpoint's `--resume`
-    /// and `merge`, so it must be made on purpose, with this value.
+    /// The shipped room's hash is pinned: a change to what the hash reads,
+    /// or to how it gathers the bytes, refuses every older checkpoint's
+    /// `--resume` and `merge`, so it must be made on purpose (as a new
+    /// [`super::SAMPLES`] is), with this value. (0x4eaf9abf519257cf until
+    /// `SAMPLES` was added; the buffered gathering left it unchanged.)
     #[test]
     fn the_room_keeps_its_checkpoints_hash() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let p = Pipeline::load(&root.join("pipelines/cornell.toml"), &[]).unwrap();
         let scene = Scene::load(&p.scene).unwrap();
-        assert_eq!(config_hash(&scene, &p), 0x4eaf_9abf_5192_57cf);
+        assert_eq!(config_hash(&scene, &p), 0xabd7_5cac_3d0e_68ee);
+    }
+
+    /// A texture's texels hashed in one call are the stream of one update
+    /// per texel, across xxh3's internal block sizes.
+    #[test]
+    fn texels_hash_as_one_stream() {
+        for n in [0usize, 1, 60, 61, 64, 65, 300, 5000] {
+            let texels: Vec<[u8; 4]> = (0..n)
+                .map(|i| (i as u32).wrapping_mul(2_654_435_761).to_le_bytes())
+                .collect();
+            let mut h = xxhash_rust::xxh3::Xxh3::new();
+            for px in &texels {
+                h.update(px);
+            }
+            assert_eq!(
+                xxhash_rust::xxh3::xxh3_64(texels.as_flattened()),
+                h.digest(),
+                "{n} texels"
+            );
+        }
     }
 }

@@ -41,7 +41,7 @@ pub enum CheckpointError {
     /// not a checkpoint, truncated, or altered
     #[error("{0}: corrupt checkpoint ({1}); delete it to start over")]
     Corrupt(String, &'static str),
-    /// made by another pipeline, scene or seed
+    /// made by another pipeline, scene, seed or sampling generation
     #[error(
         "{0}: checkpoint is from a different {1}; refusing to mix it in (delete it or use another --out)"
     )]
@@ -169,7 +169,7 @@ pub fn merge(films: Vec<(String, Film, Meta)>) -> Result<(Film, Meta, Vec<u32>),
     let mut seen = vec![meta.shard.index];
     for (name, f, m) in it {
         let why = if m.config_hash != meta.config_hash {
-            Some("a different pipeline or scene")
+            Some("a different pipeline or scene (or a snell build that draws other samples)")
         } else if m.seed != meta.seed {
             Some("a different seed")
         } else if (f.width, f.height) != (film.width, film.height) {
@@ -235,7 +235,10 @@ pub fn load(
     let (film, meta) = read(path)?;
     let name = path.display().to_string();
     if meta.config_hash != config_hash {
-        return Err(CheckpointError::Mismatch(name, "pipeline or scene"));
+        return Err(CheckpointError::Mismatch(
+            name,
+            "pipeline or scene (or a snell build that draws other samples)",
+        ));
     }
     if meta.seed != seed {
         return Err(CheckpointError::Mismatch(name, "seed"));

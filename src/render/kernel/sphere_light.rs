@@ -1,9 +1,10 @@
 //! Light samples of eight lanes at once, for the scenes lit by one sphere:
 //! `Lights::sample`'s cone sample and `light_sample`'s shadow-ray length,
 //! operation for operation in SIMD lanes (IEEE products, quotients and
-//! square roots give a lane the bits a scalar register gets; `sin` and
-//! `cos` stay one libm call per lane), so each lane gets exactly what
-//! `light_sample` returns. A lane whose point is inside the sphere (no
+//! square roots give a lane the bits a scalar register gets; the sines
+//! and cosines come from `snell_plugin::sampling::sin_cos`, as in
+//! `Lights::sample`), so each lane gets exactly what `light_sample`
+//! returns. A lane whose point is inside the sphere (no
 //! cone) is left to `light_sample`.
 
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
