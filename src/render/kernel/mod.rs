@@ -6,8 +6,8 @@
 //! values the callbacks and `Diffuse` would have computed, through the same
 //! host functions (`closest_hit`, `light_sample`, `light_pdf_of`, `blocked`,
 //! `environment_seen`) and the same shared math (`Hit::facing`, frames,
-//! `cosine_hemisphere`, in lanes, the MIS weights), so its film is the plugins' film
-//! bit for bit (tests/render.rs holds it to that). What it leaves out is
+//! `cosine_hemisphere`, here in lanes, the MIS weights), so its film is the
+//! plugins' film bit for bit (tests/render.rs holds it to that). What it leaves out is
 //! what a diffuse-only scene never reaches in `li`: media (Lambert does not
 //! transmit), delta lobes, and η² in the roulette (1 without refraction).
 //!
@@ -279,8 +279,8 @@ pub fn band(
         let u = samplers_where(&mut lanes, drawing, next_u3_and_1d_lanes);
         // The lanes' cosine samples together: a polynomial for eight
         // sines and cosines in place of eight libm calls.
-        let lane = |f: &dyn Fn(&(U3, f32)) -> f32| simd::F8::from(u.each_ref().map(f));
-        let wi = simd::cosine_hemisphere(lane(&|u| u.0.u1), lane(&|u| u.0.u2));
+        let of_lanes = |f: &dyn Fn(&(U3, f32)) -> f32| simd::F8::from(u.each_ref().map(f));
+        let wi = simd::cosine_hemisphere(of_lanes(&|u| u.0.u1), of_lanes(&|u| u.0.u2));
         let (x, y, z) = (wi.x.to_array(), wi.y.to_array(), wi.z.to_array());
         for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter()).enumerate() {
             let Some(p) = lane else { continue };
