@@ -575,34 +575,14 @@ impl Accel {
         ray: &Ray,
         oct_inv4: u32,
     ) -> (u32, [f32; 8]) {
-        #[cfg(target_arch = "x86_64")]
-        if WIDE {
-            // SAFETY: the caller's contract.
-            return unsafe { self.visit::<PREFETCH>(node, ray, oct_inv4) };
-        }
-        let hits = node.intersect_ray(ray, oct_inv4);
-        if PREFETCH {
-            self.prefetch_next(node, hits);
-        }
-        (hits, [f32::NEG_INFINITY; 8])
-    }
-
-    /// The AVX2 node test of the walks (the hit mask and the children's
-    /// entry distances), asking for what it leads to when `PREFETCH`.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    unsafe fn visit<const PREFETCH: bool>(
-        &self,
-        node: &CwBvhNode,
-        ray: &Ray,
-        oct_inv4: u32,
-    ) -> (u32, [f32; 8]) {
-        // SAFETY: the caller's contract.
-        let (hits, near) = unsafe { wide::node_hits_near_avx2(node, ray, oct_inv4) };
+        let (hits, near) = 'test: {
+            #[cfg(target_arch = "x86_64")]
+            if WIDE {
+                // SAFETY: the caller's contract.
+                break 'test unsafe { wide::node_hits_near_avx2(node, ray, oct_inv4) };
+            }
+            (node.intersect_ray(ray, oct_inv4), [f32::NEG_INFINITY; 8])
+        };
         if PREFETCH {
             self.prefetch_next(node, hits);
         }
