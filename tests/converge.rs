@@ -69,6 +69,11 @@ fn integrators_are_compared_against_a_rendered_reference() {
         report.contains("| path | 8 |") && report.contains("| bsdf | 8 |"),
         "{report}"
     );
+    // The reference's halves measure its noise, and the report takes it out.
+    assert!(
+        report.contains("2 × 32 passes") && report.contains("efficiency, noise out"),
+        "{report}"
+    );
 }
 
 #[test]
@@ -123,6 +128,9 @@ fn pipeline_variants_time_budgets_and_a_given_reference() {
         .unwrap();
     assert!(last >= 0.3, "{csv}");
     assert!(!out2.join("reference.exr").exists());
+    // A given reference's noise is not known: no columns for it.
+    let report = std::fs::read_to_string(out2.join("report.md")).unwrap();
+    assert!(!report.contains("noise out"), "{report}");
 }
 
 #[test]

@@ -261,15 +261,27 @@ fn mean_variance(film: &Film) -> f64 {
     s / (3 * film.pixels.len().max(1)) as f64
 }
 
-/// RMSE of a film's own noise: the standard error of each pixel's mean.
-fn noise_rmse(film: &Film) -> f64 {
-    let mut s = 0.0;
-    for p in &film.pixels {
-        for v in p.variance() {
-            s += v / p.n.max(1) as f64;
+/// RMSE of the noise of the mean of two independent estimates `a` and `b`
+/// of one image: E[(a − b)²] = 2 var(a), and their mean has var(a) / 2.
+fn halves_noise_rmse(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let (mut s, mut count) = (0.0, 0usize);
+    for (x, y) in a.iter().zip(b) {
+        for c in 0..3 {
+            let d = x[c] as f64 - y[c] as f64;
+            if d.is_finite() {
+                s += d * d;
+                count += 1;
+            }
         }
     }
-    (s / (3 * film.pixels.len().max(1)) as f64).sqrt()
+    (s / (4 * count.max(1)) as f64).sqrt()
+}
+
+/// The RMSE with the reference's noise taken out (errors add in squares),
+/// where it is resolved: None where the measured error is within it.
+pub fn net_rmse(rmse: f64, noise: f64) -> Option<f64> {
+    let mse = rmse * rmse - noise * noise;
+    (mse > 0.0).then(|| mse.sqrt())
 }
 
 /// Runs the comparison; progress lines go to `log`.
@@ -316,33 +328,60 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
                 .reference_passes
                 .or(spec.reference_passes)
                 .unwrap_or_else(|| passes.saturating_mul(16).min(4096));
-            let seed = base.seed ^ 0x9e37_79b9_7f4a_7c15;
+            // Two halves with independent seeds: their difference measures
+            // the noise of their mean for any sampler (a film's own
+            // variance overstates it for stratified samples), so that the
+            // report can take it out of every variant's MSE.
+            let half = n.div_ceil(2);
+            let seeds = [
+                base.seed ^ 0x9e37_79b9_7f4a_7c15,
+                base.seed ^ 0x6a09_e667_f3bc_c909,
+            ];
             log(&format!(
-                "reference: {} ({}), {n} passes, seed {seed}",
+                "reference: {} ({}), 2 × {half} passes, seeds {} and {}",
                 base.integrator.spec,
-                base.scene.display()
+                base.scene.display(),
+                seeds[0],
+                seeds[1]
             ));
-            let run = Run {
-                seed,
-                passes: n,
-                budget: None,
-                size: None,
-                fail: &ConvergeError::Reference,
-            };
-            let film = render_measured(&base, opts, run, log, &mut |_, _, _, _| {})?;
-            let rgb = film.mean_rgb();
+            let mut halves = Vec::with_capacity(2);
+            for seed in seeds {
+                let run = Run {
+                    seed,
+                    passes: half,
+                    budget: None,
+                    size: None,
+                    fail: &ConvergeError::Reference,
+                };
+                halves.push(render_measured(
+                    &base,
+                    opts,
+                    run,
+                    log,
+                    &mut |_, _, _, _| {},
+                )?);
+            }
+            let (a, b) = (halves[0].mean_rgb(), halves[1].mean_rgb());
+            let (width, height) = (halves[0].width, halves[0].height);
+            let rgb: Vec<[f32; 3]> = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| std::array::from_fn(|c| 0.5 * (x[c] + y[c])))
+                .collect();
             let path = out.join("reference.exr");
-            export::write_exr(&path, film.width, film.height, &rgb)?;
+            export::write_exr(&path, width, height, &rgb)?;
             files.push(path.clone());
-            let noise = noise_rmse(&film);
+            let noise = halves_noise_rmse(&a, &b);
             log(&format!("reference noise: RMSE {noise:.3e}"));
             (
                 rgb,
-                (film.width, film.height),
+                (width, height),
                 Reference {
                     source: format!(
-                        "rendered here: `{}`, {n} passes, seed {seed} ({})",
+                        "rendered here: `{}`, 2 × {half} passes, seeds {} and {} ({})",
                         base.integrator.spec,
+                        seeds[0],
+                        seeds[1],
                         path.display()
                     ),
                     noise_rmse: Some(noise),
@@ -498,11 +537,13 @@ pub fn report(pipeline: &Path, (w, h): (u32, u32), scale: f32, o: &Outcome) -> S
     let mut s = String::new();
     let _ = writeln!(s, "# Convergence: `{}`\n", pipeline.display());
     let _ = writeln!(s, "{w} × {h} pixels. Reference: {}.", o.reference.source);
-    if let Some(n) = o.reference.noise_rmse {
+    let noise = o.reference.noise_rmse;
+    if let Some(n) = noise {
         let _ = writeln!(
             s,
-            "The reference's own noise is RMSE {n:.3e}: measured MSE includes its square, \
-             so errors near that level are not resolved."
+            "The reference's own noise is RMSE {n:.3e} (from its two independent halves): \
+             measured MSE includes its square, which pulls every efficiency ratio towards 1, \
+             so the last columns take it out (— where the error is within it)."
         );
     }
     let _ = writeln!(
@@ -512,22 +553,48 @@ pub fn report(pipeline: &Path, (w, h): (u32, u32), scale: f32, o: &Outcome) -> S
          σ² per sample is the estimator's own variance from the film (no reference involved).\n",
         metrics::REL_EPSILON
     );
+    let (head, rule) = if noise.is_some() {
+        (
+            " RMSE, noise out | efficiency, noise out | relative |",
+            "---:|---:|---:|",
+        )
+    } else {
+        ("", "")
+    };
     let _ = writeln!(
         s,
-        "| variant | passes | time (s) | samples/s | RMSE | relMSE | MAE | FLIP | σ² per sample | efficiency | relative |"
+        "| variant | passes | time (s) | samples/s | RMSE | relMSE | MAE | FLIP | σ² per sample | efficiency | relative |{head}"
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-    let eff = |x: &Sample| 1.0 / (x.errors.rmse * x.errors.rmse * x.seconds).max(1e-300);
+    let _ = writeln!(
+        s,
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|{rule}"
+    );
+    let eff = |rmse: f64, x: &Sample| 1.0 / (rmse * rmse * x.seconds).max(1e-300);
+    let net = |x: &Sample| noise.and_then(|n| net_rmse(x.errors.rmse, n));
     let best = o
         .variants
         .iter()
-        .filter_map(|r| r.samples.last().map(eff))
+        .filter_map(|r| r.samples.last().map(|x| eff(x.errors.rmse, x)))
+        .fold(0.0f64, f64::max);
+    let best_net = o
+        .variants
+        .iter()
+        .filter_map(|r| r.samples.last().and_then(|x| net(x).map(|m| eff(m, x))))
         .fold(0.0f64, f64::max);
     for r in &o.variants {
         let Some(x) = r.samples.last() else { continue };
+        let extra = match (noise, net(x)) {
+            (None, _) => String::new(),
+            (Some(_), None) => " — | — | — |".into(),
+            (Some(_), Some(m)) => format!(
+                " {m:.4e} | {:.4e} | {:.2} |",
+                eff(m, x),
+                eff(m, x) / best_net.max(1e-300)
+            ),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {:.2} | {:.3e} | {:.4e} | {:.4e} | {:.4e} | {} | {:.4e} | {:.4e} | {:.2} |",
+            "| {} | {} | {:.2} | {:.3e} | {:.4e} | {:.4e} | {:.4e} | {} | {:.4e} | {:.4e} | {:.2} |{extra}",
             r.name,
             x.spp,
             x.seconds,
@@ -537,8 +604,8 @@ pub fn report(pipeline: &Path, (w, h): (u32, u32), scale: f32, o: &Outcome) -> S
             x.errors.mae,
             x.flip.map(|f| format!("{f:.4}")).unwrap_or("—".into()),
             r.variance,
-            eff(x),
-            eff(x) / best.max(1e-300)
+            eff(x.errors.rmse, x),
+            eff(x.errors.rmse, x) / best.max(1e-300)
         );
     }
     // Error levels: twice the worst final RMSE, the worst, and the best.
@@ -589,6 +656,41 @@ mod tests {
         assert_eq!(slug("MIS (power)"), "mis-power");
         assert_eq!(slug("no MIS adjust / seed"), "no-mis-adjust-seed");
         assert_eq!(slug("***"), "variant");
+    }
+
+    /// Two estimates of one image with independent noise of standard
+    /// deviation σ: the noise of their mean is σ/√2, within the sampling
+    /// error of 200 000 values (about 0.3%); NaN differences are left out.
+    #[test]
+    fn the_halves_measure_the_noise_of_their_mean() {
+        let mut state = 0x853c_49e6_748f_ea9bu64;
+        let mut normal = || {
+            // Box–Muller from two 53-bit uniforms of a 64-bit LCG.
+            let mut u = || {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            };
+            let (u1, u2) = (u(), u());
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        };
+        let sigma = 0.05;
+        let truth = |i: usize| [0.2 + (i % 7) as f32 * 0.1, 0.5, 1.5];
+        let noisy =
+            |i: usize, n: &mut dyn FnMut() -> f64| truth(i).map(|t| t + (sigma * n()) as f32);
+        let n = 200_000 / 3;
+        let mut a: Vec<[f32; 3]> = (0..n).map(|i| noisy(i, &mut normal)).collect();
+        let b: Vec<[f32; 3]> = (0..n).map(|i| noisy(i, &mut normal)).collect();
+        let want = sigma / 2f64.sqrt();
+        let got = halves_noise_rmse(&a, &b);
+        assert!((got / want - 1.0).abs() < 0.01, "{got} vs {want}");
+        a[0][0] = f32::NAN;
+        let with_nan = halves_noise_rmse(&a, &b);
+        assert!((with_nan / got - 1.0).abs() < 1e-3, "{with_nan} vs {got}");
+        // Errors add in squares; an error within the noise is not resolved.
+        assert!((net_rmse(0.05, 0.03).unwrap() - 0.04).abs() < 1e-12);
+        assert_eq!(net_rmse(0.03, 0.03), None);
     }
 
     #[test]
