@@ -113,15 +113,26 @@ print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6
       echo "$smp $m" >> "$d/samplers.txt"
     done
   done
-  tail -n "$RUNS" "$d/runs.txt" | awk -v spp="$SPP" '{ print "snell", $3, $4, spp }' | cat - "$d/samplers.txt" | awk -v n="$name" -v spp="$SPP" -v px=$((W * H)) '
+  # Every RMSE here holds the reference's own noise, which pulls every
+  # efficiency ratio towards 1. Mitsuba's independent runs at SPP against
+  # an independent reference at REF_SPP have MSE = v/SPP + v/REF_SPP, so
+  # the reference's part is MSE * SPP / (SPP + REF_SPP) (the median over
+  # the runs), and the second efficiency takes it out of every MSE.
+  ref_mse="$(tail -n "$RUNS" "$d/runs.txt" | awk -v s="$SPP" -v rs="$REF_SPP" '{ print $6 * $6 * s / (s + rs) }' | sort -g |
+    awk '{ a[NR] = $1 } END { print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2 }')"
+  tail -n "$RUNS" "$d/runs.txt" | awk -v spp="$SPP" '{ print "snell", $3, $4, spp }' | cat - "$d/samplers.txt" | awk -v n="$name" -v spp="$SPP" -v px=$((W * H)) -v rv="$ref_mse" '
     { k = ++cnt[$1]; t[$1, k] = $2; r[$1, k] = $3; c[$1] = $4; if (!($1 in seen)) { seen[$1] = 1; order[++no] = $1 } }
+    function eff(name, i, out,   m) { m = r[name, i] * r[name, i] - out * rv; return m > 0 ? 1 / (m * t[name, i]) : -1 }
     function med(name, col,   i, j, x, b, k) { k = cnt[name]
-      for (i = 1; i <= k; i++) b[i] = (col == 1) ? t[name, i] : (col == 2) ? r[name, i] : 1 / (r[name, i] * r[name, i] * t[name, i])
+      for (i = 1; i <= k; i++) b[i] = (col == 1) ? t[name, i] : (col == 2) ? r[name, i] : eff(name, i, col == 4)
       for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { x = b[i]; b[i] = b[j]; b[j] = x }
       return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
-    END { best = ""; for (i = 2; i <= no; i++) { s = order[i]; if (best == "" || med(s, 3) > med(best, 3)) best = s }
+    function rel(s, col, best) { return (med(s, col) > 0 && med(best, col) > 0) ? sprintf("%.2f", med(s, col) / med(best, col)) : "n/a" }
+    END { best = ""; clean = ""
+      for (i = 2; i <= no; i++) { s = order[i]; if (best == "" || med(s, 3) > med(best, 3)) best = s; if (clean == "" || med(s, 4) > med(clean, 4)) clean = s }
       printf "%s: samplers at %d spp (medians of %d runs); efficiency 1/(MSE*t) relative to mitsuba %s, its best\n", n, spp, cnt["snell"], best
-      printf "%-22s %-22s %6s %12s %10s %12s %12s\n", "scene", "renderer", "spp", "samples/s", "rmse", "efficiency", "relative"
+      printf "%s: and with the reference'"'"'s noise (RMSE %.3g) taken out of every MSE, relative to mitsuba %s\n", n, sqrt(rv), clean
+      printf "%-22s %-22s %6s %12s %10s %12s %12s %12s\n", "scene", "renderer", "spp", "samples/s", "rmse", "efficiency", "relative", "noise out"
       for (i = 1; i <= no; i++) { s = order[i]
-        printf "%-22s %-22s %6d %12.4g %10.4g %12.4g %12.2f\n", n, (s == "snell" ? "snell" : "mitsuba " s), c[s], px * c[s] / med(s, 1), med(s, 2), med(s, 3), med(s, 3) / med(best, 3) } }'
+        printf "%-22s %-22s %6d %12.4g %10.4g %12.4g %12.2f %12s\n", n, (s == "snell" ? "snell" : "mitsuba " s), c[s], px * c[s] / med(s, 1), med(s, 2), med(s, 3), med(s, 3) / med(best, 3), rel(s, 4, clean) } }'
 done
