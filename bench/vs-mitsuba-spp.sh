@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # snell's sampler against each of Mitsuba 3's at every power-of-two sample
 # count: RMSE at equal spp against one high-spp Mitsuba reference, for
-# snell's default path tracer, the same with Russian roulette from depth 5
-# (Mitsuba's rr_depth, so the samplers compare with the same roulette), and
+# snell's default path tracer, the same with Mitsuba's Russian roulette
+# (from depth 5, continuing with min(0.95, max β η²): rr_scale 1, so the
+# samplers compare with the same roulette), and
 # Mitsuba with each sampler, each at the count that sampler really renders.
 # The ratio columns divide snell's RMSE by Mitsuba's at the same count: at
 # or below 1 for every sampler is "as good as Mitsuba's best".
@@ -64,10 +65,10 @@ done
 PASSES="$(awk '$3 > m { m = $3 } END { print m }' "$D/mitsuba.txt")"
 snell_pipeline "$SCENE" "$PASSES" "$SEED" snell.exr "$RES" > "$D/snell.toml"
 "$SNELL" converge "$D/snell.toml" --reference "$REF_EXR" --passes "$PASSES" \
-  --variant "sobol:render.sampler=sobol" --variant "sobol-rr5:render.params.rr_depth=5" \
+  --variant "sobol:render.sampler=sobol" --variant "sobol-rr5:render.params.rr_depth=5;render.params.rr_scale=1" \
   --out "$D/snell" >/dev/null
 # One row per requested count and Mitsuba sampler: the count it rendered,
-# its RMSE, snell's at that count (default, and with rr_depth 5), and
+# its RMSE, snell's at that count (default, and with Mitsuba's roulette), and
 # snell's over Mitsuba's. The reference's own noise adds to every RMSE in
 # squares and pulls the ratios towards 1 at high counts. The reference is
 # an independent render of REF_SPP samples, so its noise² is σ²/REF_SPP;

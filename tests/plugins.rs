@@ -127,6 +127,27 @@ fn unknown_plugin_options_are_errors_naming_the_table() {
         e.contains("option `scale` must be a number") && e.contains("[materials.params]"),
         "{e}"
     );
+    // The roulette's factor must be a positive number, for `path` and `bsdf`.
+    for integrator in ["path", "bsdf"] {
+        for k in ["0", "-1", "nan"] {
+            let p = scene_and_pipeline(
+                dir.path(),
+                &format!("[render.params]\nrr_scale = {k}\n"),
+                "diffuse",
+            );
+            let o = snell()
+                .arg("validate")
+                .arg(&p)
+                .args(["--set", &format!("render.integrator=\"{integrator}\"")])
+                .output()
+                .unwrap();
+            let e = String::from_utf8_lossy(&o.stderr);
+            assert!(
+                o.status.code() == Some(2) && e.contains("option `rr_scale` must be a number > 0"),
+                "{integrator}, {k}: {e}"
+            );
+        }
+    }
 }
 
 #[test]

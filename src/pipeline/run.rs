@@ -490,8 +490,10 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
 /// continue a checkpoint with other numbers than the build that wrote it,
 /// so that `--resume` and `merge` refuse the older film instead of mixing
 /// two sample streams. 2: sampled directions' sines and cosines from
-/// `snell_plugin::sampling::sin_cos`.
-const SAMPLES: u32 = 2;
+/// `snell_plugin::sampling::sin_cos`; 3: the throughput roulette's
+/// default `rr_scale` of 2 (a pipeline that does not name it renders
+/// other paths than before).
+const SAMPLES: u32 = 3;
 
 /// Appends a TOML value in a form fixed by snell, not by a crate's
 /// formatting: a type tag, then the value (lengths before strings and
@@ -1349,13 +1351,14 @@ mod hash_tests {
     /// or to how it gathers the bytes, refuses every older checkpoint's
     /// `--resume` and `merge`, so it must be made on purpose (as a new
     /// [`super::SAMPLES`] is), with this value. (0x4eaf9abf519257cf until
-    /// `SAMPLES` was added; the buffered gathering left it unchanged.)
+    /// `SAMPLES` was added; the buffered gathering left it unchanged;
+    /// 0xabd75cac3d0e68ee with `SAMPLES` 2.)
     #[test]
     fn the_room_keeps_its_checkpoints_hash() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
         let p = Pipeline::load(&root.join("pipelines/cornell.toml"), &[]).unwrap();
         let scene = Scene::load(&p.scene).unwrap();
-        assert_eq!(config_hash(&scene, &p), 0xabd7_5cac_3d0e_68ee);
+        assert_eq!(config_hash(&scene, &p), 0xc390_0b17_49b9_b3b8);
     }
 
     /// A texture's texels hashed in one call are the stream of one update

@@ -169,7 +169,7 @@ pub fn merge(films: Vec<(String, Film, Meta)>) -> Result<(Film, Meta, Vec<u32>),
     let mut seen = vec![meta.shard.index];
     for (name, f, m) in it {
         let why = if m.config_hash != meta.config_hash {
-            Some("a different pipeline or scene (or a snell build that draws other samples)")
+            Some("a different pipeline or scene (or a snell build that samples other paths)")
         } else if m.seed != meta.seed {
             Some("a different seed")
         } else if (f.width, f.height) != (film.width, film.height) {
@@ -237,7 +237,7 @@ pub fn load(
     if meta.config_hash != config_hash {
         return Err(CheckpointError::Mismatch(
             name,
-            "pipeline or scene (or a snell build that draws other samples)",
+            "pipeline or scene (or a snell build that samples other paths)",
         ));
     }
     if meta.seed != seed {

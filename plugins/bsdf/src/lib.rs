@@ -3,7 +3,7 @@
 //! weights or light pdfs to get wrong, so it is the reference the other
 //! integrators are held against.
 //!
-//! Options (`[render.params]`): `rr = "throughput"`, `rr_depth = 2`, `max_depth = 0`
+//! Options (`[render.params]`): `rr = "throughput"`, `rr_depth = 2`, `rr_scale = 2`, `max_depth = 0`
 //! (unbounded), as for `path`.
 
 use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
@@ -13,7 +13,7 @@ use snell_transport::{PathTracer, Strategy};
 pub struct BsdfOnly(PathTracer);
 
 /// Options `bsdf` reads.
-const KEYS: &[&str] = &["rr", "rr_depth", "max_depth"];
+const KEYS: &[&str] = &["rr", "rr_depth", "rr_scale", "max_depth"];
 
 impl Integrator for BsdfOnly {
     const NAME: &'static str = "bsdf";

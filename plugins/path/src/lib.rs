@@ -6,10 +6,13 @@
 //! - `mis = "power" | "balance" | "half" | "light" | "bsdf"` (default
 //!   `"power"`). `"half"` is the seed's "no MIS adjust": both strategies
 //!   weighted 1/2 where both apply; `"light"` and `"bsdf"` use one strategy alone.
-//! - `rr = "throughput"`: continue with probability min(0.95, max(β) η²)
-//!   once Russian roulette is active (Mitsuba 3's rule; 18% more efficient
-//!   than the seed's fixed 0.8 on the Cornell room), or a fixed probability.
+//! - `rr = "throughput"`: continue with probability
+//!   min(0.95, `rr_scale` · max(β) η²) once Russian roulette is active, or
+//!   a fixed probability (the seed's 0.8).
 //! - `rr_depth = 2`: number of bounces before Russian roulette starts.
+//! - `rr_scale = 2`: the throughput rule's factor (1 is Mitsuba 3's rule;
+//!   2 was 8–32% more efficient on four of five measured scenes,
+//!   docs/performance.md, "Russian roulette by efficiency").
 //! - `rr_in_mis = false`: multiply the BRDF pdf by the continuation probability
 //!   inside the MIS weights, as the seed does (both are unbiased; measured in
 //!   docs/convergence.md).

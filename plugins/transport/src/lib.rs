@@ -162,9 +162,10 @@ pub fn whole(v: Option<f64>, key: &str, default: u32) -> Result<u32, String> {
 pub enum Roulette {
     /// continue with this fixed probability (the seed's 0.8; 1: never stop)
     Fixed(f32),
-    /// continue with probability min(0.95, max(β) η²): paths that carry
-    /// little are ended, bright ones kept (Mitsuba 3's rule; η² undoes the
-    /// radiance scaling of refraction so glass does not end paths)
+    /// continue with probability min(0.95, `rr_scale` · max(β) η²): paths
+    /// that carry little are ended, bright ones kept (with `rr_scale` 1,
+    /// Mitsuba 3's rule; η² undoes the radiance scaling of refraction so
+    /// glass does not end paths)
     Throughput,
 }
 
@@ -177,6 +178,9 @@ pub struct PathTracer {
     pub rr: Roulette,
     /// bounces before Russian roulette starts
     pub rr_depth: u32,
+    /// the throughput rule's factor on max(β) η² (2: measured the most
+    /// efficient of 1, 2 and 3 on four of five scenes)
+    pub rr_scale: f32,
     /// the seed's variant: the continuation probability enters the MIS pdfs
     pub rr_in_mis: bool,
     /// longest path in segments from the camera; 0 is unbounded
@@ -184,7 +188,14 @@ pub struct PathTracer {
 }
 
 /// The options the `path` plugin reads (its `[render.params]` keys).
-pub const PATH_OPTIONS: &[&str] = &["mis", "rr", "rr_depth", "rr_in_mis", "max_depth"];
+pub const PATH_OPTIONS: &[&str] = &[
+    "mis",
+    "rr",
+    "rr_depth",
+    "rr_scale",
+    "rr_in_mis",
+    "max_depth",
+];
 
 impl PathTracer {
     /// The `path` plugin's estimator for `options`: power-heuristic MIS and
@@ -203,6 +214,7 @@ impl PathTracer {
             strategy,
             rr: Roulette::Throughput,
             rr_depth: 2,
+            rr_scale: 2.0,
             rr_in_mis: false,
             max_depth: 0,
         }
@@ -234,6 +246,14 @@ impl PathTracer {
         }
         if keys.contains(&"rr_depth") {
             self.rr_depth = whole(options.number("rr_depth")?, "rr_depth", self.rr_depth)?;
+        }
+        if keys.contains(&"rr_scale")
+            && let Some(k) = options.number("rr_scale")?
+        {
+            if !(k > 0.0 && k.is_finite()) {
+                return Err(format!("option `rr_scale` must be a number > 0, got {k}"));
+            }
+            self.rr_scale = k as f32;
         }
         if keys.contains(&"rr_in_mis") {
             self.rr_in_mis = options.bool("rr_in_mis")?.unwrap_or(self.rr_in_mis);
@@ -311,7 +331,9 @@ impl PathTracer {
             } else {
                 match self.rr {
                     Roulette::Fixed(q) => q,
-                    Roulette::Throughput => (beta.r.max(beta.g).max(beta.b) * eta2).min(0.95),
+                    Roulette::Throughput => {
+                        (self.rr_scale * beta.r.max(beta.g).max(beta.b) * eta2).min(0.95)
+                    }
                 }
             };
             let rr_active = q_cont < 1.0;

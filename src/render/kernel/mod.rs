@@ -194,7 +194,10 @@ pub fn band(
             } else {
                 match pt.rr {
                     Roulette::Fixed(q) => q,
-                    Roulette::Throughput => p.beta.r.max(p.beta.g).max(p.beta.b).min(0.95),
+                    // `li`'s product with η² = 1, which is exact.
+                    Roulette::Throughput => {
+                        (pt.rr_scale * p.beta.r.max(p.beta.g).max(p.beta.b)).min(0.95)
+                    }
                 }
             };
             let rr_active = q_cont < 1.0;
