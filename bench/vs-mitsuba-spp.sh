@@ -2,8 +2,9 @@
 # snell's sampler against each of Mitsuba 3's at every power-of-two sample
 # count: RMSE at equal spp against one high-spp Mitsuba reference, for
 # snell's default path tracer, the same with Mitsuba's Russian roulette
-# (from depth 5, continuing with min(0.95, max β η²): rr_scale 1, so the
-# samplers compare with the same roulette), and
+# depth and factor (from depth 5, continuing with min(0.95, max β η²):
+# rr_scale 1, though Mitsuba takes β after the vertex's BRDF weight and
+# snell before, so the samplers compare under nearly the same roulette), and
 # Mitsuba with each sampler, each at the count that sampler really renders.
 # The ratio columns divide snell's RMSE by Mitsuba's at the same count: at
 # or below 1 for every sampler is "as good as Mitsuba's best".

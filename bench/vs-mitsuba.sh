@@ -126,6 +126,7 @@ print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6
     function med(name, col,   i, j, x, b, k) { k = cnt[name]
       for (i = 1; i <= k; i++) b[i] = (col == 1) ? t[name, i] : (col == 2) ? r[name, i] : eff(name, i, col == 4)
       for (i = 1; i <= k; i++) for (j = i + 1; j <= k; j++) if (b[j] < b[i]) { x = b[i]; b[i] = b[j]; b[j] = x }
+      if (col == 4 && b[1] < 0) return -1  # a run within the noise: not resolved
       return (k % 2) ? b[(k + 1) / 2] : (b[k / 2] + b[k / 2 + 1]) / 2 }
     function rel(s, col, best) { return (med(s, col) > 0 && med(best, col) > 0) ? sprintf("%.2f", med(s, col) / med(best, col)) : "n/a" }
     END { best = ""; clean = ""

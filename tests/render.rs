@@ -545,6 +545,7 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
         "rr=0.8",
         "rr_depth=0",
         "rr_scale=1",
+        "rr_scale=1.3",
         "rr_in_mis=true",
         "max_depth=3",
     ] {

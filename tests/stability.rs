@@ -10,8 +10,9 @@
 //! `conformance::weight_profile`. A path's flux throughput after its first
 //! vertex is b_1 ≤ W, and after the k-th, b_k ≤ W max(R b_(k−1), 1):
 //! throughput Russian roulette (from the second vertex on) divides by 0.95,
-//! R = 1/0.95, or, where it continues with probability max(β) η² < 0.95,
-//! by that, which leaves at most the vertex's own weight. At each vertex the power
+//! R = 1/0.95, or, where it continues with probability
+//! `rr_scale` · max(β) η² < 0.95 (`rr_scale` ≥ 1: the default 2 here), by
+//! that, which leaves at most the vertex's own weight. At each vertex the power
 //! heuristic weighs the light sample by p_l² / (p_l² + p_b²), so its term
 //! `f cos Le w / p_l = Le (f cos / p_b) p_l p_b / (p_l² + p_b²)` is at most
 //! b_k W Le / 2; the emission the BRDF sample then finds is at most

@@ -12,7 +12,7 @@ pub struct Args {
     /// reference image (EXR, linear)
     #[arg(long, value_name = "REF.exr")]
     reference: Option<PathBuf>,
-    /// passes of the reference rendered when none is given (default 16 × --passes, at most 4096)
+    /// passes of the reference rendered when none is given, in two halves (default 16 × --passes, at most 4096; an odd count rounds up)
     #[arg(long, value_name = "N")]
     reference_passes: Option<u32>,
     /// one variant per integrator, each with default options
@@ -64,6 +64,20 @@ pub fn run(args: Args) -> i32 {
             return exit::input();
         }
     };
+    for (flag, n) in [
+        ("--passes", passes),
+        ("--reference-passes", reference_passes),
+    ] {
+        if let Some(n) = n
+            && !(1..=crate::pipeline::MAX_PASSES).contains(&n)
+        {
+            esay!(
+                "error: {flag} must be 1..={}, got {n}",
+                crate::pipeline::MAX_PASSES
+            );
+            return exit::input();
+        }
+    }
     let mut variants: Vec<_> = integrator
         .iter()
         .map(|i| crate::pipeline::VariantSpec {

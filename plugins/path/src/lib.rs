@@ -10,9 +10,10 @@
 //!   min(0.95, `rr_scale` · max(β) η²) once Russian roulette is active, or
 //!   a fixed probability (the seed's 0.8).
 //! - `rr_depth = 2`: number of bounces before Russian roulette starts.
-//! - `rr_scale = 2`: the throughput rule's factor (1 is Mitsuba 3's rule;
-//!   2 was 8–32% more efficient on four of five measured scenes,
-//!   docs/performance.md, "Russian roulette by efficiency").
+//! - `rr_scale = 2`: the throughput rule's factor, on β before the
+//!   vertex's BRDF weight (1 is Mitsuba 3's factor, which it applies after
+//!   the weight; 2 was 10–32% more efficient than 1 on four of five
+//!   measured scenes, docs/performance.md, "Russian roulette by efficiency").
 //! - `rr_in_mis = false`: multiply the BRDF pdf by the continuation probability
 //!   inside the MIS weights, as the seed does (both are unbiased; measured in
 //!   docs/convergence.md).

@@ -162,10 +162,11 @@ pub fn whole(v: Option<f64>, key: &str, default: u32) -> Result<u32, String> {
 pub enum Roulette {
     /// continue with this fixed probability (the seed's 0.8; 1: never stop)
     Fixed(f32),
-    /// continue with probability min(0.95, `rr_scale` · max(β) η²): paths
-    /// that carry little are ended, bright ones kept (with `rr_scale` 1,
-    /// Mitsuba 3's rule; η² undoes the radiance scaling of refraction so
-    /// glass does not end paths)
+    /// continue with probability min(0.95, `rr_scale` · max(β) η²), β
+    /// before this vertex's BRDF weight: paths that carry little are
+    /// ended, bright ones kept (`rr_scale` 1 is Mitsuba 3's factor, which
+    /// it applies to β after the weight; η² undoes the radiance scaling of
+    /// refraction so glass does not end paths)
     Throughput,
 }
 
@@ -178,8 +179,8 @@ pub struct PathTracer {
     pub rr: Roulette,
     /// bounces before Russian roulette starts
     pub rr_depth: u32,
-    /// the throughput rule's factor on max(β) η² (2: measured the most
-    /// efficient of 1, 2 and 3 on four of five scenes)
+    /// the throughput rule's factor on max(β) η² (2 by default: 1.10–1.32×
+    /// the efficiency of Mitsuba's 1 on four of five measured scenes)
     pub rr_scale: f32,
     /// the seed's variant: the continuation probability enters the MIS pdfs
     pub rr_in_mis: bool,
@@ -206,8 +207,8 @@ impl PathTracer {
         PathTracer::new(Strategy::Mis(Mis::Power)).read(options, PATH_OPTIONS)
     }
 
-    /// The shipped defaults for `strategy`: throughput Russian roulette from
-    /// the second bounce, the continuation probability outside the MIS
+    /// The shipped defaults for `strategy`: throughput Russian roulette
+    /// (`rr_scale` 2) from the second bounce, the continuation probability outside the MIS
     /// pdfs, unbounded paths.
     pub fn new(strategy: Strategy) -> PathTracer {
         PathTracer {
@@ -248,12 +249,15 @@ impl PathTracer {
             self.rr_depth = whole(options.number("rr_depth")?, "rr_depth", self.rr_depth)?;
         }
         if keys.contains(&"rr_scale")
-            && let Some(k) = options.number("rr_scale")?
+            && let Some(x) = options.number("rr_scale")?
         {
+            // Checked as the f32 it is used as: 1e-50 would be 0 and end
+            // every path at `rr_depth`.
+            let k = x as f32;
             if !(k > 0.0 && k.is_finite()) {
-                return Err(format!("option `rr_scale` must be a number > 0, got {k}"));
+                return Err(format!("option `rr_scale` must be a number > 0, got {x}"));
             }
-            self.rr_scale = k as f32;
+            self.rr_scale = k;
         }
         if keys.contains(&"rr_in_mis") {
             self.rr_in_mis = options.bool("rr_in_mis")?.unwrap_or(self.rr_in_mis);
