@@ -13,7 +13,7 @@ pub mod plot;
 
 use crate::files::{self, WriteError};
 use crate::image::export;
-use crate::pipeline::run::{self, Observer, RunOptions, Stage};
+use crate::pipeline::run::{self, Observer, Prepared, RunOptions, Stage};
 use crate::pipeline::{Pipeline, PipelineError, VariantSpec};
 use crate::render::film::Film;
 use crate::render::{self, Control, Job, PassStats};
@@ -190,28 +190,19 @@ struct Run<'a> {
     seed: u64,
     passes: u32,
     budget: Option<f64>,
-    /// the reference's size, checked before rendering, and what renders
-    size: Option<((u32, u32), String)>,
     /// names a failure of this render
     fail: &'a dyn Fn(String) -> ConvergeError,
 }
 
-/// Renders `p` for up to `run.passes` passes or `run.budget` seconds,
-/// calling `measure(pass, seconds, film, last)` after each pass.
-fn render_measured(
+/// Loads `p` for measured renders (`fail` names a failure), checking its
+/// size against the reference's where `size` gives it and what renders.
+fn prepare_measured(
     p: &Pipeline,
     opts: &Options,
-    run: Run,
+    size: Option<((u32, u32), String)>,
+    fail: &dyn Fn(String) -> ConvergeError,
     log: &mut dyn FnMut(&str),
-    measure: &mut dyn FnMut(u32, f64, &Film, bool),
-) -> Result<Film, ConvergeError> {
-    let Run {
-        seed,
-        passes,
-        budget,
-        size,
-        fail,
-    } = run;
+) -> Result<Prepared, ConvergeError> {
     let ro = RunOptions {
         allow_plugin_path: opts.allow_plugin_path,
         ..RunOptions::default()
@@ -225,6 +216,25 @@ fn render_measured(
             prep.width, prep.height
         )));
     }
+    Ok(prep)
+}
+
+/// Renders `p`, loaded as `prep`, for up to `run.passes` passes or
+/// `run.budget` seconds, calling `measure(pass, seconds, film, last)` after
+/// each pass.
+fn render_measured(
+    prep: &Prepared,
+    p: &Pipeline,
+    opts: &Options,
+    run: Run,
+    measure: &mut dyn FnMut(u32, f64, &Film, bool),
+) -> Result<Film, ConvergeError> {
+    let Run {
+        seed,
+        passes,
+        budget,
+        fail,
+    } = run;
     let mut film = Film::new(prep.width, prep.height);
     let job = Job {
         seed,
@@ -344,20 +354,21 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
                 seeds[0],
                 seeds[1]
             ));
+            // Loaded once: the halves differ only in their seeds.
+            let prep = prepare_measured(&base, opts, None, &ConvergeError::Reference, log)?;
             let mut halves = Vec::with_capacity(2);
             for seed in seeds {
                 let run = Run {
                     seed,
                     passes: half,
                     budget: None,
-                    size: None,
                     fail: &ConvergeError::Reference,
                 };
                 halves.push(render_measured(
+                    &prep,
                     &base,
                     opts,
                     run,
-                    log,
                     &mut |_, _, _, _| {},
                 )?);
             }
@@ -409,14 +420,15 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
             variant: v.name.clone(),
             message,
         };
+        let size = Some(((rw, rh), format!("variant `{}`", v.name)));
+        let prep = prepare_measured(&p, opts, size, &fail, log)?;
         let run = Run {
             seed: p.seed,
             passes,
             budget,
-            size: Some(((rw, rh), format!("variant `{}`", v.name))),
             fail: &fail,
         };
-        let film = render_measured(&p, opts, run, log, &mut |pass, seconds, film, last| {
+        let film = render_measured(&prep, &p, opts, run, &mut |pass, seconds, film, last| {
             let rgb = film.mean_rgb();
             samples.push(Sample {
                 spp: pass,
