@@ -288,6 +288,23 @@ impl PathTracer {
         }
     }
 
+    /// The probability of continuing past a vertex `depth` segments from
+    /// the camera, reached with throughput `beta` and η² product `eta2`:
+    /// 1 before `rr_depth`. The host's diffuse kernel calls it too, so the
+    /// two make the same decision bit for bit.
+    #[inline]
+    pub fn continuation(&self, depth: u32, beta: Rgb, eta2: f32) -> f32 {
+        if depth < self.rr_depth {
+            return 1.0;
+        }
+        match self.rr {
+            Roulette::Fixed(q) => q,
+            Roulette::Throughput => {
+                (self.rr_scale * beta.r.max(beta.g).max(beta.b) * eta2).min(0.95)
+            }
+        }
+    }
+
     /// Radiance arriving at the camera along `camera_ray`.
     pub fn li(&self, host: &Host, camera_ray: Ray, s: &mut Sampler) -> Rgb {
         let mut l = Rgb::BLACK;
@@ -329,17 +346,7 @@ impl PathTracer {
             }
             let Some(bsdf) = hit.bsdf() else { break };
             let wo = hit.to_local(-ray.d);
-            // Probability of continuing past this vertex.
-            let q_cont = if depth < self.rr_depth {
-                1.0
-            } else {
-                match self.rr {
-                    Roulette::Fixed(q) => q,
-                    Roulette::Throughput => {
-                        (self.rr_scale * beta.r.max(beta.g).max(beta.b) * eta2).min(0.95)
-                    }
-                }
-            };
+            let q_cont = self.continuation(depth, beta, eta2);
             let rr_active = q_cont < 1.0;
             let q_rr = if rr_active && self.rr_in_mis {
                 q_cont

@@ -41,7 +41,7 @@ use snell_plugin::abi::{HitC, U3};
 use snell_plugin::math::Frame;
 use snell_plugin::sampler::{REQUEST_LANES, next_u3_and_1d_lanes, next_u3_lanes};
 use snell_plugin::{Hit, Ray, Rgb, Sampler, V3};
-use snell_transport::{PathTracer, Roulette, Strategy, agrees_with_face};
+use snell_transport::{PathTracer, Strategy, agrees_with_face};
 use std::f32::consts::FRAC_1_PI;
 
 /// The kernel `job` may run in place of its integrator plugin, if any.
@@ -189,17 +189,8 @@ pub fn band(
                 continue;
             };
             let wo = hit.to_local(-p.ray.d);
-            let q_cont = if p.depth < pt.rr_depth {
-                1.0
-            } else {
-                match pt.rr {
-                    Roulette::Fixed(q) => q,
-                    // `li`'s product with η² = 1, which is exact.
-                    Roulette::Throughput => {
-                        (pt.rr_scale * p.beta.r.max(p.beta.g).max(p.beta.b)).min(0.95)
-                    }
-                }
-            };
+            // η² is 1 without refraction.
+            let q_cont = pt.continuation(p.depth, p.beta, 1.0);
             let rr_active = q_cont < 1.0;
             *vertex = Some(Vertex {
                 hit,
