@@ -246,6 +246,56 @@ fn a_hanging_plugin_is_stopped_by_the_pass_timeout() {
 }
 
 #[test]
+fn a_pass_timeout_saves_the_passes_before_the_hang() {
+    let dir = tempdir();
+    // Its first 640 evaluations answer (about ten passes of 8 × 8), then it hangs.
+    let p = scene_and_pipeline(
+        dir.path(),
+        "[materials.params]\nhang = true\nafter = 640\n",
+        "test-panicky",
+    );
+    let timeout = [
+        "--set",
+        "render.pass_timeout=1",
+        "--set",
+        "render.passes=100000",
+    ];
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .arg("--headless")
+        .args(timeout)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    // "pass N+1 has run for more than …; the N passes before it are saved in …"
+    let hung: u32 = e
+        .split("error: pass ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{e}"));
+    let done = hung - 1;
+    assert!(
+        done >= 2 && e.contains(&format!("the {done} passes before it are saved in")),
+        "{e}"
+    );
+    // The checkpoint holds them all (the default checkpoint interval, a
+    // minute, has not come): a resumed run continues from there.
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .args(["--headless", "--resume"])
+        .args(["--set", &format!("render.passes={done}")])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stdout) + String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains(&format!("resuming after pass {done}")), "{e}");
+}
+
+#[test]
 fn an_installed_snell_carries_its_plugins_and_finds_them_without_the_build_tree() {
     // What `cargo install` leaves: the binary alone, elsewhere, its build
     // tree gone (SNELL_IGNORE_BUILD_DIR makes it act so).

@@ -8,6 +8,7 @@ pub mod merge;
 pub mod overrides;
 pub mod run;
 pub mod status;
+pub mod watchdog;
 
 use crate::accel::Quality;
 use crate::image::export::Format;

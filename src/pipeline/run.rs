@@ -4,6 +4,7 @@
 //! [`Observer`] (plain log lines, or the dashboard) and never waits on it.
 
 use super::status;
+use super::watchdog::{self, Watchdog};
 use super::{Pipeline, PluginChoice};
 use crate::image::export;
 use crate::plugin::{self, IntegratorInstance, Kind, OwnedParams, Plugin, PluginError};
@@ -15,10 +16,9 @@ use crate::render::{self, Control, Job, PassStats, Shard};
 use crate::report::Failure;
 use crate::scene::{Scene, SceneError};
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// The stages of a pipeline.
@@ -921,58 +921,6 @@ pub fn prepare(
 /// A footprint worth a warning even when it fits.
 const LARGE_FOOTPRINT: u64 = 1 << 30;
 
-/// Watches pass progress: a plugin call cannot be interrupted safely, so a
-/// pass that runs past `render.pass_timeout` (a plugin that hangs) ends the
-/// process with a message naming the plugins; the last checkpoint and
-/// status hold the passes completed before it.
-struct Watchdog {
-    last: Arc<std::sync::Mutex<(Instant, u32)>>,
-    done: Arc<AtomicBool>,
-}
-
-impl Watchdog {
-    fn start(p: &Pipeline, out_dir: &std::path::Path, ck: &std::path::Path) -> Option<Watchdog> {
-        if p.pass_timeout <= 0.0 {
-            return None;
-        }
-        let last = Arc::new(std::sync::Mutex::new((Instant::now(), 0u32)));
-        let done = Arc::new(AtomicBool::new(false));
-        let (l, d) = (last.clone(), done.clone());
-        let limit = Duration::from_secs_f64(p.pass_timeout);
-        let what = format!(
-            "integrator `{}` with brdf `{}`",
-            p.integrator.spec, p.brdf.spec
-        );
-        let (out, ck) = (out_dir.display().to_string(), ck.display().to_string());
-        std::thread::spawn(move || {
-            while !d.load(Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(100));
-                let (since, pass) = *l.lock().unwrap_or_else(|e| e.into_inner());
-                if since.elapsed() > limit && !d.load(Ordering::Relaxed) {
-                    let _ = writeln!(
-                        std::io::stderr(),
-                        "error: pass {} has run for more than {:.1} s (render.pass_timeout): {what} seems stuck; \
-                         the {pass} passes before it are in {ck} if a checkpoint was due (outputs in {out})",
-                        pass + 1,
-                        limit.as_secs_f64()
-                    );
-                    // A stuck plugin thread cannot be cancelled: only the process can end.
-                    std::process::exit(crate::report::exit::of(Failure::Running));
-                }
-            }
-        });
-        Some(Watchdog { last, done })
-    }
-
-    fn progress(&self, pass: u32) {
-        *self.last.lock().unwrap_or_else(|e| e.into_inner()) = (Instant::now(), pass);
-    }
-
-    fn finish(&self) {
-        self.done.store(true, Ordering::Relaxed);
-    }
-}
-
 /// Refuses a run that would throw away an earlier run's passes in
 /// `ck_path`: an unfinished render of this very pipeline (a forgotten
 /// `--resume`), or a render holding more passes than this run will make.
@@ -1052,7 +1000,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         out_dir.join(shard_film_name(shard))
     };
     let hash = prep.config_hash;
-    let (mut film, first_pass) = if opts.resume {
+    let (film, first_pass) = if opts.resume {
         let (film, meta) = checkpoint::load(&ck_path, prep.width, prep.height, p.seed, hash)
             .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))?;
         obs.warning(&format!(
@@ -1089,6 +1037,12 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     };
     let mut last_checkpoint = Instant::now();
     let mut writer = None;
+    // The passes in the newest checkpoint this run wrote: its writes (in
+    // the background, and the watchdog's) take it in turn, and none
+    // replaces a newer one.
+    let written = Arc::new(Mutex::new(0u32));
+    // The film, shared with the watchdog, which saves it if a pass hangs.
+    let shared = Arc::new(Mutex::new(film));
     let mut last_status: Option<Instant> = None;
     // The viewer is a convenience: failing to reach it never stops a render.
     let mut tev = opts.display_server.as_deref().and_then(|addr| {
@@ -1102,7 +1056,38 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             .ok()
     });
     let mut last_tev: Option<Instant> = None;
-    let watchdog = Watchdog::start(p, &out_dir, &ck_path);
+    let watchdog = (p.pass_timeout > 0.0).then(|| {
+        let (ck, written, m) = (ck_path.clone(), written.clone(), meta(0));
+        let save: watchdog::Save = Box::new(move |film: &Film, passes: u32| {
+            let ck_name = ck.display();
+            // Held until the process ends: no background write lands after this one.
+            let mut newest = std::mem::ManuallyDrop::new(watchdog::lock(&written));
+            match earlier {
+                _ if passes == 0 => "no pass completed, so nothing was saved".into(),
+                Some(n) if passes < n => format!(
+                    "kept the earlier results in {ck_name} ({n} passes): this run ended after {passes}"
+                ),
+                _ if passes <= **newest => {
+                    format!("the {passes} passes before it are in {ck_name}")
+                }
+                _ => match checkpoint::save(&ck, film, &checkpoint::Meta { passes_done: passes, ..m }) {
+                    Ok(()) => {
+                        **newest = passes;
+                        format!("the {passes} passes before it are saved in {ck_name} (`--resume` continues them)")
+                    }
+                    Err(e) => format!("the {passes} passes before it could not be saved: {e}"),
+                },
+            }
+        });
+        Watchdog::start(
+            Duration::from_secs_f64(p.pass_timeout),
+            format!("integrator `{}` with brdf `{}`", p.integrator.spec, p.brdf.spec),
+            shared.clone(),
+            first_pass,
+            save,
+            crate::report::exit::of(Failure::Running),
+        )
+    });
     let mut status = status::Status::default();
     let name = p.file.display().to_string();
     let mut stopped = false;
@@ -1118,6 +1103,11 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     let mut files = Vec::new();
     let mut snapshot_error = None;
     let mut on_pass = |s: &PassStats, f: &Film| {
+        // The loop's own work until the next pass (snapshots, status, a
+        // paused dashboard) is not the plugins' time.
+        if let Some(w) = &watchdog {
+            w.between(s.pass);
+        }
         dropped = s.dropped_total;
         census = Some(s.census_run);
         // Snapshots like the seed's figure (1, 8, 64, … passes), and on request.
@@ -1156,8 +1146,15 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
                 return Control::Stop;
             }
             let (film, m, path) = (f.clone(), meta(s.pass), ck_path.clone());
+            let written = written.clone();
             writer = Some(std::thread::spawn(move || {
-                checkpoint::save(&path, &film, &m)
+                let mut newest = watchdog::lock(&written);
+                if m.passes_done <= *newest {
+                    return Ok(());
+                }
+                checkpoint::save(&path, &film, &m)?;
+                *newest = m.passes_done;
+                Ok(())
             }));
             last_checkpoint = Instant::now();
         }
@@ -1178,24 +1175,20 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             }
             last_tev = Some(Instant::now());
         }
-        if let Some(w) = &watchdog {
-            w.progress(s.pass);
-        }
         let go_on = obs.pass_done(s, f);
-        // A pause in the dashboard happens inside `pass_done`: it is not the plugins' time.
-        if let Some(w) = &watchdog {
-            w.progress(s.pass);
-        }
         if stop {
             stopped = true;
             return Control::Stop;
+        }
+        if let Some(w) = &watchdog {
+            w.next_pass();
         }
         go_on
     };
     let (passes, failure) = if first_pass >= p.passes {
         (first_pass, None)
     } else {
-        match render::render(&job, &mut film, first_pass, &mut on_pass) {
+        match render::render_shared(&job, &shared, first_pass, &mut on_pass) {
             Ok(n) => (n, None),
             Err(e) => (e.pass - 1, Some(e)),
         }
@@ -1203,6 +1196,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     if let Some(w) = &watchdog {
         w.finish();
     }
+    let film = std::mem::replace(&mut *watchdog::lock(&shared), Film::new(0, 0));
     // The last background checkpoint must land before the final one replaces it.
     if let Some(Err(e)) = writer
         .take()
@@ -1226,7 +1220,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             _ => format!("no pass completed: nothing written to {}", out_dir.display()),
         });
     } else {
-        // The final film too: a finished render can be extended with more passes.
+        // The final film too: a finished render can be extended with more
+        // passes (after a watchdog that has fired: it ends the process).
+        let _turn = watchdog::lock(&written);
         checkpoint::save(&ck_path, &film, &meta(passes))?;
     }
     status.stage = if failure.is_some() {

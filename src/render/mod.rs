@@ -18,6 +18,7 @@ use film::{Census, Film};
 use rayon::prelude::*;
 use snell_plugin::abi::{LANES, STATUS_OK};
 use snell_plugin::{Ray, Rgb, Sampler, SamplerKind, V3};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use world::World;
 
@@ -194,12 +195,31 @@ pub fn render(
     first_pass: u32,
     on_pass: &mut dyn FnMut(&PassStats, &Film) -> Control,
 ) -> Result<u32, RenderError> {
-    let (w, h) = (film.width as usize, film.height as usize);
+    let shared = Mutex::new(std::mem::replace(film, Film::new(0, 0)));
+    let done = render_shared(job, &shared, first_pass, on_pass);
+    *film = shared.into_inner().unwrap_or_else(|e| e.into_inner());
+    done
+}
+
+/// [`render`] into a film another thread may read between passes: the lock
+/// is held only while a finished pass is added and `on_pass` runs, so a
+/// watcher that finds a pass stuck in a plugin can still save the passes
+/// before it.
+pub fn render_shared(
+    job: &Job,
+    film: &Mutex<Film>,
+    first_pass: u32,
+    on_pass: &mut dyn FnMut(&PassStats, &Film) -> Control,
+) -> Result<u32, RenderError> {
+    let lock = || film.lock().unwrap_or_else(|e| e.into_inner());
+    let (w, h, mut totals) = {
+        let f = lock();
+        (f.width as usize, f.height as usize, f.totals())
+    };
     let api = SharedApi(host::host_api(job.world));
     let mut scratch = vec![Rgb::BLACK; w * h];
     let start = Instant::now();
     let mut dropped_total = 0;
-    let mut totals = film.totals();
     let mut census_run = Census::default();
     let mut done = first_pass;
     let kernel = kernel::for_job(job);
@@ -218,6 +238,7 @@ pub fn render(
             plugin: job.integrator.name.clone(),
             message,
         })?;
+        let mut film = lock();
         let census = film.add_pass(&scratch, pass + 1, &mut totals);
         census_run = census_run.merge(census);
         dropped_total += dropped;
@@ -236,7 +257,7 @@ pub fn render(
             census_run,
             shard: job.shard,
         };
-        if on_pass(&stats, film) == Control::Stop {
+        if on_pass(&stats, &film) == Control::Stop {
             break;
         }
     }
