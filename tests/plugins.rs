@@ -281,6 +281,12 @@ fn a_pass_timeout_saves_the_passes_before_the_hang() {
         done >= 2 && e.contains(&format!("the {done} passes before it are saved in")),
         "{e}"
     );
+    // A watcher is told the render has ended.
+    let status = std::fs::read_to_string(dir.path().join("out/status.json")).unwrap();
+    assert!(
+        status.contains("\"stage\": \"failed\"") && status.contains(&format!("\"pass\": {done},")),
+        "{status}"
+    );
     // The checkpoint holds them all (the default checkpoint interval, a
     // minute, has not come): a resumed run continues from there.
     let o = snell()

@@ -1056,12 +1056,24 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             .ok()
     });
     let mut last_tev: Option<Instant> = None;
+    let p_passes = p.passes;
     let watchdog = (p.pass_timeout > 0.0).then(|| {
         let (ck, written, m) = (ck_path.clone(), written.clone(), meta(0));
+        let (out, tonemap, pipeline) = (out_dir.clone(), p.tonemap, p.file.display().to_string());
         let save: watchdog::Save = Box::new(move |film: &Film, passes: u32| {
             let ck_name = ck.display();
             // Held until the process ends: no background write lands after this one.
             let mut newest = std::mem::ManuallyDrop::new(watchdog::lock(&written));
+            // A watcher (`snell watch`) learns that the render has ended.
+            let mut st = status::read(&out).unwrap_or_else(|_| status::Status {
+                pipeline,
+                passes: shard.owned(p_passes),
+                shard: shard.label(),
+                ..Default::default()
+            });
+            (st.stage, st.pass, st.eta_s) = ("failed".into(), shard.owned(passes), 0.0);
+            (st.width, st.height) = (film.width, film.height);
+            let _ = status::write(&out, &st, film, &tonemap);
             match earlier {
                 _ if passes == 0 => "no pass completed, so nothing was saved".into(),
                 Some(n) if passes < n => format!(
