@@ -120,7 +120,7 @@ fn dashboard_pauses_stops_and_restores_the_terminal() {
     let out = dir.path().join("out");
     let session = format!("snell-test-{}", std::process::id());
     let cmd = format!(
-        "{} run pipelines/cornell.toml --set render.passes=100000 --set render.width=64 --set render.height=48 --set render.pass_timeout=1 --out {}; echo EXIT=$?; sleep 20",
+        "{} run pipelines/cornell.toml --set render.passes=100000 --set render.width=64 --set render.height=48 --set render.pass_timeout=2 --out {}; echo EXIT=$?; sleep 20",
         env!("CARGO_BIN_EXE_snell"),
         out.display()
     );
@@ -137,7 +137,7 @@ fn dashboard_pauses_stops_and_restores_the_terminal() {
     let screen = wait_for(&session, "(paused)", 10);
     assert!(screen.contains("(paused)"), "{screen}");
     // Paused longer than the pass time-out: a pause is not a stuck plugin.
-    std::thread::sleep(Duration::from_millis(1500));
+    std::thread::sleep(Duration::from_millis(2500));
     // Esc closes the help and does not stop the render.
     tmux(&["send-keys", "-t", &session, "?"]);
     let screen = wait_for(&session, "Esc closes it", 10);

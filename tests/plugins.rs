@@ -248,7 +248,7 @@ fn a_hanging_plugin_is_stopped_by_the_pass_timeout() {
 #[test]
 fn a_pass_timeout_saves_the_passes_before_the_hang() {
     let dir = tempdir();
-    // Its first 640 evaluations answer (about ten passes of 8 × 8), then it hangs.
+    // Its first 640 evaluations answer (a few passes of 8 × 8), then it hangs.
     let p = scene_and_pipeline(
         dir.path(),
         "[materials.params]\nhang = true\nafter = 640\n",
@@ -280,6 +280,19 @@ fn a_pass_timeout_saves_the_passes_before_the_hang() {
     assert!(
         done >= 2 && e.contains(&format!("the {done} passes before it are saved in")),
         "{e}"
+    );
+    // The checkpoint holds exactly those passes: the film of a render of
+    // `done` passes that never hangs.
+    let (saved, meta) =
+        snell::render::checkpoint::read(&dir.path().join("out/checkpoint.snellck")).unwrap();
+    assert_eq!(meta.passes_done, done);
+    let whole = dir.path().join("whole");
+    std::fs::create_dir_all(&whole).unwrap();
+    let fresh = scene_and_pipeline(&whole, "[materials.params]\nafter = 1e12\n", "test-panicky");
+    let want = render_film(&fresh, &[&format!("render.passes={done}")]);
+    assert!(
+        saved.pixels == want.pixels,
+        "the saved film is not {done} passes'"
     );
     // A watcher is told the render has ended.
     let status = std::fs::read_to_string(dir.path().join("out/status.json")).unwrap();

@@ -58,6 +58,11 @@ pub trait Observer {
     fn pass_done(&mut self, stats: &PassStats, film: &Film) -> Control;
     /// AOV images rendered before the beauty passes (`RunOptions::aov_previews`)
     fn aovs(&mut self, _films: &[(&str, Film)]) {}
+    /// What gives the terminal back if the process must end from another
+    /// thread (the pass time-out): a dashboard's, none for plain output
+    fn restore_terminal(&self) -> Option<fn()> {
+        None
+    }
 }
 
 /// An observer that ignores everything (benchmarks, tests, reference renders).
@@ -1037,10 +1042,11 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     };
     let mut last_checkpoint = Instant::now();
     let mut writer = None;
-    // The passes in the newest checkpoint this run wrote: its writes (in
-    // the background, and the watchdog's) take it in turn, and none
-    // replaces a newer one.
-    let written = Arc::new(Mutex::new(0u32));
+    // The passes in the newest checkpoint in `ck_path` (a resumed one, or
+    // this run's): the background writes (one at a time, in pass order),
+    // the watchdog's and the final one take it in turn, so that none lands
+    // after a newer one, and the watchdog does not write the same again.
+    let written = Arc::new(Mutex::new(if opts.resume { first_pass } else { 0 }));
     // The film, shared with the watchdog, which saves it if a pass hangs.
     let shared = Arc::new(Mutex::new(film));
     let mut last_status: Option<Instant> = None;
@@ -1056,47 +1062,62 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             .ok()
     });
     let mut last_tev: Option<Instant> = None;
-    let p_passes = p.passes;
     let watchdog = (p.pass_timeout > 0.0).then(|| {
         let (ck, written, m) = (ck_path.clone(), written.clone(), meta(0));
         let (out, tonemap, pipeline) = (out_dir.clone(), p.tonemap, p.file.display().to_string());
+        let (limit, passes_asked) = (p.pass_timeout, p.passes);
+        let what = format!("integrator `{}` with brdf `{}`", p.integrator.spec, p.brdf.spec);
         let save: watchdog::Save = Box::new(move |film: &Film, passes: u32| {
+            // A shard counts the passes it owns, and is stuck on its next one.
+            let (owned, stuck) = (
+                shard.owned(passes),
+                (passes..).find(|&q| shard.owns(q)).unwrap_or(passes) + 1,
+            );
             let ck_name = ck.display();
-            // Held until the process ends: no background write lands after this one.
+            // Held until the process ends: no other write lands after this one.
             let mut newest = std::mem::ManuallyDrop::new(watchdog::lock(&written));
             // A watcher (`snell watch`) learns that the render has ended.
             let mut st = status::read(&out).unwrap_or_else(|_| status::Status {
                 pipeline,
-                passes: shard.owned(p_passes),
+                passes: shard.owned(passes_asked),
                 shard: shard.label(),
                 ..Default::default()
             });
-            (st.stage, st.pass, st.eta_s) = ("failed".into(), shard.owned(passes), 0.0);
+            (st.stage, st.pass, st.eta_s) = ("failed".into(), owned, 0.0);
             (st.width, st.height) = (film.width, film.height);
             let _ = status::write(&out, &st, film, &tonemap);
-            match earlier {
+            let resume = "(`--resume` continues them)";
+            let saved = match earlier {
                 _ if passes == 0 => "no pass completed, so nothing was saved".into(),
                 Some(n) if passes < n => format!(
-                    "kept the earlier results in {ck_name} ({n} passes): this run ended after {passes}"
+                    "kept the earlier results in {ck_name} ({} passes): this run ended after {owned}",
+                    shard.owned(n)
                 ),
                 _ if passes <= **newest => {
-                    format!("the {passes} passes before it are in {ck_name}")
+                    format!("the {owned} passes before it are in {ck_name} {resume}")
                 }
                 _ => match checkpoint::save(&ck, film, &checkpoint::Meta { passes_done: passes, ..m }) {
                     Ok(()) => {
                         **newest = passes;
-                        format!("the {passes} passes before it are saved in {ck_name} (`--resume` continues them)")
+                        format!("the {owned} passes before it are saved in {ck_name} {resume}")
                     }
-                    Err(e) => format!("the {passes} passes before it could not be saved: {e}"),
+                    Err(e) if **newest > 0 => format!(
+                        "the {owned} passes before it could not be saved ({e}); {ck_name} holds the first {} {resume}",
+                        shard.owned(**newest)
+                    ),
+                    Err(e) => format!("the {owned} passes before it could not be saved: {e}"),
                 },
-            }
+            };
+            format!(
+                "pass {stuck} has run for more than {limit:.1} s (render.pass_timeout): {what} seems stuck; {saved}"
+            )
         });
         Watchdog::start(
-            Duration::from_secs_f64(p.pass_timeout),
-            format!("integrator `{}` with brdf `{}`", p.integrator.spec, p.brdf.spec),
+            Duration::from_secs_f64(limit),
             shared.clone(),
             first_pass,
             save,
+            obs.restore_terminal(),
             crate::report::exit::of(Failure::Running),
         )
     });
@@ -1160,6 +1181,8 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             let (film, m, path) = (f.clone(), meta(s.pass), ck_path.clone());
             let written = written.clone();
             writer = Some(std::thread::spawn(move || {
+                // Background writes follow one another in pass order; the
+                // test is for a watchdog that saved a newer film meanwhile.
                 let mut newest = watchdog::lock(&written);
                 if m.passes_done <= *newest {
                     return Ok(());
@@ -1192,7 +1215,9 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             stopped = true;
             return Control::Stop;
         }
-        if let Some(w) = &watchdog {
+        if let Some(w) = &watchdog
+            && go_on == Control::Continue
+        {
             w.next_pass();
         }
         go_on
@@ -1233,9 +1258,12 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         });
     } else {
         // The final film too: a finished render can be extended with more
-        // passes (after a watchdog that has fired: it ends the process).
-        let _turn = watchdog::lock(&written);
+        // passes. Its turn waits out a watchdog that fired as the render
+        // ended (it keeps the turn and ends the process), so that an older
+        // film never lands after this one.
+        let mut turn = watchdog::lock(&written);
         checkpoint::save(&ck_path, &film, &meta(passes))?;
+        *turn = passes;
     }
     status.stage = if failure.is_some() {
         "failed"

@@ -4,9 +4,9 @@
 //! passes completed before it are saved as the checkpoint: the film is
 //! shared with the render loop, which holds it only between passes.
 //!
-//! Only a pass's own time counts: the clock stops while the loop adds a
-//! finished pass, writes snapshots and status, and waits in a paused
-//! dashboard, and starts again when the next pass begins.
+//! Only the passes' own time counts: the clock stops once a finished pass
+//! is added, while the loop writes snapshots and status and waits in a
+//! paused dashboard, and starts again when the next pass begins.
 
 use crate::render::film::Film;
 use std::io::Write;
@@ -14,15 +14,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-/// Locks `m`, taking its value even if a panicking thread held it (a
-/// film or a pass count is still whole: each is only replaced whole).
+/// Locks `m`, taking its value even if a thread panicked holding it: the
+/// render loop does not catch its own panics (the process ends with it),
+/// so the watchdog never outlives a film left half added to.
 pub fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// What the watchdog reads of the render loop.
 #[derive(Clone, Copy, Debug)]
-pub struct Watch {
+struct Watch {
     /// when the pass being timed began
     since: Instant,
     /// the passes in the film (the pass being timed is the next)
@@ -33,7 +34,7 @@ pub struct Watch {
 
 impl Watch {
     /// A pass after `passes` starting now.
-    pub fn start(passes: u32) -> Watch {
+    fn start(passes: u32) -> Watch {
         Watch {
             since: Instant::now(),
             passes,
@@ -42,13 +43,14 @@ impl Watch {
     }
 
     /// Whether the running pass has taken longer than `limit`.
-    pub fn overdue(&self, limit: Duration) -> bool {
+    fn overdue(&self, limit: Duration) -> bool {
         self.timing && self.since.elapsed() > limit
     }
 }
 
-/// Saves the film, holding `passes`, as the checkpoint and says what it did
-/// (for the message), or why it did not.
+/// Saves the film, holding `passes` passes, as the checkpoint and returns
+/// the message that ends the process: which pass is stuck, and what was
+/// saved, or why nothing was.
 pub type Save = Box<dyn FnOnce(&Film, u32) -> String + Send>;
 
 /// The watching thread's handle.
@@ -59,14 +61,15 @@ pub struct Watchdog {
 
 impl Watchdog {
     /// Starts watching a render whose film (holding `first_pass` passes) is
-    /// `film`; on a time-out it prints `what` seems stuck, calls `save`
-    /// with the film as the loop left it, and ends the process with `exit`.
+    /// `film`; when a pass runs past `limit` it calls `save` with the film as
+    /// the loop left it, calls `restore` (the terminal, from a dashboard),
+    /// prints the message `save` returned and ends the process with `exit`.
     pub fn start(
         limit: Duration,
-        what: String,
         film: Arc<Mutex<Film>>,
         first_pass: u32,
         save: Save,
+        restore: Option<fn()>,
         exit: i32,
     ) -> Watchdog {
         let watch = Arc::new(Mutex::new(Watch::start(first_pass)));
@@ -82,17 +85,15 @@ impl Watchdog {
                 // the film held the two agree on the passes it holds.
                 let f = lock(&film);
                 let watch = *lock(&w);
-                if !watch.overdue(limit) {
-                    // The pass ended while the film was being added to.
+                if !watch.overdue(limit) || d.load(Ordering::Relaxed) {
+                    // The pass ended, or the render, while the film was held.
                     continue;
                 }
-                let saved = save(&f, watch.passes);
-                let _ = writeln!(
-                    std::io::stderr(),
-                    "error: pass {} has run for more than {:.1} s (render.pass_timeout): {what} seems stuck; {saved}",
-                    watch.passes + 1,
-                    limit.as_secs_f64(),
-                );
+                let message = save(&f, watch.passes);
+                if let Some(restore) = restore {
+                    restore();
+                }
+                let _ = writeln!(std::io::stderr(), "error: {message}");
                 // A stuck plugin thread cannot be cancelled: only the process can end.
                 std::process::exit(exit);
             }
@@ -116,6 +117,7 @@ impl Watchdog {
 
     /// The render has ended: nothing is timed any more.
     pub fn finish(&self) {
+        lock(&self.watch).timing = false;
         self.done.store(true, Ordering::Relaxed);
     }
 }
@@ -137,5 +139,30 @@ mod tests {
         assert!(!w.overdue(limit), "between passes");
         let w = Watch::start(w.passes);
         assert!(!w.overdue(limit) && w.passes == 3);
+    }
+
+    /// The render loop's calls set what the watching thread reads: a pass
+    /// ended stops the clock and counts the film's passes, the next pass
+    /// starts it again, and the end of the render stops it for good.
+    #[test]
+    fn the_loop_stops_and_starts_the_clock() {
+        let film = Arc::new(Mutex::new(Film::new(1, 1)));
+        // A limit no test reaches: the thread never fires here.
+        let save: Save = Box::new(|_, _| String::new());
+        let dog = Watchdog::start(Duration::from_secs(3600), film, 2, save, None, 1);
+        let read = || *lock(&dog.watch);
+        assert!(read().timing && read().passes == 2);
+        dog.between(5);
+        assert!(!read().timing && read().passes == 5);
+        lock(&dog.watch).since -= Duration::from_secs(7200);
+        assert!(
+            !read().overdue(Duration::from_secs(3600)),
+            "a pause is not timed"
+        );
+        dog.next_pass();
+        assert!(read().timing && read().passes == 5);
+        assert!(read().since.elapsed() < Duration::from_secs(60));
+        dog.finish();
+        assert!(!read().timing && dog.done.load(Ordering::Relaxed));
     }
 }

@@ -74,6 +74,9 @@ impl Observer for ChannelObserver {
         }
         Control::Continue
     }
+    fn restore_terminal(&self) -> Option<fn()> {
+        Some(ratatui::restore)
+    }
 }
 
 /// Resident memory of this process, from /proc (Linux).
