@@ -49,12 +49,29 @@ pub fn parse_address(s: &str) -> Result<String, String> {
     }
 }
 
+/// How long a display server may take to accept the connection or an update.
+const WAIT: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// The first address `addr` (`host:port`) names.
+fn resolve(addr: &str) -> std::io::Result<std::net::SocketAddr> {
+    use std::net::ToSocketAddrs;
+    addr.to_socket_addrs()?.next().ok_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            format!("`{addr}` names no address"),
+        )
+    })
+}
+
 impl Tev {
     /// Connects to `addr` (`host:port`, tev listens on 14158 by default) and
     /// creates an RGB image `name` of the given size.
     pub fn connect(addr: &str, name: &str, width: u32, height: u32) -> std::io::Result<Tev> {
-        let mut stream = TcpStream::connect(addr)?;
+        let mut stream = TcpStream::connect_timeout(&resolve(addr)?, WAIT)?;
         stream.set_nodelay(true)?;
+        // A viewer that stops reading must not stall the render: the pass
+        // time-out does not time the loop's work between passes.
+        stream.set_write_timeout(Some(WAIT))?;
         let mut b = Vec::new();
         b.push(1); // grab focus
         string(&mut b, name);
