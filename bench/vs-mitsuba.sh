@@ -11,7 +11,12 @@
 #        SAMPLER (snell's render.sampler: sobol, or independent as Mitsuba's),
 #        MI_SAMPLERS (Mitsuba samplers held against snell by efficiency:
 #        "independent multijitter orthogonal ldsampler"; empty to skip),
-#        OUT (output/vs-mitsuba), MITSUBA_ANCHOR (../shared/anchors/mitsuba)
+#        OUT (output/vs-mitsuba), MITSUBA_ANCHOR (../shared/anchors/mitsuba),
+#        REF (mitsuba: its independent sampler at REF_SPP; snell: the mean of
+#        two snell renders of REF_PASSES (4096) passes with their own seeds,
+#        whose difference measures its noise; for scenes where Mitsuba's
+#        reference is too noisy to resolve the errors, such as its uniform
+#        choice between a small bright light and a large dim one)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=bench/mitsuba.sh
@@ -19,6 +24,8 @@ source "$ROOT/bench/mitsuba.sh"
 SPP="${SPP:-256}"; RES="${RES:-320x240}"; RUNS="${RUNS:-3}"; REF_SPP="${REF_SPP:-2048}"
 VARIANT="${VARIANT:-llvm_ad_rgb}"; SAMPLER="${SAMPLER:-sobol}"; OUT="${OUT:-$ROOT/output/vs-mitsuba}"
 MI_SAMPLERS="${MI_SAMPLERS-independent multijitter orthogonal ldsampler}"
+REF="${REF:-mitsuba}"; REF_PASSES="${REF_PASSES:-4096}"
+case "$REF" in mitsuba | snell) ;; *) echo "REF must be mitsuba or snell, not $REF" >&2; exit 2 ;; esac
 W="${RES%x*}"; H="${RES#*x}"
 mkdir -p "$OUT"
 (cd "$ROOT" && cargo build --release -q)
@@ -50,11 +57,30 @@ fi
 
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ *//'), $(nproc) cores; $(date -u +%F)"
 echo "snell $("$SNELL" --version | cut -d' ' -f2); $("$PY" -c 'import mitsuba, drjit; print("mitsuba", mitsuba.__version__, "drjit", drjit.__version__)') ($VARIANT)"
-echo "size $RES, $SPP spp, $RUNS interleaved runs, reference: Mitsuba $REF_SPP spp; snell sampler $SAMPLER, Mitsuba independent"
+if [ "$REF" = snell ]; then ref_what="snell, 2 x $REF_PASSES passes"; else ref_what="Mitsuba $REF_SPP spp"; fi
+echo "size $RES, $SPP spp, $RUNS interleaved runs, reference: $ref_what; snell sampler $SAMPLER, Mitsuba independent"
 printf '%-22s %-8s %12s %10s %12s\n' scene renderer samples/s seconds rmse
 for scene in "${SCENES[@]}"; do
   name="$(basename "$scene" .scn)"; d="$OUT/$name"; mkdir -p "$d"
-  "$PY" "$ANCHOR/scn2mi.py" "$scene" "$REF_SPP" "$VARIANT" "$d/ref.exr" --res "$RES" --seed 9999 >/dev/null
+  ref_noise=""
+  if [ "$REF" = snell ]; then
+    # Two halves with their own seeds: their mean is the reference, and
+    # E[(a - b)^2] = 2 var, so the mean's noise is sqrt(mean((a - b)^2) / 4).
+    for seed in 9998 9999; do
+      snell_pipeline "$scene" "$REF_PASSES" "$seed" ref.exr "$RES" > "$d/ref-$seed.toml"
+      "$SNELL" run "$d/ref-$seed.toml" --headless --fresh --set "pipeline.output_dir=$d/ref-$seed" >/dev/null
+    done
+    ref_noise="$("$PY" - "$d/ref-9998/ref.exr" "$d/ref-9999/ref.exr" "$d/ref.exr" <<'PY'
+import sys, numpy as np, mitsuba as mi
+mi.set_variant("scalar_rgb")
+a, b = (np.array(mi.Bitmap(f), dtype=np.float64)[..., :3] for f in sys.argv[1:3])
+mi.Bitmap(((a + b) / 2).astype(np.float32)).write(sys.argv[3])
+print(np.sqrt(np.mean((a - b) ** 2) / 4))
+PY
+)"
+  else
+    "$PY" "$ANCHOR/scn2mi.py" "$scene" "$REF_SPP" "$VARIANT" "$d/ref.exr" --res "$RES" --seed 9999 >/dev/null
+  fi
   snell_pipeline "$scene" "$SPP" 1 snell.exr "$RES" > "$d/snell.toml"
   for run in $(seq 1 "$RUNS"); do
     "$SNELL" converge "$d/snell.toml" --reference "$d/ref.exr" --passes "$SPP" \
@@ -118,8 +144,13 @@ print(f["traversal_bound_msamples_s"] * 1e6, f["render_traversal_mrays_s"] * 1e6
   # an independent reference at REF_SPP have MSE = v/SPP + v/REF_SPP, so
   # the reference's part is MSE * SPP / (SPP + REF_SPP) (the median over
   # the runs), and the second efficiency takes it out of every MSE.
-  ref_mse="$(tail -n "$RUNS" "$d/runs.txt" | awk -v s="$SPP" -v rs="$REF_SPP" '{ print $6 * $6 * s / (s + rs) }' | sort -g |
-    awk '{ a[NR] = $1 } END { print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2 }')"
+  # A snell reference's noise was measured from its halves.
+  if [ -n "$ref_noise" ]; then
+    ref_mse="$(awk -v e="$ref_noise" 'BEGIN { print e * e }')"
+  else
+    ref_mse="$(tail -n "$RUNS" "$d/runs.txt" | awk -v s="$SPP" -v rs="$REF_SPP" '{ print $6 * $6 * s / (s + rs) }' | sort -g |
+      awk '{ a[NR] = $1 } END { print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2 }')"
+  fi
   tail -n "$RUNS" "$d/runs.txt" | awk -v spp="$SPP" '{ print "snell", $3, $4, spp }' | cat - "$d/samplers.txt" | awk -v n="$name" -v spp="$SPP" -v px=$((W * H)) -v rv="$ref_mse" '
     { k = ++cnt[$1]; t[$1, k] = $2; r[$1, k] = $3; c[$1] = $4; if (!($1 in seen)) { seen[$1] = 1; order[++no] = $1 } }
     function eff(name, i, out,   m) { m = r[name, i] * r[name, i] - out * rv; return m > 0 ? 1 / (m * t[name, i]) : -1 }
