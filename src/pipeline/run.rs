@@ -1033,7 +1033,7 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     } else {
         checkpoint::passes_in(&ck_path).filter(|&n| n > 0)
     };
-    let below_earlier = |done: u32| earlier.is_some_and(|n| done < n);
+    let below_earlier = move |done: u32| earlier.is_some_and(|n| done < n);
     let meta = |passes_done| checkpoint::Meta {
         passes_done,
         shard,
@@ -1077,19 +1077,13 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             // Held until the process ends: no other write lands after this one.
             let mut newest = std::mem::ManuallyDrop::new(watchdog::lock(&written));
             // A watcher (`snell watch`) learns that the render has ended.
-            let mut st = status::read(&out).unwrap_or_else(|_| status::Status {
-                pipeline,
-                passes: shard.owned(passes_asked),
-                shard: shard.label(),
-                ..Default::default()
-            });
-            (st.stage, st.pass, st.eta_s) = ("failed".into(), owned, 0.0);
-            (st.width, st.height) = (film.width, film.height);
+            let mut st = status::read(&out).unwrap_or_default();
+            st.end(&pipeline, "failed", (passes, passes_asked), shard, film);
             let _ = status::write(&out, &st, film, &tonemap);
             let resume = "(`--resume` continues them)";
             let saved = match earlier {
                 _ if passes == 0 => "no pass completed, so nothing was saved".into(),
-                Some(n) if passes < n => format!(
+                Some(n) if below_earlier(passes) => format!(
                     "kept the earlier results in {ck_name} ({} passes): this run ended after {owned}",
                     shard.owned(n)
                 ),
@@ -1265,20 +1259,14 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         checkpoint::save(&ck_path, &film, &meta(passes))?;
         *turn = passes;
     }
-    status.stage = if failure.is_some() {
+    let stage = if failure.is_some() {
         "failed"
     } else if stopped {
         "stopped"
     } else {
         "done"
-    }
-    .into();
-    status.pipeline = name.clone();
-    status.pass = shard.owned(passes);
-    status.passes = shard.owned(p.passes);
-    status.shard = shard.label();
-    status.eta_s = 0.0;
-    (status.width, status.height) = (film.width, film.height);
+    };
+    status.end(&name, stage, (passes, p.passes), shard, &film);
     status::write(&out_dir, &status, &film, &p.tonemap)?;
     obs.stage_done(
         Stage::Render,

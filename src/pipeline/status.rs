@@ -6,8 +6,8 @@
 use crate::files::{WriteError, atomic_write};
 use crate::image::export;
 use crate::image::tonemap::ToneMap;
-use crate::render::PassStats;
 use crate::render::film::{Census, Film, downsample};
+use crate::render::{PassStats, Shard};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -65,6 +65,26 @@ fn now() -> f64 {
 }
 
 impl Status {
+    /// Marks the render of `pipeline` ended in `stage` ("done", "stopped",
+    /// "failed") after `passes` of its `asked` passes (a shard counts the
+    /// ones it owns), with `film` as its image and nothing left to wait for.
+    pub fn end(
+        &mut self,
+        pipeline: &str,
+        stage: &str,
+        (passes, asked): (u32, u32),
+        shard: Shard,
+        film: &Film,
+    ) {
+        self.stage = stage.into();
+        self.pipeline = pipeline.into();
+        self.pass = shard.owned(passes);
+        self.passes = shard.owned(asked);
+        self.shard = shard.label();
+        self.eta_s = 0.0;
+        (self.width, self.height) = (film.width, film.height);
+    }
+
     /// The status after a pass.
     pub fn from_pass(pipeline: &str, s: &PassStats, film: &Film) -> Status {
         Status {
