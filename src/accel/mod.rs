@@ -17,9 +17,9 @@ mod wide;
 
 pub use packet::{PACKET, PacketHits};
 pub use wide::Simd;
-use wide::octant_inv4;
+use wide::{PlaneOffsets, octant_inv4};
 
-use crate::geometry::{Cylinder, Prim, PrimHit, RayPre};
+use crate::geometry::{Cylinder, Prim, PrimHit, RayPre, triangle};
 // `obvhs::traverse!` (in the tests' reference) names `UVec2` unqualified.
 #[cfg(test)]
 use glam::UVec2;
@@ -97,6 +97,9 @@ pub struct Accel {
     /// whether traversal prefetches the nodes and leaves it will read next
     /// (only where they outgrow the caches: see [`PREFETCH_BYTES`])
     prefetch: bool,
+    /// whether every primitive is a triangle (the walks then test
+    /// triangles alone: [`Accel::prim_hit`])
+    triangles_only: bool,
 }
 
 /// Nodes and primitives beyond this many bytes outgrow a core's L2 cache
@@ -236,6 +239,7 @@ impl Accel {
         bvh.nodes = pages::on_huge_pages(std::mem::take(&mut bvh.nodes));
         let prefetch =
             size_of_val(bvh.nodes.as_slice()) + size_of_val(prims.as_slice()) > PREFETCH_BYTES;
+        let triangles_only = prims.iter().all(|p| matches!(p, Prim::Triangle(_)));
         let stats = BuildStats {
             primitives: prims.len(),
             nodes: bvh.nodes.len(),
@@ -251,6 +255,7 @@ impl Accel {
             scale,
             simd: Simd::detect(),
             prefetch,
+            triangles_only,
         }
     }
 
@@ -285,19 +290,22 @@ impl Accel {
         if self.simd == Simd::Avx2 {
             // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
             return unsafe {
-                if self.prefetch {
-                    self.closest_avx2::<false, true>(pre, tmax).0
-                } else {
-                    self.closest_avx2::<false, false>(pre, tmax).0
+                match (self.prefetch, self.triangles_only) {
+                    (true, true) => self.closest_avx2::<false, true, true>(pre, tmax).0,
+                    (true, false) => self.closest_avx2::<false, true, false>(pre, tmax).0,
+                    (false, true) => self.closest_avx2::<false, false, true>(pre, tmax).0,
+                    (false, false) => self.closest_avx2::<false, false, false>(pre, tmax).0,
                 }
             };
         }
         // SAFETY: not WIDE, so no instruction beyond the baseline's.
         unsafe {
-            if self.prefetch {
-                return self.closest_impl::<false, false, true>(pre, tmax).0;
+            match (self.prefetch, self.triangles_only) {
+                (true, true) => self.closest_impl::<false, false, true, true>(pre, tmax).0,
+                (true, false) => self.closest_impl::<false, false, true, false>(pre, tmax).0,
+                (false, true) => self.closest_impl::<false, false, false, true>(pre, tmax).0,
+                (false, false) => self.closest_impl::<false, false, false, false>(pre, tmax).0,
             }
-            self.closest_impl::<false, false, false>(pre, tmax).0
         }
     }
 
@@ -307,10 +315,16 @@ impl Accel {
         #[cfg(target_arch = "x86_64")]
         if self.simd == Simd::Avx2 {
             // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
-            return unsafe { self.closest_avx2::<true, false>(pre, tmax) };
+            return unsafe {
+                if self.triangles_only {
+                    self.closest_avx2::<true, false, true>(pre, tmax)
+                } else {
+                    self.closest_avx2::<true, false, false>(pre, tmax)
+                }
+            };
         }
         // SAFETY: not WIDE.
-        unsafe { self.closest_impl::<true, false, false>(pre, tmax) }
+        unsafe { self.closest_impl::<true, false, false, false>(pre, tmax) }
     }
 
     /// True if any primitive lies on `(o, o + d tmax)`: traversal ends at
@@ -321,19 +335,22 @@ impl Accel {
         if self.simd == Simd::Avx2 {
             // SAFETY: `simd` is Avx2 only where `Simd::best` found its features.
             return unsafe {
-                if self.prefetch {
-                    self.occluded_avx2::<true>(pre, tmax)
-                } else {
-                    self.occluded_avx2::<false>(pre, tmax)
+                match (self.prefetch, self.triangles_only) {
+                    (true, true) => self.occluded_avx2::<true, true>(pre, tmax),
+                    (true, false) => self.occluded_avx2::<true, false>(pre, tmax),
+                    (false, true) => self.occluded_avx2::<false, true>(pre, tmax),
+                    (false, false) => self.occluded_avx2::<false, false>(pre, tmax),
                 }
             };
         }
         // SAFETY: not WIDE, so no instruction beyond the baseline's.
         unsafe {
-            if self.prefetch {
-                return self.occluded_walk::<false, true>(pre, tmax);
+            match (self.prefetch, self.triangles_only) {
+                (true, true) => self.occluded_walk::<false, true, true>(pre, tmax),
+                (true, false) => self.occluded_walk::<false, true, false>(pre, tmax),
+                (false, true) => self.occluded_walk::<false, false, true>(pre, tmax),
+                (false, false) => self.occluded_walk::<false, false, false>(pre, tmax),
             }
-            self.occluded_walk::<false, false>(pre, tmax)
         }
     }
 
@@ -343,13 +360,13 @@ impl Accel {
     /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-    unsafe fn closest_avx2<const COUNT: bool, const PREFETCH: bool>(
+    unsafe fn closest_avx2<const COUNT: bool, const PREFETCH: bool, const TRIS: bool>(
         &self,
         pre: &RayPre,
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         // SAFETY: AVX2 is present (this function's contract).
-        unsafe { self.closest_impl::<COUNT, true, PREFETCH>(pre, tmax) }
+        unsafe { self.closest_impl::<COUNT, true, PREFETCH, TRIS>(pre, tmax) }
     }
 
     /// [`Accel::occluded_walk`] compiled for AVX2, with the wide node test.
@@ -358,15 +375,20 @@ impl Accel {
     /// The CPU must support AVX2, BMI1/2, LZCNT and POPCNT ([`Simd::Avx2`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,bmi1,bmi2,lzcnt,popcnt")]
-    unsafe fn occluded_avx2<const PREFETCH: bool>(&self, pre: &RayPre, tmax: f32) -> bool {
+    unsafe fn occluded_avx2<const PREFETCH: bool, const TRIS: bool>(
+        &self,
+        pre: &RayPre,
+        tmax: f32,
+    ) -> bool {
         // SAFETY: AVX2 is present (this function's contract).
-        unsafe { self.occluded_walk::<true, PREFETCH>(pre, tmax) }
+        unsafe { self.occluded_walk::<true, PREFETCH, TRIS>(pre, tmax) }
     }
 
     /// Any-hit traversal: a walk of its own, as [`Accel::closest_walk`]'s
     /// without the culling (any hit ends it, so the order children are
     /// taken in cannot change the answer), on an uninitialised stack of
-    /// node indices, with the AVX2 node test when `WIDE`. obvhs's loop,
+    /// node indices, with the AVX2 node test when `WIDE` (and `PREFETCH`
+    /// and `TRIS` as there). obvhs's loop,
     /// which keeps a node's children as one group to decode again as they
     /// come off, took 1.6% more of the room's instructions, and its stack
     /// of 32 groups overwrites its top when full.
@@ -375,7 +397,7 @@ impl Accel {
     /// When `WIDE`, the CPU must support AVX2, BMI1/2, LZCNT and POPCNT
     /// ([`Simd::Avx2`]).
     #[inline(always)]
-    unsafe fn occluded_walk<const WIDE: bool, const PREFETCH: bool>(
+    unsafe fn occluded_walk<const WIDE: bool, const PREFETCH: bool, const TRIS: bool>(
         &self,
         pre: &RayPre,
         tmax: f32,
@@ -387,6 +409,7 @@ impl Accel {
         let ray = bvh_ray(pre, k, tmax);
         let t = ray.tmax * inv_k;
         let oct_inv4 = octant_inv4(ray.direction);
+        let rows = PlaneOffsets::new(ray.direction);
         let octant = oct_inv4 & 0xff;
         // Only entries below `sp` are read.
         let mut stack = [std::mem::MaybeUninit::<u32>::uninit(); WALK_STACK];
@@ -394,17 +417,17 @@ impl Accel {
         let mut sp = 1usize;
         while sp > 0 {
             sp -= 1;
-            // SAFETY: entries below the old `sp` were written.
-            let index = unsafe { stack[sp].assume_init() };
-            let node = &self.bvh.nodes[index as usize];
+            // SAFETY: entries below the old `sp` (within the stack) were written.
+            let index = unsafe { stack.get_unchecked(sp).assume_init() };
+            // SAFETY: node 0 and the children the walk stacks are the
+            // build's, within `nodes` (`inner_child`).
+            let node = unsafe { self.bvh.nodes.get_unchecked(index as usize) };
             // SAFETY: the caller's contract.
-            let (hits, _) = unsafe { self.node_test::<WIDE, PREFETCH>(node, &ray, oct_inv4) };
+            let (hits, _) =
+                unsafe { self.node_test::<WIDE, PREFETCH>(node, &ray, &rows, oct_inv4) };
             for j in HighFirst(hits & 0x00ff_ffff) {
                 let id = node.primitive_base_idx + j;
-                if self.prims[id as usize]
-                    .intersect(pre, t, &self.cylinders)
-                    .is_some()
-                {
+                if self.prim_hit::<TRIS>(id, pre, t).is_some() {
                     return true;
                 }
             }
@@ -412,7 +435,9 @@ impl Accel {
             while inner != 0 {
                 let slot = inner.trailing_zeros() ^ octant;
                 inner &= inner - 1;
-                stack[sp].write(inner_child(node, slot));
+                // SAFETY: the stack holds seven children a level for the
+                // levels the build allows (`WALK_STACK`).
+                unsafe { stack.get_unchecked_mut(sp) }.write(inner_child(node, slot));
                 sp += 1;
             }
         }
@@ -421,19 +446,25 @@ impl Accel {
 
     /// Closest-hit traversal; counts the work only when `COUNT` (compiled
     /// out of the render's queries), with the AVX2 node test when `WIDE`,
-    /// prefetching when `PREFETCH` (a constant, so cached scenes pay nothing).
+    /// prefetching when `PREFETCH` (a constant, so cached scenes pay nothing),
+    /// testing triangles alone when `TRIS` (only where every primitive is one).
     ///
     /// # Safety
     /// When `WIDE`, the CPU must support AVX2, BMI1/2, LZCNT and POPCNT
     /// ([`Simd::Avx2`]).
     #[inline(always)]
-    unsafe fn closest_impl<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+    unsafe fn closest_impl<
+        const COUNT: bool,
+        const WIDE: bool,
+        const PREFETCH: bool,
+        const TRIS: bool,
+    >(
         &self,
         pre: &RayPre,
         tmax: f32,
     ) -> (Option<(u32, PrimHit)>, [u32; 2]) {
         // SAFETY: the caller's contract.
-        unsafe { self.closest_below::<COUNT, WIDE, PREFETCH>(0, pre, tmax) }
+        unsafe { self.closest_below::<COUNT, WIDE, PREFETCH, TRIS>(0, pre, tmax) }
     }
 
     /// [`Accel::closest_impl`] over the subtree of node `root` alone (the
@@ -442,7 +473,12 @@ impl Accel {
     /// # Safety
     /// As [`Accel::closest_impl`].
     #[inline(always)]
-    unsafe fn closest_below<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+    unsafe fn closest_below<
+        const COUNT: bool,
+        const WIDE: bool,
+        const PREFETCH: bool,
+        const TRIS: bool,
+    >(
         &self,
         root: u32,
         pre: &RayPre,
@@ -452,7 +488,7 @@ impl Accel {
             return (None, [0, 0]);
         }
         // SAFETY: the caller's contract.
-        unsafe { self.closest_walk::<COUNT, WIDE, PREFETCH>(root, pre, tmax) }
+        unsafe { self.closest_walk::<COUNT, WIDE, PREFETCH, TRIS>(root, pre, tmax) }
     }
 
     /// The closest hit through obvhs's own traversal loop and node test:
@@ -473,7 +509,7 @@ impl Accel {
             state,
             node.intersect_ray(&ray, state.oct_inv4),
             {
-                self.test_nearer(
+                self.test_nearer::<false>(
                     state.primitive_id,
                     pre,
                     (k, inv_k),
@@ -502,7 +538,12 @@ impl Accel {
     /// When `WIDE`, the CPU must support AVX2, BMI1/2, LZCNT and POPCNT
     /// ([`Simd::Avx2`]).
     #[inline(always)]
-    unsafe fn closest_walk<const COUNT: bool, const WIDE: bool, const PREFETCH: bool>(
+    unsafe fn closest_walk<
+        const COUNT: bool,
+        const WIDE: bool,
+        const PREFETCH: bool,
+        const TRIS: bool,
+    >(
         &self,
         root: u32,
         pre: &RayPre,
@@ -512,6 +553,7 @@ impl Accel {
         let (k, inv_k) = (self.scale, 1.0 / self.scale);
         let mut ray = bvh_ray(pre, k, tmax);
         let oct_inv4 = octant_inv4(ray.direction);
+        let rows = PlaneOffsets::new(ray.direction);
         let octant = oct_inv4 & 0xff;
         // Nodes still to visit with their entry distances; only entries
         // below `sp` are read.
@@ -525,23 +567,25 @@ impl Accel {
         let mut cull = ray.tmax * CULL_MARGIN;
         while sp > 0 {
             sp -= 1;
-            // SAFETY: entries below the old `sp` were written.
-            let (index, entry) = unsafe { stack[sp].assume_init() };
+            // SAFETY: entries below the old `sp` (within the stack) were written.
+            let (index, entry) = unsafe { stack.get_unchecked(sp).assume_init() };
             if entry > cull {
                 continue;
             }
-            let node = &self.bvh.nodes[index as usize];
+            // SAFETY: as in `occluded_walk`.
+            let node = unsafe { self.bvh.nodes.get_unchecked(index as usize) };
             if COUNT {
                 nodes += 1;
             }
             // SAFETY: the caller's contract.
-            let (hits, near) = unsafe { self.node_test::<WIDE, PREFETCH>(node, &ray, oct_inv4) };
+            let (hits, near) =
+                unsafe { self.node_test::<WIDE, PREFETCH>(node, &ray, &rows, oct_inv4) };
             for j in HighFirst(hits & 0x00ff_ffff) {
                 if COUNT {
                     tested += 1;
                 }
                 let id = node.primitive_base_idx + j;
-                self.test_nearer(id, pre, (k, inv_k), &mut ray.tmax, &mut best);
+                self.test_nearer::<TRIS>(id, pre, (k, inv_k), &mut ray.tmax, &mut best);
             }
             cull = ray.tmax * CULL_MARGIN;
             // Inner children lowest bit first, so the highest comes off
@@ -554,7 +598,9 @@ impl Accel {
                 if near[slot as usize] > cull {
                     continue;
                 }
-                stack[sp].write((inner_child(node, slot), near[slot as usize]));
+                // SAFETY: as in `occluded_walk`.
+                unsafe { stack.get_unchecked_mut(sp) }
+                    .write((inner_child(node, slot), near[slot as usize]));
                 sp += 1;
             }
         }
@@ -573,13 +619,15 @@ impl Accel {
         &self,
         node: &CwBvhNode,
         ray: &Ray,
+        rows: &PlaneOffsets,
         oct_inv4: u32,
     ) -> (u32, [f32; 8]) {
+        let _ = rows;
         let (hits, near) = 'test: {
             #[cfg(target_arch = "x86_64")]
             if WIDE {
                 // SAFETY: the caller's contract.
-                break 'test unsafe { wide::node_hits_near_avx2(node, ray, oct_inv4) };
+                break 'test unsafe { wide::node_hits_near_avx2(node, ray, rows, oct_inv4) };
             }
             (node.intersect_ray(ray, oct_inv4), [f32::NEG_INFINITY; 8])
         };
@@ -593,7 +641,7 @@ impl Accel {
     /// scale and its inverse) and keeps its hit as [`keep_nearer`] does:
     /// every closest-hit walk here shares it, so that they agree to the bit.
     #[inline(always)]
-    fn test_nearer(
+    fn test_nearer<const TRIS: bool>(
         &self,
         id: u32,
         pre: &RayPre,
@@ -601,8 +649,29 @@ impl Accel {
         tmax: &mut f32,
         best: &mut Option<(u32, PrimHit)>,
     ) {
-        let hit = self.prims[id as usize].intersect(pre, *tmax * inv_k, &self.cylinders);
+        let hit = self.prim_hit::<TRIS>(id, pre, *tmax * inv_k);
         keep_nearer(id, hit, k, tmax, best);
+    }
+
+    /// Primitive `id`'s hit below `tmax` (world space, along `pre`). Where
+    /// the BVH holds triangles alone (`TRIS`, [`Accel::triangles_only`]),
+    /// only the triangle test: the walks then carry no other shape's code,
+    /// which cost a mesh's rays a jump table per test and registers spilled
+    /// around the inlined shapes (4.5% of an igea ray's instructions).
+    #[inline(always)]
+    fn prim_hit<const TRIS: bool>(&self, id: u32, pre: &RayPre, tmax: f32) -> Option<PrimHit> {
+        debug_assert!((id as usize) < self.prims.len());
+        // SAFETY: leaf primitive indices are the build's, within `prims`
+        // (every walk's test holds them to obvhs's loop, which checks).
+        let prim = unsafe { self.prims.get_unchecked(id as usize) };
+        if TRIS {
+            match prim {
+                Prim::Triangle(v) => triangle::intersect(v, pre, tmax),
+                _ => None,
+            }
+        } else {
+            prim.intersect(pre, tmax, &self.cylinders)
+        }
     }
 
     /// Any-hit through obvhs's own traversal loop: the tests' reference.
@@ -763,6 +832,8 @@ mod tests {
             .collect();
         let accel = Accel::build(prims, vec![], Quality::Fast);
         assert!(accel.prefetch, "{} bytes", accel.bytes());
+        // So the walks test triangles alone ([`Accel::prim_hit`]).
+        assert!(accel.triangles_only);
         let mut hits = 0;
         for _ in 0..4000 {
             let o = Vec3::new(r(), r(), r()) * 3.0 - 1.5;
@@ -774,8 +845,10 @@ mod tests {
             // SAFETY: not WIDE.
             let (plain, fetching) = unsafe {
                 (
-                    accel.closest_impl::<false, false, false>(&pre, tmax).0,
-                    accel.closest_impl::<false, false, true>(&pre, tmax).0,
+                    accel
+                        .closest_impl::<false, false, false, true>(&pre, tmax)
+                        .0,
+                    accel.closest_impl::<false, false, true, true>(&pre, tmax).0,
                 )
             };
             assert_eq!(key(plain), key(want));
@@ -785,8 +858,8 @@ mod tests {
             // SAFETY: not WIDE.
             let (plain, fetching) = unsafe {
                 (
-                    accel.occluded_walk::<false, false>(&pre, tmax),
-                    accel.occluded_walk::<false, true>(&pre, tmax),
+                    accel.occluded_walk::<false, false, true>(&pre, tmax),
+                    accel.occluded_walk::<false, true, true>(&pre, tmax),
                 )
             };
             assert_eq!((plain, fetching), (blocked, blocked));
@@ -893,14 +966,14 @@ mod tests {
             );
             // SAFETY: not WIDE.
             let baseline =
-                unsafe { accel.closest_impl::<false, false, false>(&pre, f32::INFINITY) };
+                unsafe { accel.closest_impl::<false, false, false, false>(&pre, f32::INFINITY) };
             assert_eq!(bits(baseline.0), bits(want), "ray {i}, baseline");
             // The any-hit walks, up to just before and just past the hit.
             for t in want.map_or(vec![f32::INFINITY], |(_, h)| vec![h.t * 0.999, h.t * 1.001]) {
                 let blocked = accel.occluded_loop(&pre, t);
                 assert_eq!(accel.occluded(&pre, t), blocked, "ray {i} to {t}");
                 // SAFETY: not WIDE.
-                let baseline = unsafe { accel.occluded_walk::<false, false>(&pre, t) };
+                let baseline = unsafe { accel.occluded_walk::<false, false, false>(&pre, t) };
                 assert_eq!(baseline, blocked, "ray {i} to {t}, baseline");
             }
         }

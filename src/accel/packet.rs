@@ -92,7 +92,7 @@ impl Accel {
                 let (hit, _) = if self.prefetch {
                     // SAFETY: AVX2 is present (this function's contract).
                     unsafe {
-                        self.closest_below::<false, true, true>(
+                        self.closest_below::<false, true, true, false>(
                             index,
                             &pre[lane],
                             t_far[lane] * inv_k,
@@ -101,7 +101,7 @@ impl Accel {
                 } else {
                     // SAFETY: as above.
                     unsafe {
-                        self.closest_below::<false, true, false>(
+                        self.closest_below::<false, true, false, false>(
                             index,
                             &pre[lane],
                             t_far[lane] * inv_k,
@@ -206,7 +206,7 @@ impl Accel {
         while scalar != 0 {
             let lane = scalar.trailing_zeros() as usize;
             scalar &= scalar - 1;
-            self.test_nearer(
+            self.test_nearer::<false>(
                 id,
                 &pre[lane],
                 (k, inv_k),
@@ -381,11 +381,12 @@ mod tests {
                     "shadow ray {k}, lane {i}"
                 );
                 // SAFETY: not WIDE.
-                let baseline = unsafe { accel.occluded_walk::<false, false>(&rays[i], tmax[i]) };
+                let baseline =
+                    unsafe { accel.occluded_walk::<false, false, false>(&rays[i], tmax[i]) };
                 assert_eq!(baseline, blocked, "shadow ray {k}, lane {i}, baseline");
                 // SAFETY: not WIDE.
                 let baseline =
-                    unsafe { accel.closest_impl::<false, false, false>(&rays[i], tmax[i]) };
+                    unsafe { accel.closest_impl::<false, false, false, false>(&rays[i], tmax[i]) };
                 let reference = accel.closest_loop(&rays[i], tmax[i]);
                 assert_eq!(
                     bits(baseline.0),

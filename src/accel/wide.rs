@@ -9,8 +9,9 @@
 //! out the same way): the two tests return the same mask bit for bit, which
 //! a test checks on every node of a real BVH.
 
+use obvhs::cwbvh::node::CwBvhNode;
 #[cfg(target_arch = "x86_64")]
-use obvhs::{cwbvh::node::CwBvhNode, ray::Ray};
+use obvhs::ray::Ray;
 
 /// The node-test implementation traversal uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,6 +82,46 @@ pub struct ChildPlanes {
     p: glam::Vec3A,
 }
 
+/// Where a ray's near and far child planes lie in a [`CwBvhNode`], per
+/// axis: byte offsets, chosen once per ray by its direction's signs. The
+/// node test then loads each row of eight planes straight from them,
+/// instead of testing the signs and choosing between two rows at every
+/// node (which also kept the direction in registers the leaves' tests
+/// wanted).
+#[derive(Clone, Copy, Debug)]
+pub struct PlaneOffsets {
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+impl PlaneOffsets {
+    /// The rows a ray along `d` meets first (near) and last (far) per axis.
+    #[inline]
+    pub fn new(d: glam::Vec3A) -> PlaneOffsets {
+        use std::mem::offset_of;
+        let axis = |lo: usize, hi: usize, neg: bool| if neg { (hi, lo) } else { (lo, hi) };
+        let x = axis(
+            offset_of!(CwBvhNode, child_min_x),
+            offset_of!(CwBvhNode, child_max_x),
+            d.x < 0.0,
+        );
+        let y = axis(
+            offset_of!(CwBvhNode, child_min_y),
+            offset_of!(CwBvhNode, child_max_y),
+            d.y < 0.0,
+        );
+        let z = axis(
+            offset_of!(CwBvhNode, child_min_z),
+            offset_of!(CwBvhNode, child_max_z),
+            d.z < 0.0,
+        );
+        PlaneOffsets {
+            near: [x.0, y.0, z.0],
+            far: [x.1, y.1, z.1],
+        }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 impl ChildPlanes {
     /// The planes of `node`'s children, near and far as seen along `d`.
@@ -90,21 +131,28 @@ impl ChildPlanes {
     #[target_feature(enable = "avx2")]
     #[inline]
     pub unsafe fn new(node: &CwBvhNode, d: glam::Vec3A) -> ChildPlanes {
+        // SAFETY: the caller's contract.
+        unsafe { ChildPlanes::at(node, &PlaneOffsets::new(d)) }
+    }
+
+    /// The planes of `node`'s children at the rows `rows` names.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn at(node: &CwBvhNode, rows: &PlaneOffsets) -> ChildPlanes {
         use std::arch::x86_64::*;
-        let q = |v: &[u8; 8]| {
-            // SAFETY: an 8-byte load from an 8-byte array.
-            let b = unsafe { _mm_loadl_epi64(v.as_ptr() as *const __m128i) };
+        let base = node as *const CwBvhNode as *const u8;
+        let q = |offset: usize| {
+            // SAFETY: `offset` is that of one of the node's 8-byte rows
+            // (`PlaneOffsets` holds nothing else).
+            let b = unsafe { _mm_loadl_epi64(base.add(offset) as *const __m128i) };
             _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(b))
         };
-        let axis = |lo: &[u8; 8], hi: &[u8; 8], neg: bool| {
-            if neg { (q(hi), q(lo)) } else { (q(lo), q(hi)) }
-        };
-        let (nx, fx) = axis(&node.child_min_x, &node.child_max_x, d.x < 0.0);
-        let (ny, fy) = axis(&node.child_min_y, &node.child_max_y, d.y < 0.0);
-        let (nz, fz) = axis(&node.child_min_z, &node.child_max_z, d.z < 0.0);
         ChildPlanes {
-            near: [nx, ny, nz],
-            far: [fx, fy, fz],
+            near: [q(rows.near[0]), q(rows.near[1]), q(rows.near[2])],
+            far: [q(rows.far[0]), q(rows.far[1]), q(rows.far[2])],
             extent: node.compute_extent(),
             p: glam::Vec3A::from(node.p),
         }
@@ -155,10 +203,15 @@ impl ChildPlanes {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-pub unsafe fn node_hits_near_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> (u32, [f32; 8]) {
+pub unsafe fn node_hits_near_avx2(
+    node: &CwBvhNode,
+    ray: &Ray,
+    rows: &PlaneOffsets,
+    oct_inv4: u32,
+) -> (u32, [f32; 8]) {
     use std::arch::x86_64::*;
     // SAFETY: AVX2 is present (this function's contract).
-    let (hit, tmin) = unsafe { ChildPlanes::new(node, ray.direction).enter(ray, ray.tmax) };
+    let (hit, tmin) = unsafe { ChildPlanes::at(node, rows).enter(ray, ray.tmax) };
     let hit = _mm256_castps_si256(hit);
     // Each hit child contributes child_bits << bit_index, decoded from its
     // meta byte as obvhs's `get_child_and_index_bits` does, a lane per child:
@@ -261,7 +314,8 @@ mod tests {
                 let oct_inv4 = accel.bvh.new_traversal(ray.direction).oct_inv4;
                 let want = node.intersect_ray(&ray, oct_inv4);
                 // SAFETY: the CPU has AVX2 (checked above).
-                let got = unsafe { node_hits_near_avx2(node, &ray, oct_inv4).0 };
+                let rows = PlaneOffsets::new(ray.direction);
+                let got = unsafe { node_hits_near_avx2(node, &ray, &rows, oct_inv4).0 };
                 assert_eq!(got, want, "ray {o} {d} tmax {tmax}, node {node:?}");
                 tested += 1;
                 hit += (want >> 24 != 0) as u64;

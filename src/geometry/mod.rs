@@ -65,6 +65,12 @@ impl Prim {
     /// Closest intersection with `t` in `(0, tmax)`, or `None`.
     #[inline(always)]
     pub fn intersect(&self, pre: &RayPre, tmax: f32, cylinders: &[Cylinder]) -> Option<PrimHit> {
+        // Triangles first, with one test of the tag: meshes make most
+        // primitives, and a jump table over all four shapes cost each test
+        // an indirect jump.
+        if let Prim::Triangle(v) = self {
+            return triangle::intersect(v, pre, tmax);
+        }
         match self {
             Prim::Triangle(v) => triangle::intersect(v, pre, tmax),
             Prim::Sphere { center, radius } => {
