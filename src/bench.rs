@@ -321,7 +321,7 @@ fn rate(rays: &[(Vec3, Vec3)], f: impl Fn(&RayPre) -> bool + Sync) -> (f64, usiz
 /// through each pixel centre, rows top down.
 fn embree_view(accel: &crate::accel::Accel, w: u32, h: u32) -> Vec<(Vec3, Vec3)> {
     let empty = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    let (lo, hi) = accel.prims.iter().fold(empty, |(a, b), p| {
+    let (lo, hi) = accel.prims().iter().fold(empty, |(a, b), p| {
         let (l, u) = p.bounds(&accel.cylinders);
         (a.min(l), b.max(u))
     });
@@ -477,7 +477,7 @@ pub fn measure(
 
     // Incoherent rays: from random surface points in uniform directions.
     let mut rng = snell_plugin::Sampler::for_pixel(1234, 0, 0);
-    let prims = &w.accel.prims;
+    let prims = &w.accel.prims();
     let incoherent: Vec<(Vec3, Vec3)> = (0..opts.rays)
         .map(|_| {
             let i = (rng.next_u32() as usize) % prims.len().max(1);

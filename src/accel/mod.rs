@@ -81,8 +81,10 @@ pub struct BuildStats {
 /// The acceleration structure with its primitives in leaf order.
 pub struct Accel {
     bvh: CwBvh,
-    /// primitives, reordered so BVH leaf index = position here
-    pub prims: Vec<Prim>,
+    /// primitives, reordered so BVH leaf index = position here (private:
+    /// the walks index them unchecked and `triangles_only` describes them,
+    /// so nothing may change them after the build)
+    prims: Vec<Prim>,
     /// cylinder data referenced by `Prim::Cylinder`
     pub cylinders: Vec<Cylinder>,
     /// `order[i]` is the input index of `prims[i]` (taken by whoever maps
@@ -275,6 +277,11 @@ impl Accel {
         self
     }
 
+    /// The primitives, in BVH leaf order (a hit's index is a position here).
+    pub fn prims(&self) -> &[Prim] {
+        &self.prims
+    }
+
     /// Bytes held: BVH nodes, primitives, cylinders, the order map (if not yet taken).
     pub fn bytes(&self) -> usize {
         size_of_val(self.bvh.nodes.as_slice())
@@ -388,7 +395,7 @@ impl Accel {
     /// without the culling (any hit ends it, so the order children are
     /// taken in cannot change the answer), on an uninitialised stack of
     /// node indices, with the AVX2 node test when `WIDE` (and `PREFETCH`
-    /// and `TRIS` as there). obvhs's loop,
+    /// and `TRIS` as in [`Accel::closest_impl`]). obvhs's loop,
     /// which keeps a node's children as one group to decode again as they
     /// come off, took 1.6% more of the room's instructions, and its stack
     /// of 32 groups overwrites its top when full.
@@ -471,7 +478,8 @@ impl Accel {
     /// whole tree from node 0).
     ///
     /// # Safety
-    /// As [`Accel::closest_impl`].
+    /// As [`Accel::closest_impl`], and `root` must be a node of this BVH
+    /// (the walk indexes it unchecked).
     #[inline(always)]
     unsafe fn closest_below<
         const COUNT: bool,
@@ -487,6 +495,7 @@ impl Accel {
         if self.bvh.nodes.is_empty() {
             return (None, [0, 0]);
         }
+        debug_assert!((root as usize) < self.bvh.nodes.len());
         // SAFETY: the caller's contract.
         unsafe { self.closest_walk::<COUNT, WIDE, PREFETCH, TRIS>(root, pre, tmax) }
     }
@@ -536,7 +545,7 @@ impl Accel {
     ///
     /// # Safety
     /// When `WIDE`, the CPU must support AVX2, BMI1/2, LZCNT and POPCNT
-    /// ([`Simd::Avx2`]).
+    /// ([`Simd::Avx2`]); `root` must be a node of this BVH.
     #[inline(always)]
     unsafe fn closest_walk<
         const COUNT: bool,
@@ -572,7 +581,8 @@ impl Accel {
             if entry > cull {
                 continue;
             }
-            // SAFETY: as in `occluded_walk`.
+            // SAFETY: `root` (the caller's contract) and the children the
+            // walk stacks are the build's nodes (`inner_child`).
             let node = unsafe { self.bvh.nodes.get_unchecked(index as usize) };
             if COUNT {
                 nodes += 1;
@@ -598,7 +608,7 @@ impl Accel {
                 if near[slot as usize] > cull {
                     continue;
                 }
-                // SAFETY: as in `occluded_walk`.
+                // SAFETY: within `WALK_STACK`, as in `occluded_walk`.
                 unsafe { stack.get_unchecked_mut(sp) }
                     .write((inner_child(node, slot), near[slot as usize]));
                 sp += 1;
@@ -608,7 +618,8 @@ impl Accel {
     }
 
     /// The node test of the walks: the hit mask in obvhs's form and the
-    /// children's entry distances, from the AVX2 test when `WIDE`, else
+    /// children's entry distances, from the AVX2 test (reading the child
+    /// planes at the ray's `rows`) when `WIDE`, else
     /// from obvhs's, which has no distances (all -∞: none is skipped);
     /// asking for what it leads to when `PREFETCH`.
     ///
@@ -661,8 +672,9 @@ impl Accel {
     #[inline(always)]
     fn prim_hit<const TRIS: bool>(&self, id: u32, pre: &RayPre, tmax: f32) -> Option<PrimHit> {
         debug_assert!((id as usize) < self.prims.len());
-        // SAFETY: leaf primitive indices are the build's, within `prims`
-        // (every walk's test holds them to obvhs's loop, which checks).
+        // SAFETY: a leaf's primitives are the node's `primitive_base_idx`
+        // plus its offsets, which the collapse lays out over `prims`
+        // (`collapse::to_cwbvh`), and `prims` is private, so unchanged.
         let prim = unsafe { self.prims.get_unchecked(id as usize) };
         if TRIS {
             match prim {
@@ -841,7 +853,28 @@ mod tests {
             let pre = RayPre::new(o, d);
             let tmax = if r() < 0.5 { f32::INFINITY } else { r() };
             let want = accel.closest_loop(&pre, tmax);
-            let key = |h: Option<(u32, PrimHit)>| h.map(|(i, h)| (i, h.t));
+            let key = |h: Option<(u32, PrimHit)>| {
+                h.map(|(i, h)| (i, h.t.to_bits(), h.uv.0.to_bits(), h.uv.1.to_bits()))
+            };
+            // The triangles-only walks with the AVX2 node test, prefetching
+            // and not (a scene this size prefetches; smaller ones do not).
+            #[cfg(target_arch = "x86_64")]
+            if Simd::best() == Simd::Avx2 {
+                let blocked = accel.occluded_loop(&pre, tmax);
+                // SAFETY: the CPU has AVX2 (checked above).
+                unsafe {
+                    assert_eq!(
+                        key(accel.closest_avx2::<false, false, true>(&pre, tmax).0),
+                        key(want)
+                    );
+                    assert_eq!(
+                        key(accel.closest_avx2::<false, true, true>(&pre, tmax).0),
+                        key(want)
+                    );
+                    assert_eq!(accel.occluded_avx2::<false, true>(&pre, tmax), blocked);
+                    assert_eq!(accel.occluded_avx2::<true, true>(&pre, tmax), blocked);
+                }
+            }
             // SAFETY: not WIDE.
             let (plain, fetching) = unsafe {
                 (

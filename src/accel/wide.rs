@@ -89,6 +89,8 @@ pub struct ChildPlanes {
 /// node (which also kept the direction in registers the leaves' tests
 /// wanted).
 #[derive(Clone, Copy, Debug)]
+// Only the AVX2 node test reads the rows this way.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub struct PlaneOffsets {
     near: [usize; 3],
     far: [usize; 3],
@@ -313,8 +315,8 @@ mod tests {
                 let ray = obvhs::ray::Ray::new(o.into(), (d + Vec3::ZERO).into(), 0.0, tmax);
                 let oct_inv4 = accel.bvh.new_traversal(ray.direction).oct_inv4;
                 let want = node.intersect_ray(&ray, oct_inv4);
-                // SAFETY: the CPU has AVX2 (checked above).
                 let rows = PlaneOffsets::new(ray.direction);
+                // SAFETY: the CPU has AVX2 (checked above).
                 let got = unsafe { node_hits_near_avx2(node, &ray, &rows, oct_inv4).0 };
                 assert_eq!(got, want, "ray {o} {d} tmax {tmax}, node {node:?}");
                 tested += 1;

@@ -273,7 +273,7 @@ fn shadow_tmax(w: &World, hit: &HitC, s: &Sampled) -> f32 {
         hit,
         V3::new(wi.x, wi.y, wi.z),
     ));
-    let prim = &w.accel.prims[s.light_prim as usize];
+    let prim = &w.accel.prims()[s.light_prim as usize];
     // A sphere needs no per-ray precomputation (its reciprocals and shear
     // cost more than its own test); the others take the common path.
     let t = match *prim {

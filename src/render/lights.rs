@@ -146,7 +146,7 @@ impl Lights {
     /// eight lanes at a time; `sample` picks it with probability 1 then).
     pub fn lone_sphere(&self, accel: &Accel) -> Option<(Vec3, f32, Vec3)> {
         match (self.lights.as_slice(), &self.environment) {
-            ([l], None) => match accel.prims[l.prim as usize] {
+            ([l], None) => match accel.prims()[l.prim as usize] {
                 Prim::Sphere { center, radius } => Some((center, radius, l.le)),
                 _ => None,
             },
@@ -206,7 +206,7 @@ impl Lights {
         let (i, sel, u3) = self.pick(u2);
         let sel = sel * share;
         let light = &self.lights[i];
-        let prim = &accel.prims[light.prim as usize];
+        let prim = &accel.prims()[light.prim as usize];
         if let Prim::Sphere { center, radius } = *prim {
             let to_c = center - p;
             let dist2 = to_c.length_squared();
@@ -259,7 +259,7 @@ impl Lights {
             return 0.0;
         };
         let sel = self.pmf[light as usize] * self.area_share();
-        if let Prim::Sphere { center, radius } = accel.prims[l.prim as usize] {
+        if let Prim::Sphere { center, radius } = accel.prims()[l.prim as usize] {
             let dist2 = (center - p).length_squared();
             if dist2 > radius * radius * 1.0001 {
                 return sel * sphere::cone_pdf(radius, dist2);

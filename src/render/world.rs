@@ -269,7 +269,7 @@ impl World {
                     prim: i as u32,
                     le,
                     two_sided: scene.surfaces[a.surface as usize].two_sided(),
-                    area: accel.prims[i].area(&accel.cylinders),
+                    area: accel.prims()[i].area(&accel.cylinders),
                 });
             }
         }
@@ -321,7 +321,7 @@ impl World {
     pub fn summary(&self) -> WorldSummary {
         let triangles = self
             .accel
-            .prims
+            .prims()
             .iter()
             .filter(|p| matches!(p, Prim::Triangle(_)))
             .count();
@@ -329,7 +329,7 @@ impl World {
         let has = |bits: u32| with_brdf().filter(|s| s.bsdf.lobes & bits != 0).count();
         let mut light_shapes = [0; 4];
         for l in &self.lights.lights {
-            let k = match self.accel.prims[l.prim as usize] {
+            let k = match self.accel.prims()[l.prim as usize] {
                 Prim::Sphere { .. } => 0,
                 Prim::Cuboid { .. } => 1,
                 Prim::Cylinder(_) => 2,
@@ -339,7 +339,7 @@ impl World {
         }
         WorldSummary {
             triangles,
-            analytic: self.accel.prims.len() - triangles,
+            analytic: self.accel.prims().len() - triangles,
             lights: self.lights.lights.len(),
             materials: with_brdf().count(),
             glossy: has(Lobes::GLOSSY | Lobes::SPECULAR),
@@ -355,7 +355,7 @@ impl World {
     /// The full hit record for primitive `prim` hit at `t` along `(o, d)`.
     #[inline(always)]
     pub fn hit_record(&self, prim: u32, h: crate::geometry::PrimHit, o: Vec3, d: Vec3) -> HitC {
-        let shape = &self.accel.prims[prim as usize];
+        let shape = &self.accel.prims()[prim as usize];
         let attr = &self.attrs[prim as usize];
         let p = match shape {
             Prim::Triangle(v) => triangle::point(v, h.uv),
@@ -422,7 +422,7 @@ impl World {
         }
         let (b1, b2) = b;
         let uv = t[0] * (1.0 - b1 - b2) + t[1] * b1 + t[2] * b2;
-        let Prim::Triangle(p) = &self.accel.prims[prim as usize] else {
+        let Prim::Triangle(p) = &self.accel.prims()[prim as usize] else {
             return (uv, None);
         };
         let (dp1, dp2) = (p[1] - p[0], p[2] - p[0]);
