@@ -4,7 +4,10 @@
 # `Accel::occluded` (shadow rays) during `snell bench`, at two counts of
 # incoherent rays; everything else the bench traces (camera rays, the
 # render) is the same in both runs, so the difference over the extra rays
-# is the cost of one incoherent ray alone.
+# is the cost of one incoherent ray alone. That holds while 2 × RAYS stays
+# under the 640 × 480 camera rays (the bench repeats those per multiple of
+# its ray count) and while its replay of the render's rays runs once,
+# which under callgrind's slowdown its 0.3 s minimum ensures.
 #
 #   bench/instructions-per-ray.sh [MESH.obj]    (default: the shared igea)
 #
@@ -15,6 +18,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 MESH="${1:-$ROOT/../shared/assets/obj/igea/igea_268k.obj}"
 BIN="${BIN:-$ROOT/target/release/snell}"
 RAYS="${RAYS:-100000}"
+[ $((2 * RAYS)) -lt 307200 ] || { echo "RAYS must stay under 153600" >&2; exit 2; }
 [ -f "$MESH" ] || { echo "no mesh at $MESH" >&2; exit 2; }
 command -v valgrind > /dev/null || { echo "valgrind is not installed" >&2; exit 2; }
 TMP="$(mktemp -d)"
