@@ -477,7 +477,7 @@ pub fn measure(
 
     // Incoherent rays: from random surface points in uniform directions.
     let mut rng = snell_plugin::Sampler::for_pixel(1234, 0, 0);
-    let prims = &w.accel.prims();
+    let prims = w.accel.prims();
     let incoherent: Vec<(Vec3, Vec3)> = (0..opts.rays)
         .map(|_| {
             let i = (rng.next_u32() as usize) % prims.len().max(1);

@@ -70,6 +70,8 @@ impl Quality {
 pub struct BuildStats {
     /// primitives in the BVH
     pub primitives: usize,
+    /// of which triangles
+    pub triangles: usize,
     /// BVH nodes
     pub nodes: usize,
     /// wall time of the build
@@ -241,9 +243,14 @@ impl Accel {
         bvh.nodes = pages::on_huge_pages(std::mem::take(&mut bvh.nodes));
         let prefetch =
             size_of_val(bvh.nodes.as_slice()) + size_of_val(prims.as_slice()) > PREFETCH_BYTES;
-        let triangles_only = prims.iter().all(|p| matches!(p, Prim::Triangle(_)));
+        let triangles = prims
+            .iter()
+            .filter(|p| matches!(p, Prim::Triangle(_)))
+            .count();
+        let triangles_only = triangles == prims.len();
         let stats = BuildStats {
             primitives: prims.len(),
+            triangles,
             nodes: bvh.nodes.len(),
             time: start.elapsed(),
             core_time: core,

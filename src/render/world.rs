@@ -319,12 +319,7 @@ impl World {
 
     /// What the world holds.
     pub fn summary(&self) -> WorldSummary {
-        let triangles = self
-            .accel
-            .prims()
-            .iter()
-            .filter(|p| matches!(p, Prim::Triangle(_)))
-            .count();
+        let triangles = self.accel.stats.triangles;
         let with_brdf = || self.surfaces.iter().filter(|s| !s.bsdf.table.is_null());
         let has = |bits: u32| with_brdf().filter(|s| s.bsdf.lobes & bits != 0).count();
         let mut light_shapes = [0; 4];
