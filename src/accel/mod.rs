@@ -312,6 +312,15 @@ impl Accel {
                 }
             };
         }
+        self.closest_baseline(pre, tmax)
+    }
+
+    /// [`Accel::closest`] with the baseline node test. Out of line, so that
+    /// `closest` stays a branch and a call where it is inlined: the walks'
+    /// stacks (8 KiB) made its frame probe the stack page by page on every
+    /// query, AVX2 or not.
+    #[inline(never)]
+    fn closest_baseline(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
         // SAFETY: not WIDE, so no instruction beyond the baseline's.
         unsafe {
             match (self.prefetch, self.triangles_only) {
@@ -357,6 +366,13 @@ impl Accel {
                 }
             };
         }
+        self.occluded_baseline(pre, tmax)
+    }
+
+    /// [`Accel::occluded`] with the baseline node test, out of line as
+    /// [`Accel::closest_baseline`] is.
+    #[inline(never)]
+    fn occluded_baseline(&self, pre: &RayPre, tmax: f32) -> bool {
         // SAFETY: not WIDE, so no instruction beyond the baseline's.
         unsafe {
             match (self.prefetch, self.triangles_only) {
