@@ -509,9 +509,6 @@ fn any_batch_width_renders_the_same_image() {
 /// equals the film through the plugins, sample counts and all.
 #[test]
 fn the_diffuse_kernel_renders_the_plugins_bits() {
-    use snell::pipeline::Pipeline;
-    use snell::pipeline::run::{self, RunOptions};
-    use snell::render::kernel;
     let room = root().join("pipelines/cornell.toml");
     let scene = |s: &str| format!("load.scene={}", root().join(s).display());
     let size = ["render.width=24", "render.height=18", "render.passes=3"];
@@ -554,27 +551,69 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
     cases.push(vec!["render.sampler=\"independent\"".into()]);
     for case in cases {
         let sets: Vec<String> = size.iter().map(|s| s.to_string()).chain(case).collect();
-        let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
-        let p = Pipeline::load(&room, &sets).unwrap_or_else(|e| panic!("{e}"));
-        let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
-        assert!(
-            kernel::for_job(&prep.job(&p)).is_some(),
-            "{sets:?}: the kernel does not run"
-        );
-        let (with, dropped) = render_counted(&room, &refs);
-        let plugins: Vec<&str> = refs
-            .iter()
-            .copied()
-            .chain(["render.kernel=\"plugins\""])
-            .collect();
-        let (without, dropped_plugins) = render_counted(&room, &plugins);
-        assert!(with.pixels.iter().any(|p| p.n > 0), "{sets:?}: empty film");
-        assert!(
-            with == without,
-            "{sets:?}: the kernel's film differs from the plugins'"
-        );
-        assert_eq!(dropped, dropped_plugins, "{sets:?}");
+        assert_kernel_renders_the_plugins_bits(&room, &sets);
     }
+}
+
+/// On a mesh too large for the cache the kernel traces its lanes' rays
+/// before it reads their hit records (and asks for the records' memory in
+/// between); its film is still the plugins' film bit for bit.
+#[test]
+fn the_diffuse_kernel_reads_large_meshes_records_after_tracing() {
+    let dir = tempdir();
+    let obj = dir.path().join("bumpy.obj");
+    std::fs::write(&obj, snell::bench::bumpy_sphere_obj(40_000)).unwrap();
+    let scene = dir.path().join("bumpy.scn");
+    // Smooth normals (the OBJ has none), a floor and a sphere light, as
+    // igea on a floor.
+    let text = format!(
+        "screen 24 18\ncamera 0 0.1 2.6 0.45\nbrdf 0.7 0.7 0.7 0 0 0 0\nmesh {} 0 0 0 0.8\n\
+         box -4 -0.9 -4 8 0.1 8\nlight 30 30 30\nsphere 1 2 1.5 0.25\n",
+        obj.display()
+    );
+    std::fs::write(&scene, text).unwrap();
+    let sets = [
+        format!("load.scene={}", scene.display()),
+        "render.width=24".into(),
+        "render.height=18".into(),
+        "render.passes=3".into(),
+    ];
+    let room = root().join("pipelines/cornell.toml");
+    let p = snell::pipeline::Pipeline::load(&room, &sets).unwrap();
+    let prep = snell::pipeline::run::prepare(&p, &Default::default(), &mut Quiet).unwrap();
+    assert!(
+        prep.world.accel.prefetches() && !prep.world.vertex_normals.is_empty(),
+        "the mesh is cached or flat: the test misses the path it is for"
+    );
+    assert_kernel_renders_the_plugins_bits(&room, &sets);
+}
+
+/// The film of `room` with `sets`, rendered by the diffuse kernel (which
+/// must be the one to run), equals the plugins' film, sample counts and all.
+fn assert_kernel_renders_the_plugins_bits(room: &std::path::Path, sets: &[String]) {
+    use snell::pipeline::Pipeline;
+    use snell::pipeline::run::{self, RunOptions};
+    use snell::render::kernel;
+    let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let p = Pipeline::load(room, sets).unwrap_or_else(|e| panic!("{e}"));
+    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
+    assert!(
+        kernel::for_job(&prep.job(&p)).is_some(),
+        "{sets:?}: the kernel does not run"
+    );
+    let (with, dropped) = render_counted(room, &refs);
+    let plugins: Vec<&str> = refs
+        .iter()
+        .copied()
+        .chain(["render.kernel=\"plugins\""])
+        .collect();
+    let (without, dropped_plugins) = render_counted(room, &plugins);
+    assert!(with.pixels.iter().any(|p| p.n > 0), "{sets:?}: empty film");
+    assert!(
+        with == without,
+        "{sets:?}: the kernel's film differs from the plugins'"
+    );
+    assert_eq!(dropped, dropped_plugins, "{sets:?}");
 }
 
 /// The kernel runs only where it is the plugins' equal: not for another

@@ -284,6 +284,12 @@ impl Accel {
         self
     }
 
+    /// Whether traversal prefetches: the nodes and primitives outgrow the
+    /// cache (`PREFETCH_BYTES`), and so do the arrays indexed alongside them.
+    pub fn prefetches(&self) -> bool {
+        self.prefetch
+    }
+
     /// The primitives, in BVH leaf order (a hit's index is a position here).
     pub fn prims(&self) -> &[Prim] {
         &self.prims
@@ -752,30 +758,33 @@ impl Accel {
     /// prefetched, never read.
     #[inline(always)]
     fn prefetch_next(&self, node: &CwBvhNode, hits: u32) {
-        let _ = (node, hits);
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let fetch = |p: *const u8, lines: usize| {
-                let a = p as usize & !63;
-                for i in 0..lines {
-                    // SAFETY: prefetching never faults.
-                    unsafe { _mm_prefetch::<_MM_HINT_T0>((a + 64 * i) as *const i8) };
-                }
-            };
-            let nodes = self
-                .bvh
-                .nodes
-                .as_ptr()
-                .wrapping_add(node.child_base_idx as usize);
-            fetch(nodes as *const u8, NODE_LINES);
-            let leaves = hits & 0x00ff_ffff;
-            let first = node.primitive_base_idx as usize + leaves.trailing_zeros() as usize;
-            fetch(
-                self.prims.as_ptr().wrapping_add(first) as *const u8,
-                PRIM_LINES,
-            );
-        }
+        let nodes = self
+            .bvh
+            .nodes
+            .as_ptr()
+            .wrapping_add(node.child_base_idx as usize);
+        prefetch_lines(nodes as *const u8, NODE_LINES);
+        let leaves = hits & 0x00ff_ffff;
+        let first = node.primitive_base_idx as usize + leaves.trailing_zeros() as usize;
+        prefetch_lines(
+            self.prims.as_ptr().wrapping_add(first) as *const u8,
+            PRIM_LINES,
+        );
+    }
+}
+
+/// Asks for `lines` cache lines from the one holding `p` on (none off
+/// x86-64). The addresses are only prefetched, never read, so they may lie
+/// past an array's end.
+#[inline(always)]
+pub(crate) fn prefetch_lines(p: *const u8, lines: usize) {
+    let _ = (p, lines);
+    #[cfg(target_arch = "x86_64")]
+    for i in 0..lines {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let a = (p as usize & !63).wrapping_add(64 * i);
+        // SAFETY: prefetching never faults.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(a as *const i8) };
     }
 }
 

@@ -79,13 +79,43 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
 /// non-finite ray): the `trace` callback, and the diffuse kernel's trace.
 #[inline(always)]
 pub(crate) fn closest_hit(w: &World, ray: &Ray) -> Option<HitC> {
+    Some(closest_found(w, ray)?.record(w, ray))
+}
+
+/// What [`closest_hit`] found before it reads the hit record: the
+/// primitive and its hit.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Found {
+    prim: u32,
+    h: crate::geometry::PrimHit,
+}
+
+impl Found {
+    /// The hit record, as [`closest_hit`] returns it for `ray`, the ray
+    /// this was found along.
+    #[inline(always)]
+    pub(crate) fn record(&self, w: &World, ray: &Ray) -> HitC {
+        w.hit_record(self.prim, self.h, vec(ray.o), vec(ray.d))
+    }
+
+    /// The primitive hit.
+    pub(crate) fn prim(&self) -> u32 {
+        self.prim
+    }
+}
+
+/// [`closest_hit`]'s traversal alone (counted; `None` for a non-finite
+/// ray or a miss), for callers that trace several rays before they read
+/// the records, so that the records' cache misses overlap.
+#[inline(always)]
+pub(crate) fn closest_found(w: &World, ray: &Ray) -> Option<Found> {
     let (o, d) = intake(ray)?;
     let (prim, h) = if w.alpha_cut {
         closest_uncut(w, o, d, ray.tmax)
     } else {
         w.accel.closest(&RayPre::new(o, d), ray.tmax)
     }?;
-    Some(w.hit_record(prim, h, o, d))
+    Some(Found { prim, h })
 }
 
 /// Most cut-out surfaces a ray looks past before it gives up (and stops

@@ -347,6 +347,29 @@ impl World {
         }
     }
 
+    /// Asks for the attributes [`World::hit_record`] reads first for
+    /// `prim`, so that the misses of several hits overlap (a large mesh's
+    /// records miss the cache: 5% of igea on a floor's render waited here).
+    #[inline(always)]
+    pub fn prefetch_attrs(&self, prim: u32) {
+        crate::accel::prefetch_lines(
+            self.attrs.as_ptr().wrapping_add(prim as usize) as *const u8,
+            1,
+        );
+    }
+
+    /// Asks for the smooth normals `prim`'s record reads next, reading its
+    /// attributes (ask for them first with [`World::prefetch_attrs`]).
+    #[inline(always)]
+    pub fn prefetch_normals(&self, prim: u32) {
+        let i = self.attrs[prim as usize].normals;
+        if i != u32::MAX {
+            // 36 bytes: they may straddle two lines.
+            let n = self.vertex_normals.as_ptr().wrapping_add(i as usize);
+            crate::accel::prefetch_lines(n as *const u8, 2);
+        }
+    }
+
     /// The full hit record for primitive `prim` hit at `t` along `(o, d)`.
     #[inline(always)]
     pub fn hit_record(&self, prim: u32, h: crate::geometry::PrimHit, o: Vec3, d: Vec3) -> HitC {

@@ -35,7 +35,9 @@
 mod simd;
 mod sphere_light;
 
-use super::host::{blocked, closest_hit, environment_seen, light_pdf_of, light_sample};
+use super::host::{
+    Found, blocked, closest_found, closest_hit, environment_seen, light_pdf_of, light_sample,
+};
 use super::world::World;
 use snell_plugin::abi::{HitC, U3};
 use snell_plugin::math::Frame;
@@ -127,6 +129,24 @@ pub fn band(
     out: &mut [Rgb],
     first: impl Fn(usize) -> (Sampler, Ray),
 ) -> u64 {
+    if world.accel.prefetches() {
+        band_with::<true>(world, pt, out, first)
+    } else {
+        band_with::<false>(world, pt, out, first)
+    }
+}
+
+/// [`band`], reading the lanes' hit records after all their traces when
+/// `OVERLAP` (scenes too large for the cache, [`crate::accel::Accel::prefetches`]),
+/// each after its own trace otherwise (where the records are cached, the
+/// split costs 2% of the room's instructions and saves no wait).
+#[inline(always)]
+fn band_with<const OVERLAP: bool>(
+    world: &World,
+    pt: &PathTracer,
+    out: &mut [Rgb],
+    first: impl Fn(usize) -> (Sampler, Ray),
+) -> u64 {
     let within = |segments: u32| pt.max_depth == 0 || segments <= pt.max_depth;
     let sample_lights = pt.strategy != Strategy::Bsdf;
     let start = |pixel: usize| {
@@ -155,17 +175,46 @@ pub fn band(
         .lone_sphere(&world.accel)
         .map(|(center, radius, le)| sphere_light::SphereLight { center, radius, le });
     let mut dropped = 0;
+    // The lanes' closest hits, where `hits` has their bits.
+    let mut found = [Found::default(); LANES];
     loop {
         // Trace, emission and the vertex's roulette.
         let mut any = false;
         // Lanes whose path may go on past its vertex: they draw a light
         // sample's and a BRDF sample's numbers there.
         let mut drawing = 0u32;
+        // Where the records miss the cache, every lane's ray is traced
+        // before any record is read, and the records' memory asked for in
+        // two rounds (the attributes, then the normals they point to), so
+        // that the lanes' misses overlap instead of coming one after
+        // another.
+        let mut hits = 0u32;
+        if OVERLAP {
+            for (k, lane) in lanes.iter().enumerate() {
+                if let Some(p) = lane
+                    && let Some(f) = closest_found(world, &p.ray)
+                {
+                    world.prefetch_attrs(f.prim());
+                    found[k] = f;
+                    hits |= 1 << k;
+                }
+            }
+            for (k, f) in found.iter().enumerate() {
+                if hits & (1 << k) != 0 {
+                    world.prefetch_normals(f.prim());
+                }
+            }
+        }
         for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter_mut()).enumerate() {
             *vertex = None;
             let Some(p) = lane else { continue };
             any = true;
-            let Some(c) = closest_hit(world, &p.ray) else {
+            let c = if OVERLAP {
+                (hits & (1 << k) != 0).then(|| found[k].record(world, &p.ray))
+            } else {
+                closest_hit(world, &p.ray)
+            };
+            let Some(c) = c else {
                 if let Some((le, q)) = environment_seen(world, p.ray.d) {
                     let w = found_weight(pt, &p.prev, |_| q);
                     if w > 0.0 {
