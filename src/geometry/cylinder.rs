@@ -49,15 +49,18 @@ impl Cylinder {
             // Discriminant in the form that keeps precision far from the axis.
             let (lx, ly) = (o.x - b / a * d.x, o.y - b / a * d.y);
             let disc = r2 - (lx * lx + ly * ly);
-            if disc >= 0.0 {
-                let c = o.x * o.x + o.y * o.y - r2;
-                let q = -b - (a * disc).sqrt().copysign(b);
-                for t in [c / q, q / a] {
-                    if t > 0.0 && t < best {
-                        let z = o.z + t * d.z;
-                        if (0.0..=self.height).contains(&z) {
-                            best = t;
-                        }
+            // A line that passes the axis farther than the radius meets
+            // neither the side nor a cap (the caps lie within the radius).
+            if disc < 0.0 {
+                return None;
+            }
+            let c = o.x * o.x + o.y * o.y - r2;
+            let q = -b - (a * disc).sqrt().copysign(b);
+            for t in [c / q, q / a] {
+                if t > 0.0 && t < best {
+                    let z = o.z + t * d.z;
+                    if (0.0..=self.height).contains(&z) {
+                        best = t;
                     }
                 }
             }
@@ -178,6 +181,24 @@ mod tests {
         );
         let expected = 2.0 * PI * 0.5 * 2.0 + 2.0 * PI * 0.25;
         assert!((c.area() - expected).abs() < 1e-5);
+    }
+
+    /// A slanted line from above that passes the axis just within the
+    /// radius enters through the top cap; just beyond it, it meets nothing
+    /// (the early return for lines beyond the radius keeps the caps' hits).
+    #[test]
+    fn slanted_rays_by_the_rim() {
+        let c = Cylinder::new(Vec3::ZERO, Vec3::new(0.0, 2.0, 0.0), 0.5);
+        let d = Vec3::new(0.0, -1.0, -1.0).normalize();
+        for (x, hit) in [(0.49, true), (0.51, false), (-0.49, true), (-0.51, false)] {
+            // Through (x, 2, 0) on the top cap's plane, from 1 above it.
+            let o = Vec3::new(x, 3.0, 1.0);
+            let t = c.intersect(o, d, f32::INFINITY);
+            assert_eq!(t.is_some(), hit, "x = {x}: {t:?}");
+            if let Some(t) = t {
+                assert!((o + d * t - Vec3::new(x, 2.0, 0.0)).length() < 1e-5);
+            }
+        }
     }
 
     #[test]
