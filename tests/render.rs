@@ -551,7 +551,7 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
     cases.push(vec!["render.sampler=\"independent\"".into()]);
     for case in cases {
         let sets: Vec<String> = size.iter().map(|s| s.to_string()).chain(case).collect();
-        assert_kernel_renders_the_plugins_bits(&room, &sets);
+        assert_kernel_renders_the_plugins_bits(&room, &sets, |_| {});
     }
 }
 
@@ -579,28 +579,34 @@ fn the_diffuse_kernel_reads_large_meshes_records_after_tracing() {
         "render.passes=3".into(),
     ];
     let room = root().join("pipelines/cornell.toml");
-    let p = snell::pipeline::Pipeline::load(&room, &sets).unwrap();
-    let prep = snell::pipeline::run::prepare(&p, &Default::default(), &mut Quiet).unwrap();
-    assert!(
-        prep.world.accel.prefetches() && !prep.world.vertex_normals.is_empty(),
-        "the mesh is cached or flat: the test misses the path it is for"
-    );
-    assert_kernel_renders_the_plugins_bits(&room, &sets);
+    assert_kernel_renders_the_plugins_bits(&room, &sets, |prep| {
+        assert!(
+            prep.world.accel.prefetches() && !prep.world.vertex_normals.is_empty(),
+            "the mesh is cached or flat: the test misses the path it is for"
+        )
+    });
 }
 
 /// The film of `room` with `sets`, rendered by the diffuse kernel (which
-/// must be the one to run), equals the plugins' film, sample counts and all.
-fn assert_kernel_renders_the_plugins_bits(room: &std::path::Path, sets: &[String]) {
+/// must be the one to run), equals the plugins' film, sample counts and all;
+/// `check` looks at the prepared scene first.
+fn assert_kernel_renders_the_plugins_bits(
+    room: &std::path::Path,
+    sets: &[String],
+    check: impl Fn(&snell::pipeline::run::Prepared),
+) {
     use snell::pipeline::Pipeline;
     use snell::pipeline::run::{self, RunOptions};
     use snell::render::kernel;
     let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
     let p = Pipeline::load(room, sets).unwrap_or_else(|e| panic!("{e}"));
     let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
+    check(&prep);
     assert!(
         kernel::for_job(&prep.job(&p)).is_some(),
         "{sets:?}: the kernel does not run"
     );
+    drop(prep);
     let (with, dropped) = render_counted(room, &refs);
     let plugins: Vec<&str> = refs
         .iter()

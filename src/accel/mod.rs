@@ -120,13 +120,11 @@ const PREFETCH_BYTES: usize = 1 << 20;
 /// a loop over just the children's lines mispredicted at its end, as did
 /// the test for any inner child at all, and igea renders in 0.93–0.94 of
 /// the time without them. Nine lines measured faster than 4, 6 or 11.
-#[cfg(target_arch = "x86_64")]
 const NODE_LINES: usize = 9;
 
 /// Cache lines prefetched from the line of the first primitive a node's
 /// test enters on: 256 B, five or six of the 40-byte primitives (a leaf
 /// holds one to three), branch-free as [`NODE_LINES`].
-#[cfg(target_arch = "x86_64")]
 const PRIM_LINES: usize = 4;
 
 /// How far (relative) beyond the hit found a child must start to be
@@ -285,7 +283,8 @@ impl Accel {
     }
 
     /// Whether traversal prefetches: the nodes and primitives outgrow the
-    /// cache (`PREFETCH_BYTES`), and so do the arrays indexed alongside them.
+    /// cache (`PREFETCH_BYTES`). The renderer takes it as the sign that its
+    /// per-primitive arrays miss the cache too.
     pub fn prefetches(&self) -> bool {
         self.prefetch
     }
@@ -323,8 +322,8 @@ impl Accel {
 
     /// [`Accel::closest`] with the baseline node test. Out of line, so that
     /// `closest` stays a branch and a call where it is inlined: the walks'
-    /// stacks (8 KiB) made its frame probe the stack page by page on every
-    /// query, AVX2 or not.
+    /// stacks (8 KiB here, 4 KiB in the any-hit walk) made its frame probe
+    /// the stack page by page on every query, AVX2 or not.
     #[inline(never)]
     fn closest_baseline(&self, pre: &RayPre, tmax: f32) -> Option<(u32, PrimHit)> {
         // SAFETY: not WIDE, so no instruction beyond the baseline's.

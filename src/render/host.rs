@@ -76,7 +76,8 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
 }
 
 /// The hit record of the closest surface along `ray` (counted; `None` for a
-/// non-finite ray): the `trace` callback, and the diffuse kernel's trace.
+/// miss or a non-finite ray): the `trace` callback, and the diffuse
+/// kernel's trace.
 #[inline(always)]
 pub(crate) fn closest_hit(w: &World, ray: &Ray) -> Option<HitC> {
     Some(closest_found(w, ray)?.record(w, ray))

@@ -349,24 +349,20 @@ impl World {
 
     /// Asks for the attributes [`World::hit_record`] reads first for
     /// `prim`, so that the misses of several hits overlap (a large mesh's
-    /// records miss the cache: 5% of igea on a floor's render waited here).
+    /// records miss the cache: about 4% of igea on a floor's run waited on
+    /// them and the normals they point to).
     #[inline(always)]
-    pub fn prefetch_attrs(&self, prim: u32) {
-        crate::accel::prefetch_lines(
-            self.attrs.as_ptr().wrapping_add(prim as usize) as *const u8,
-            1,
-        );
+    pub(crate) fn prefetch_attrs(&self, prim: u32) {
+        prefetch_span(self.attrs.as_ptr().wrapping_add(prim as usize));
     }
 
     /// Asks for the smooth normals `prim`'s record reads next, reading its
     /// attributes (ask for them first with [`World::prefetch_attrs`]).
     #[inline(always)]
-    pub fn prefetch_normals(&self, prim: u32) {
+    pub(crate) fn prefetch_normals(&self, prim: u32) {
         let i = self.attrs[prim as usize].normals;
         if i != u32::MAX {
-            // 36 bytes: they may straddle two lines.
-            let n = self.vertex_normals.as_ptr().wrapping_add(i as usize);
-            crate::accel::prefetch_lines(n as *const u8, 2);
+            prefetch_span(self.vertex_normals.as_ptr().wrapping_add(i as usize));
         }
     }
 
@@ -474,4 +470,14 @@ impl World {
         };
         t.cut_away(&self.textures, uv, u)
     }
+}
+
+/// Asks for the cache lines of the `T` at `p`: its first byte's and its
+/// last's, which differ where it straddles two (two attributes in sixteen,
+/// and many triangles' normals).
+#[inline(always)]
+fn prefetch_span<T>(p: *const T) {
+    let first = p as *const u8;
+    crate::accel::prefetch_lines(first, 1);
+    crate::accel::prefetch_lines(first.wrapping_add(size_of::<T>() - 1), 1);
 }

@@ -139,7 +139,7 @@ pub fn band(
 /// [`band`], reading the lanes' hit records after all their traces when
 /// `OVERLAP` (scenes too large for the cache, [`crate::accel::Accel::prefetches`]),
 /// each after its own trace otherwise (where the records are cached, the
-/// split costs 2% of the room's instructions and saves no wait).
+/// split costs 2–3.5% of the room's instructions and saves no wait).
 #[inline(always)]
 fn band_with<const OVERLAP: bool>(
     world: &World,
