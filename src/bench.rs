@@ -244,8 +244,8 @@ fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
 }
 
 /// A scene file around a mesh: the mesh scaled to unit size on a floor
-/// under a sphere light, framed by the camera.
-fn mesh_scene(dir: &Path, mesh: &Path, size: (u32, u32)) -> Result<PathBuf, BenchError> {
+/// under a sphere light, framed by the camera (written into `dir`).
+pub fn mesh_scene(dir: &Path, mesh: &Path, size: (u32, u32)) -> Result<PathBuf, BenchError> {
     let scene = Scene::load(mesh)?;
     let (lo, hi) = scene.bounds();
     let ext = (hi - lo).max_element().max(1e-12);

@@ -563,15 +563,9 @@ fn the_diffuse_kernel_reads_large_meshes_records_after_tracing() {
     let dir = tempdir();
     let obj = dir.path().join("bumpy.obj");
     std::fs::write(&obj, snell::bench::bumpy_sphere_obj(40_000)).unwrap();
-    let scene = dir.path().join("bumpy.scn");
-    // Smooth normals (the OBJ has none), a floor and a sphere light, as
-    // igea on a floor.
-    let text = format!(
-        "screen 24 18\ncamera 0 0.1 2.6 0.45\nbrdf 0.7 0.7 0.7 0 0 0 0\nmesh {} 0 0 0 0.8\n\
-         box -4 -0.9 -4 8 0.1 8\nlight 30 30 30\nsphere 1 2 1.5 0.25\n",
-        obj.display()
-    );
-    std::fs::write(&scene, text).unwrap();
+    // The bench's mesh on a floor under a sphere light, as igea on a floor
+    // (smooth normals: the OBJ has none).
+    let scene = snell::bench::mesh_scene(dir.path(), &obj, (24, 18)).unwrap();
     let sets = [
         format!("load.scene={}", scene.display()),
         "render.width=24".into(),
