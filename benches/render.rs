@@ -69,7 +69,7 @@ fn cornell(c: &mut Criterion) {
 /// Model only what a scene needs: the diffuse room through the full seed
 /// material (`ggx`, whose glossy and transmission lobes the room's Ks = Kt
 /// = 0 switch off) must cost what the plain `diffuse` plugin costs (both
-/// through the plugins: the diffuse kernel would run for `diffuse` alone).
+/// through the plugins: the path kernel would shade `diffuse` itself).
 fn diffuse_scene_with_transmission_plugins(c: &mut Criterion) {
     let mut group = c.benchmark_group("diffuse_room_by_brdf");
     group.sample_size(20);

@@ -245,3 +245,34 @@ fn an_image_that_cannot_be_decoded_names_the_file_and_the_image() {
         "{err}"
     );
 }
+
+/// A textured surface's BRDF is bound per hit, which the host's path
+/// kernel does not do: such a scene renders through the plugins, and one
+/// with factors alone through the kernel (tests/render.rs holds its film).
+#[test]
+fn textures_keep_the_render_on_the_plugins() {
+    use snell::pipeline::Pipeline;
+    use snell::pipeline::run::{self, RunOptions};
+    use snell::render::{kernel, world::Shading};
+    let dir = tempdir();
+    write_png(dir.path());
+    let textured = write_quad(
+        dir.path(),
+        "textured",
+        r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0, "roughnessFactor": 0.5}}"#,
+        true,
+    );
+    let plain = write_quad(
+        dir.path(),
+        "plain",
+        r#"{"pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0.5}}"#,
+        false,
+    );
+    for (scene, runs) in [(textured, None), (plain, Some(Shading::Plugins))] {
+        let pipeline = quad_pipeline(dir.path(), &scene, "path", 1, 1.0, "");
+        let p = Pipeline::load(&pipeline, &[] as &[String]).unwrap_or_else(|e| panic!("{e}"));
+        let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
+        let shading = kernel::for_job(&prep.job(&p)).and(prep.world.shading);
+        assert_eq!(shading, runs, "{}", scene.display());
+    }
+}

@@ -485,7 +485,7 @@ fn any_batch_width_renders_the_same_image() {
         prep.integrator.li_n.is_some(),
         "the path integrator has li_n"
     );
-    // The batch entry is the plugins' path: the diffuse kernel would skip it.
+    // The batch entry is the plugins' path: the path kernel would skip it.
     prep.integrator.kernel = None;
     let films = [1, 5, 16].map(|lanes| {
         let job = Job {
@@ -551,7 +551,79 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
     cases.push(vec!["render.sampler=\"independent\"".into()]);
     for case in cases {
         let sets: Vec<String> = size.iter().map(|s| s.to_string()).chain(case).collect();
-        assert_kernel_renders_the_plugins_bits(&room, &sets, |_| {});
+        assert_kernel_renders_the_plugins_bits(&room, &sets, |prep| {
+            assert_eq!(
+                prep.world.shading,
+                Some(snell::render::world::Shading::Lambert),
+                "{sets:?}: not the diffuse kernel"
+            )
+        });
+    }
+}
+
+/// With other BRDFs than Lambert's the kernel calls their plugins' batch
+/// entries, and follows `li` through media, delta lobes and refraction: on
+/// glossy rooms, glass with Beer's law (nested, total internal reflection,
+/// a camera inside it, in an emitter), a mirror, glTF's own model, Lambert
+/// beside plugins, an environment, and under every option `path` reads,
+/// its film is the plugins' film bit for bit.
+#[test]
+fn the_path_kernel_renders_the_plugins_bits_with_any_brdf() {
+    let room = root().join("pipelines/cornell.toml");
+    let scene = |s: &str| format!("load.scene={:?}", root().join(s).display().to_string());
+    let brdf = |b: &str| format!("materials.brdf={b:?}");
+    let size = ["render.width=24", "render.height=18", "render.passes=3"];
+    let mut cases: Vec<Vec<String>> = ["ggx", "phong", "beckmann"]
+        .iter()
+        .map(|b| vec![brdf(b)])
+        .collect();
+    for s in [
+        "scenes/transmission.scn",
+        "scenes/hard/beer-slab.scn",
+        "scenes/hard/nested-glass.scn",
+        "scenes/hard/tir-slab.scn",
+        "scenes/hard/glass-camera.scn",
+        "scenes/hard/glass-in-emitter.scn",
+        "scenes/hard/mirror.scn",
+        "scenes/hard/plastic-in-emitter.scn",
+    ] {
+        cases.push(vec![scene(s), brdf("ggx")]);
+    }
+    cases.push(vec![scene("scenes/transmission.scn"), brdf("phong")]);
+    cases.push(vec![scene("scenes/hard/furnace.gltf"), brdf("gltf-pbr")]);
+    cases.push(vec![
+        scene("scenes/hard/plastic-in-emitter.gltf"),
+        brdf("gltf-pbr"),
+    ]);
+    // Lambert in the kernel beside two plugins (the room's cylinder and sphere).
+    cases.push(vec![
+        r#"materials.assign=[{match = "5", brdf = "ggx"}, {match = "6", brdf = "phong"}]"#.into(),
+    ]);
+    let glass = || vec![scene("scenes/transmission.scn"), brdf("ggx")];
+    cases.push([glass(), vec!["environment.color=[0.3, 0.4, 0.5]".into()]].concat());
+    cases.push([glass(), vec!["render.sampler=\"independent\"".into()]].concat());
+    for opts in [
+        "mis=\"balance\"",
+        "mis=\"half\"",
+        "mis=\"light\"",
+        "mis=\"bsdf\"",
+        "rr=0.8",
+        "rr_depth=0",
+        "rr_scale=1",
+        "rr_in_mis=true",
+        "max_depth=3",
+    ] {
+        cases.push([glass(), vec![format!("render.params.{opts}")]].concat());
+    }
+    for case in cases {
+        let sets: Vec<String> = size.iter().map(|s| s.to_string()).chain(case).collect();
+        assert_kernel_renders_the_plugins_bits(&room, &sets, |prep| {
+            assert_eq!(
+                prep.world.shading,
+                Some(snell::render::world::Shading::Plugins),
+                "{sets:?}: not the plugins' kernel"
+            )
+        });
     }
 }
 
@@ -616,11 +688,13 @@ fn assert_kernel_renders_the_plugins_bits(
     assert_eq!(dropped, dropped_plugins, "{sets:?}");
 }
 
-/// The kernel runs only where it is the plugins' equal: not for another
-/// BRDF or glTF's own model, not for a user's `path` or `diffuse`, not when
-/// the pipeline asks for the plugins.
+/// The kernel runs only where it is the plugins' equal: not for a user's
+/// `path`, not when the pipeline asks for the plugins (nor where textures
+/// bind a BRDF per hit: tests/gltf_pbr.rs). Lambert is the kernel's own
+/// only for the shipped `diffuse`: other BRDFs, a user's `diffuse` among
+/// them, and glTF's own model go through their plugins' batch entries.
 #[test]
-fn the_diffuse_kernel_stays_out_of_scenes_it_does_not_model() {
+fn the_path_kernel_stays_out_of_scenes_it_does_not_model() {
     use snell::pipeline::Pipeline;
     use snell::pipeline::run::{self, RunOptions};
     use snell::render::kernel;
@@ -650,18 +724,24 @@ fn the_diffuse_kernel_stays_out_of_scenes_it_does_not_model() {
             .display()
             .to_string()
     );
-    for sets in [
-        vec!["materials.brdf=\"ggx\"".to_string()],
-        vec![gltf, "materials.brdf=\"gltf-pbr\"".into()],
-        vec!["render.kernel=\"plugins\"".into()],
-        vec![own_path],
-        vec![own_diffuse],
+    use snell::render::world::Shading;
+    for (sets, runs) in [
+        (vec!["render.kernel=\"plugins\"".to_string()], None),
+        (vec![own_path], None),
+        (vec![], Some(Shading::Lambert)),
+        (
+            vec!["materials.brdf=\"ggx\"".into()],
+            Some(Shading::Plugins),
+        ),
+        (
+            vec![gltf, "materials.brdf=\"gltf-pbr\"".into()],
+            Some(Shading::Plugins),
+        ),
+        (vec![own_diffuse], Some(Shading::Plugins)),
     ] {
         let p = Pipeline::load(&room, &sets).unwrap_or_else(|e| panic!("{e}"));
         let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
-        assert!(
-            kernel::for_job(&prep.job(&p)).is_none(),
-            "{sets:?}: the kernel runs"
-        );
+        let shading = kernel::for_job(&prep.job(&p)).and(prep.world.shading);
+        assert_eq!(shading, runs, "{sets:?}");
     }
 }

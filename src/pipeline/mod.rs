@@ -554,9 +554,9 @@ pub struct Pipeline {
     pub seed: u64,
     /// Owen-scrambled Sobol points (default) or independent numbers
     pub sampler: SamplerKind,
-    /// `render.kernel = "auto"`: the host's diffuse kernel runs in place of
-    /// the shipped `path` and `diffuse` plugins where the scene allows it;
-    /// `"plugins"` always calls the plugins
+    /// `render.kernel = "auto"`: the host's path kernel runs in place of
+    /// the shipped `path` plugin where the scene allows it (and of the
+    /// shipped `diffuse`'s calls); `"plugins"` always calls the plugins
     pub kernels: bool,
     /// seconds one pass may take before the render is declared stuck (0: no limit)
     pub pass_timeout: f64,

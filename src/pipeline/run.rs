@@ -898,7 +898,7 @@ pub fn prepare(
             summary.features(),
             assigned,
             match crate::render::kernel::applies(&integrator, &world) {
-                Some(_) => format!("; {}", crate::render::kernel::LOG_NAME),
+                Some(_) => format!("; {}", crate::render::kernel::log_name(&world)),
                 None => String::new(),
             }
         ),

@@ -658,7 +658,7 @@ pub struct IntegratorInstance {
     pub inst: *mut c_void,
     /// plugin name, for messages
     pub name: String,
-    /// the estimator, where the host's diffuse kernel may run in the
+    /// the estimator, where the host's path kernel may run in the
     /// plugin's place (the shipped `path`; `render/kernel`)
     pub kernel: Option<snell_transport::PathTracer>,
 }

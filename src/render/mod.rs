@@ -229,7 +229,7 @@ pub fn render_shared(
             .par_chunks_mut(w * BAND_ROWS)
             .enumerate()
             .map(|(band, out)| match kernel {
-                Some(pt) => Ok(kernel_band(job, pt, band * BAND_ROWS, w, pass, out)),
+                Some(pt) => kernel_band(job, pt, band * BAND_ROWS, w, pass, out),
                 None => render_band(job, &api, band * BAND_ROWS, w, pass, out),
             })
             .try_reduce(|| (0, 0), |a, b| Ok((a.0 + b.0, a.1 + b.1)));
@@ -289,7 +289,7 @@ struct SharedApi(snell_plugin::abi::HostApi);
 // SAFETY: its context is a `&World`, which is Sync; the callbacks are plain functions.
 unsafe impl Sync for SharedApi {}
 
-/// One band of rows for one pass through the diffuse kernel, the same
+/// One band of rows for one pass through the path kernel, the same
 /// samples as [`render_band`]'s; returns (dropped samples, rays traced).
 fn kernel_band(
     job: &Job,
@@ -298,10 +298,10 @@ fn kernel_band(
     w: usize,
     pass: u32,
     out: &mut [Rgb],
-) -> (u64, u64) {
+) -> Result<(u64, u64), String> {
     host::take_ray_count();
-    let dropped = kernel::band(job.world, pt, out, |i| camera_sample(job, y0, w, pass, i));
-    (dropped, host::take_ray_count())
+    let dropped = kernel::band(job.world, pt, out, |i| camera_sample(job, y0, w, pass, i))?;
+    Ok((dropped, host::take_ray_count()))
 }
 
 /// The camera sample of pass `pass` at pixel `i` of the band starting at

@@ -39,8 +39,20 @@ pub struct SurfaceRt {
     /// index into `World::textured` or `u32::MAX`: what varies over it
     pub textured: u32,
     /// Kd, where the BRDF is the shipped `diffuse` plugin's (made from the
-    /// material alone): the diffuse kernel shades such a surface itself
+    /// material alone): the kernel shades such a surface itself
     pub lambert: Option<Rgb>,
+    /// index into `World::batches` of the BRDF's plugin (`u32::MAX` for emitters)
+    pub batch: u32,
+}
+
+/// How the host's path kernel shades a scene it can render (`render/kernel`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shading {
+    /// every surface with a BRDF has the shipped `diffuse` one: Lambert in
+    /// the kernel, and nothing else compiled in
+    Lambert,
+    /// other BRDFs too, through their plugins' batch entries
+    Plugins,
 }
 
 /// Everything the render callbacks read; immutable during a render.
@@ -69,9 +81,9 @@ pub struct World {
     pub extent: f32,
     /// the batch entries of each BRDF plugin the surfaces use (ABI v1.6)
     pub batches: Vec<BrdfBatchHandle>,
-    /// every surface with a BRDF has the shipped `diffuse` one, and none
-    /// has textures or alpha: what the diffuse kernel needs of the surfaces
-    pub lambert_only: bool,
+    /// how the path kernel shades this scene; `None` where it cannot (a
+    /// surface with textures or alpha, whose BRDF is bound per hit)
+    pub shading: Option<Shading>,
     _brdfs: Vec<BrdfInstance>,
 }
 
@@ -171,6 +183,7 @@ impl World {
                 two_sided: s.two_sided(),
                 textured: u32::MAX,
                 lambert: None,
+                batch: u32::MAX,
             };
             let mut bind = None;
             if let Some(m) = s.material() {
@@ -200,12 +213,16 @@ impl World {
                 };
                 brdfs.push(inst);
                 let batch = plugin.brdf_batch();
-                if !batches
+                rt.batch = match batches
                     .iter()
-                    .any(|b: &BrdfBatchHandle| b.table == batch.table)
+                    .position(|b: &BrdfBatchHandle| b.table == batch.table)
                 {
-                    batches.push(batch);
-                }
+                    Some(i) => i,
+                    None => {
+                        batches.push(batch);
+                        batches.len() - 1
+                    }
+                } as u32;
             }
             if let Some(t) = pbr.and_then(|g| Textured::new(g, bind)) {
                 textured.push(t);
@@ -274,10 +291,16 @@ impl World {
             }
         }
         let alpha_cut = textured.iter().any(Textured::cuts);
-        let lambert_only = textured.is_empty()
-            && surfaces
+        let shading = textured.is_empty().then(|| {
+            if surfaces
                 .iter()
-                .all(|s| s.bsdf.table.is_null() || s.lambert.is_some());
+                .all(|s| s.bsdf.table.is_null() || s.lambert.is_some())
+            {
+                Shading::Lambert
+            } else {
+                Shading::Plugins
+            }
+        });
         Ok(World {
             accel,
             attrs,
@@ -290,7 +313,7 @@ impl World {
             lights: Lights::new(lights),
             extent,
             batches,
-            lambert_only,
+            shading,
             _brdfs: brdfs,
         })
     }

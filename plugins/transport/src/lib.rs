@@ -124,7 +124,7 @@ pub fn agrees_with_face(hit: &Hit, wi: snell_plugin::V3, wi_world: snell_plugin:
 /// one if `wi` leaves by that side; across the surface, the object's inside
 /// if `wi` enters it, air if it leaves it (media are not nested).
 #[inline]
-fn shadow_medium(
+pub fn shadow_medium(
     hit: &Hit,
     arrived: Option<Rgb>,
     wo: snell_plugin::V3,

@@ -1,15 +1,21 @@
-//! The diffuse kernel: the shipped `path` integrator's estimator with the
-//! shipped `diffuse` BRDF, run in the host with no plugin call, for scenes
-//! that need nothing else (every material Lambertian, no textures or alpha).
+//! The path kernel: the shipped `path` integrator's estimator run in the
+//! host, eight paths at a time, for scenes without textures or alpha. A
+//! surface with the shipped `diffuse` BRDF is shaded in the kernel itself
+//! with no plugin call; any other BRDF through its plugin's batch entries
+//! (ABI v1.6, [`batch`]), one call per plugin and stage for the lanes that
+//! need it. Where every material is Lambert's (the diffuse kernel) the
+//! kernel is compiled without the plugins' stages, media and delta lobes.
 //!
 //! Each path does `PathTracer::li`'s operations in `li`'s order, on the
 //! values the callbacks and `Diffuse` would have computed, through the same
 //! host functions (`closest_hit`, `light_sample`, `light_pdf_of`, `blocked`,
 //! `environment_seen`) and the same shared math (`Hit::facing`, frames,
 //! `cosine_hemisphere`, here in lanes, the MIS weights), so its film is the
-//! plugins' film bit for bit (tests/render.rs holds it to that). What it leaves out is
-//! what a diffuse-only scene never reaches in `li`: media (Lambert does not
-//! transmit), delta lobes, and η² in the roulette (1 without refraction).
+//! plugins' film bit for bit (tests/render.rs holds it to that). With the
+//! plugins' stages it follows all of `li`: media and Beer's law, delta
+//! lobes, η² in the roulette. Without them it leaves out what a
+//! diffuse-only scene never reaches there (Lambert neither transmits nor
+//! has a delta lobe, so η² stays 1).
 //!
 //! Eight paths are in flight at once ([`band`]), each stage of a vertex run
 //! for every lane before the next, and a lane whose path ends takes the
@@ -32,18 +38,20 @@
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod batch;
 mod simd;
 mod sphere_light;
 
 use super::host::{
     Found, blocked, closest_found, closest_hit, environment_seen, light_pdf_of, light_sample,
 };
-use super::world::World;
-use snell_plugin::abi::{HitC, U3};
+use super::world::{Shading, World};
+use batch::Brdf;
+use snell_plugin::abi::U3;
 use snell_plugin::math::Frame;
 use snell_plugin::sampler::{REQUEST_LANES, next_u3_and_1d_lanes, next_u3_lanes};
-use snell_plugin::{Hit, Ray, Rgb, Sampler, V3};
-use snell_transport::{PathTracer, Strategy, agrees_with_face};
+use snell_plugin::{BrdfSample, Hit, Lobes, Ray, Rgb, Sampler, V3};
+use snell_transport::{PathTracer, Strategy, agrees_with_face, beer, shadow_medium};
 use std::f32::consts::FRAC_1_PI;
 
 /// The kernel `job` may run in place of its integrator plugin, if any.
@@ -51,28 +59,40 @@ pub fn for_job<'a>(job: &'a super::Job) -> Option<&'a PathTracer> {
     applies(job.integrator, job.world)
 }
 
-/// The estimator of `integrator` if the diffuse kernel can stand in for it
-/// on `world`: the shipped `path` (unless the pipeline asked for the
-/// plugins), every material the shipped `diffuse` without textures or alpha.
+/// The estimator of `integrator` if the kernel can stand in for it on
+/// `world`: the shipped `path` (unless the pipeline asked for the plugins)
+/// in a scene without textures or alpha.
 pub fn applies<'a>(
     integrator: &'a crate::plugin::IntegratorInstance,
     world: &World,
 ) -> Option<&'a PathTracer> {
-    integrator.kernel.as_ref().filter(|_| world.lambert_only)
+    integrator
+        .kernel
+        .as_ref()
+        .filter(|_| world.shading.is_some())
 }
 
-/// What the log says of the kernel that renders: the host's diffuse
-/// kernel, or nothing when the plugins do.
-pub const LOG_NAME: &str = "diffuse kernel in the host, in place of the path and diffuse plugins";
+/// What the log says of the kernel that renders on `world` (where
+/// [`applies`] found one).
+pub fn log_name(world: &World) -> &'static str {
+    match world.shading {
+        Some(Shading::Lambert) => {
+            "diffuse kernel in the host, in place of the path and diffuse plugins"
+        }
+        _ => {
+            "path kernel in the host, in place of the path plugin, BRDFs through their batch entries"
+        }
+    }
+}
 
-/// `PathTracer::found_weight` for Lambert's lobe, which is never a delta:
-/// the weight of emission a BRDF sample from `prev` found, against `q`, the
-/// pdf a light sample from that vertex would have had for it.
+/// `PathTracer::found_weight`: the weight of emission a BRDF sample from
+/// `prev` found, against `q`, the pdf a light sample from that vertex would
+/// have had for it (1 after a delta lobe, which light samples never find).
 #[inline]
-fn found_weight(pt: &PathTracer, prev: &Option<(V3, f32)>, q: impl FnOnce(V3) -> f32) -> f32 {
+fn found_weight(pt: &PathTracer, prev: &Option<(V3, f32, bool)>, q: impl FnOnce(V3) -> f32) -> f32 {
     match prev {
-        None => 1.0,
-        Some((from, pdf)) => {
+        None | Some((_, _, true)) => 1.0,
+        Some((from, pdf, false)) => {
             let q = if pt.strategy != Strategy::Bsdf {
                 q(*from)
             } else {
@@ -83,11 +103,22 @@ fn found_weight(pt: &PathTracer, prev: &Option<(V3, f32)>, q: impl FnOnce(V3) ->
     }
 }
 
-/// Kd of the surface `hit` is on, or `None` if it only emits.
+/// How the surface `hit` is on scatters: Lambert's Kd, or (with
+/// `PLUGINS`) its plugin BRDF; `None` if it only emits.
 #[inline]
-fn lambert(world: &World, hit: &HitC) -> Option<Rgb> {
-    let surface = world.attrs[hit.prim as usize].surface;
-    world.surfaces[surface as usize].lambert
+fn shade<const PLUGINS: bool>(world: &World, hit: &Hit) -> Option<(Rgb, Option<Brdf>)> {
+    let s = &world.surfaces[world.attrs[hit.c.prim as usize].surface as usize];
+    match s.lambert {
+        Some(kd) => Some((kd, None)),
+        None if PLUGINS && !hit.c.bsdf.table.is_null() => Some((
+            Rgb::BLACK,
+            Some(Brdf {
+                batch: s.batch,
+                inst: hit.c.bsdf.inst,
+            }),
+        )),
+        None => None,
+    }
 }
 
 /// Paths in flight together in [`band`]: as many as the sampler draws
@@ -102,16 +133,21 @@ struct Path {
     ray: Ray,
     beta: Rgb,
     l: Rgb,
-    /// the previous vertex's point and the pdf its BRDF sampled `ray`
-    /// with (all a light's pdf needs of it)
-    prev: Option<(V3, f32)>,
+    /// the previous vertex's point, the pdf its BRDF sampled `ray` with
+    /// (all a light's pdf needs of it), and whether that lobe was a delta
+    prev: Option<(V3, f32, bool)>,
     depth: u32,
+    /// the medium `ray` travels through: its attenuation per unit length
+    medium: Option<Rgb>,
+    /// the product of η² over the refractions so far (for the roulette)
+    eta2: f32,
 }
 
 /// What a vertex's stages hand on to the next, per lane.
 #[derive(Clone, Copy)]
 struct Vertex {
     hit: Hit,
+    /// Lambert's Kd, where the surface has no plugin BRDF (`band_with`'s `brdfs`)
     kd: Rgb,
     wo: V3,
     q_cont: f32,
@@ -122,31 +158,35 @@ struct Vertex {
 
 /// The film values of `out`'s pixels, `LANES` paths at a time (`first(i)`
 /// starts pixel `i`'s path: its sampler after the camera jitter, and its
-/// camera ray); returns the samples that were NaN or infinite.
+/// camera ray); returns the samples that were NaN or infinite, or what a
+/// BRDF plugin's failure says.
 pub fn band(
     world: &World,
     pt: &PathTracer,
     out: &mut [Rgb],
     first: impl Fn(usize) -> (Sampler, Ray),
-) -> u64 {
-    if world.accel.prefetches() {
-        band_with::<true>(world, pt, out, first)
-    } else {
-        band_with::<false>(world, pt, out, first)
+) -> Result<u64, String> {
+    let plugins = world.shading != Some(Shading::Lambert);
+    match (world.accel.prefetches(), plugins) {
+        (true, false) => band_with::<true, false>(world, pt, out, first),
+        (false, false) => band_with::<false, false>(world, pt, out, first),
+        (true, true) => band_with::<true, true>(world, pt, out, first),
+        (false, true) => band_with::<false, true>(world, pt, out, first),
     }
 }
 
 /// [`band`], reading the lanes' hit records after all their traces when
 /// `OVERLAP` (scenes too large for the cache, [`crate::accel::Accel::prefetches`]),
 /// each after its own trace otherwise (where the records are cached, the
-/// split costs 2–3.5% of the room's instructions and saves no wait).
+/// split costs 2–3.5% of the room's instructions and saves no wait); with
+/// the plugins' stages, media and delta lobes when `PLUGINS`.
 #[inline(always)]
-fn band_with<const OVERLAP: bool>(
+fn band_with<const OVERLAP: bool, const PLUGINS: bool>(
     world: &World,
     pt: &PathTracer,
     out: &mut [Rgb],
     first: impl Fn(usize) -> (Sampler, Ray),
-) -> u64 {
+) -> Result<u64, String> {
     let within = |segments: u32| pt.max_depth == 0 || segments <= pt.max_depth;
     let sample_lights = pt.strategy != Strategy::Bsdf;
     let start = |pixel: usize| {
@@ -159,6 +199,8 @@ fn band_with<const OVERLAP: bool>(
             l: Rgb::BLACK,
             prev: None,
             depth: 1,
+            medium: None,
+            eta2: 1.0,
         }
     };
     let mut next = 0;
@@ -177,12 +219,16 @@ fn band_with<const OVERLAP: bool>(
     let mut dropped = 0;
     // The lanes' closest hits, where `hits` has their bits.
     let mut found = [Found::default(); LANES];
+    // The vertices' plugin BRDFs, for their batch calls (with `PLUGINS`).
+    let mut calls = batch::Calls::new();
     loop {
         // Trace, emission and the vertex's roulette.
         let mut any = false;
-        // Lanes whose path may go on past its vertex: they draw a light
-        // sample's and a BRDF sample's numbers there.
+        // Lanes whose path may go on past its vertex: they draw a BRDF
+        // sample's numbers there, and those of `lighting` (all but delta
+        // lobes) a light sample's before.
         let mut drawing = 0u32;
+        let mut lighting = 0u32;
         // Where the records miss the cache, every lane's ray is traced
         // before any record is read, and the records' memory asked for in
         // two rounds (the attributes, then the normals they point to), so
@@ -207,6 +253,9 @@ fn band_with<const OVERLAP: bool>(
         }
         for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter_mut()).enumerate() {
             *vertex = None;
+            if PLUGINS {
+                calls.set(k, None, V3::ZERO);
+            }
             let Some(p) = lane else { continue };
             any = true;
             let c = if OVERLAP {
@@ -218,7 +267,12 @@ fn band_with<const OVERLAP: bool>(
                 if let Some((le, q)) = environment_seen(world, p.ray.d) {
                     let w = found_weight(pt, &p.prev, |_| q);
                     if w > 0.0 {
-                        p.l += p.beta * le * w;
+                        match p.medium {
+                            Some(a) if PLUGINS => {
+                                p.l += p.beta * beer(a, f32::INFINITY) * le * w;
+                            }
+                            _ => p.l += p.beta * le * w,
+                        }
                     }
                 }
                 continue;
@@ -228,19 +282,26 @@ fn band_with<const OVERLAP: bool>(
                 frame: Frame::from_normal(c.ns),
             }
             .facing(-p.ray.d);
+            if PLUGINS && let Some(a) = p.medium {
+                p.beta *= beer(a, hit.c.t);
+            }
             if hit.is_light() {
                 let w = found_weight(pt, &p.prev, |from| light_pdf_of(world, from, &hit.c));
                 if w > 0.0 {
                     p.l += p.beta * hit.le() * w;
                 }
             }
-            let Some(kd) = lambert(world, &hit.c) else {
+            let Some((kd, brdf)) = shade::<PLUGINS>(world, &hit) else {
                 continue;
             };
             let wo = hit.to_local(-p.ray.d);
-            // η² is 1 without refraction.
-            let q_cont = pt.continuation(p.depth, p.beta, 1.0);
+            // Without the plugins η² is 1: Lambert does not refract.
+            let eta2 = if PLUGINS { p.eta2 } else { 1.0 };
+            let q_cont = pt.continuation(p.depth, p.beta, eta2);
             let rr_active = q_cont < 1.0;
+            if PLUGINS {
+                calls.set(k, brdf, wo);
+            }
             *vertex = Some(Vertex {
                 hit,
                 kd,
@@ -256,6 +317,9 @@ fn band_with<const OVERLAP: bool>(
             });
             if within(p.depth + 1) {
                 drawing |= 1 << k;
+                if !PLUGINS || Lobes(hit.c.bsdf.lobes).has_non_delta() {
+                    lighting |= 1 << k;
+                }
             }
         }
         if !any {
@@ -264,10 +328,10 @@ fn band_with<const OVERLAP: bool>(
         // Light samples.
         if sample_lights {
             let mut queries = [sphere_light::Query::default(); LANES];
-            let u = samplers_where(&mut lanes, drawing, next_u3_lanes);
+            let u = samplers_where(&mut lanes, lighting, next_u3_lanes);
             for (k, vertex) in vertices.iter().enumerate() {
                 if let Some(v) = vertex
-                    && drawing & (1 << k) != 0
+                    && lighting & (1 << k) != 0
                 {
                     queries[k] = sphere_light::Query {
                         p: v.hit.c.p,
@@ -279,10 +343,10 @@ fn band_with<const OVERLAP: bool>(
             }
             let mut samples = [None; LANES];
             let todo = match &sphere {
-                Some(light) if drawing != 0 => {
-                    sphere_light::sample(light, world.extent, &queries, drawing, &mut samples)
+                Some(light) if lighting != 0 => {
+                    sphere_light::sample(light, world.extent, &queries, lighting, &mut samples)
                 }
-                _ => drawing,
+                _ => lighting,
             };
             for (k, vertex) in vertices.iter_mut().enumerate() {
                 if let Some(v) = vertex {
@@ -294,27 +358,10 @@ fn band_with<const OVERLAP: bool>(
                 }
             }
             // Their shadow rays and contributions.
-            for (lane, vertex) in lanes.iter_mut().zip(vertices.iter()) {
-                let (Some(p), Some(v)) = (lane, vertex) else {
-                    continue;
-                };
-                let Some(ls) = v.light else { continue };
-                let (hit, wo) = (&v.hit, v.wo);
-                let wi = hit.to_local(ls.wi);
-                let f = if agrees_with_face(hit, wi, ls.wi) && wo.z * wi.z > 0.0 {
-                    v.kd * FRAC_1_PI
-                } else {
-                    Rgb::BLACK
-                };
-                if !f.is_black() && !blocked(world, hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
-                    let pdf = if wo.z * wi.z > 0.0 {
-                        wi.z.abs() * FRAC_1_PI
-                    } else {
-                        0.0
-                    };
-                    let w = pt.strategy.light_weight(ls.pdf, pdf * v.q_rr);
-                    p.l += p.beta * f * ls.le * (wi.z.abs() * w / ls.pdf);
-                }
+            if PLUGINS {
+                lights_through_plugins(world, pt, &mut lanes, &vertices, &mut calls)?;
+            } else {
+                lights_lambert(world, pt, &mut lanes, &vertices);
             }
         }
         // The BRDF samples that continue the paths; ended paths hand
@@ -325,11 +372,20 @@ fn band_with<const OVERLAP: bool>(
         let of_lanes = |f: &dyn Fn(&(U3, f32)) -> f32| simd::F8::from(u.each_ref().map(f));
         let wi = simd::cosine_hemisphere(of_lanes(&|u| u.0.u1), of_lanes(&|u| u.0.u2));
         let (x, y, z) = (wi.x.to_array(), wi.y.to_array(), wi.z.to_array());
+        // The plugins' samples, where a lane's surface has one.
+        let mut sampled = [None; LANES];
+        if PLUGINS {
+            calls.sample(world, drawing & calls.mask(), &u, &mut sampled)?;
+        }
         for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices.iter()).enumerate() {
             let Some(p) = lane else { continue };
             if let Some(v) = vertex
                 && drawing & (1 << k) != 0
-                && continues(p, v, V3::new(x[k], y[k], z[k]), u[k].1)
+                && if PLUGINS && calls.mask() & (1 << k) != 0 {
+                    continues_sampled(p, v, sampled[k], u[k].1)
+                } else {
+                    continues(p, v, V3::new(x[k], y[k], z[k]), u[k].1)
+                }
             {
                 continue;
             }
@@ -341,7 +397,102 @@ fn band_with<const OVERLAP: bool>(
             next += 1;
         }
     }
-    dropped
+    Ok(dropped)
+}
+
+/// The light samples' shadow rays and contributions where every surface is
+/// Lambert's.
+#[inline(always)]
+fn lights_lambert(
+    world: &World,
+    pt: &PathTracer,
+    lanes: &mut [Option<Path>; LANES],
+    vertices: &[Option<Vertex>; LANES],
+) {
+    for (lane, vertex) in lanes.iter_mut().zip(vertices.iter()) {
+        let (Some(p), Some(v)) = (lane, vertex) else {
+            continue;
+        };
+        let Some(ls) = v.light else { continue };
+        let (hit, wo) = (&v.hit, v.wo);
+        let wi = hit.to_local(ls.wi);
+        let f = if agrees_with_face(hit, wi, ls.wi) && wo.z * wi.z > 0.0 {
+            v.kd * FRAC_1_PI
+        } else {
+            Rgb::BLACK
+        };
+        if !f.is_black() && !blocked(world, hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
+            let pdf = if wo.z * wi.z > 0.0 {
+                wi.z.abs() * FRAC_1_PI
+            } else {
+                0.0
+            };
+            let w = pt.strategy.light_weight(ls.pdf, pdf * v.q_rr);
+            p.l += p.beta * f * ls.le * (wi.z.abs() * w / ls.pdf);
+        }
+    }
+}
+
+/// The light samples' shadow rays and contributions with the BRDFs' values
+/// and pdfs from Lambert's lobe in the kernel or the plugins' batch
+/// entries, in `li`'s steps: a value for each lane whose light sample is on
+/// the face's side, the shadow rays of those not black, then a pdf for
+/// each unblocked one.
+#[inline(always)]
+fn lights_through_plugins(
+    world: &World,
+    pt: &PathTracer,
+    lanes: &mut [Option<Path>; LANES],
+    vertices: &[Option<Vertex>; LANES],
+    calls: &mut batch::Calls,
+) -> Result<(), String> {
+    let mut wi = [V3::ZERO; LANES];
+    let plugin = calls.mask();
+    let mut f = [Rgb::BLACK; LANES];
+    let mut evals = 0u32;
+    for (k, vertex) in vertices.iter().enumerate() {
+        let Some(v) = vertex else { continue };
+        let Some(ls) = v.light else { continue };
+        wi[k] = v.hit.to_local(ls.wi);
+        if agrees_with_face(&v.hit, wi[k], ls.wi) {
+            if plugin & (1 << k) != 0 {
+                evals |= 1 << k;
+                batch::set(&mut calls.wi, k, wi[k]);
+            } else if v.wo.z * wi[k].z > 0.0 {
+                f[k] = v.kd * FRAC_1_PI;
+            }
+        }
+    }
+    calls.eval(world, evals, &mut f)?;
+    let mut pdf = [0.0f32; LANES];
+    let (mut lit, mut pdfs) = (0u32, 0u32);
+    for (k, vertex) in vertices.iter().enumerate() {
+        let Some(v) = vertex else { continue };
+        let Some(ls) = v.light else { continue };
+        if f[k].is_black() || blocked(world, v.hit.spawn_origin(ls.wi), ls.wi, ls.tmax) {
+            continue;
+        }
+        lit |= 1 << k;
+        if plugin & (1 << k) != 0 {
+            pdfs |= 1 << k;
+        } else if v.wo.z * wi[k].z > 0.0 {
+            pdf[k] = wi[k].z.abs() * FRAC_1_PI;
+        }
+    }
+    calls.pdf(world, pdfs, &mut pdf)?;
+    for (k, (lane, vertex)) in lanes.iter_mut().zip(vertices).enumerate() {
+        let (Some(p), Some(v)) = (lane, vertex) else {
+            continue;
+        };
+        let Some(ls) = v.light.filter(|_| lit & (1 << k) != 0) else {
+            continue;
+        };
+        let w = pt.strategy.light_weight(ls.pdf, pdf[k] * v.q_rr);
+        let tr = shadow_medium(&v.hit, p.medium, -p.ray.d, ls.wi)
+            .map_or(Rgb::WHITE, |a| beer(a, ls.tmax));
+        p.l += p.beta * tr * f[k] * ls.le * (wi[k].z.abs() * w / ls.pdf);
+    }
+    Ok(())
 }
 
 /// The next request of the samplers of the paths in the lanes of `mask`,
@@ -364,7 +515,7 @@ fn samplers_where<T>(
 /// The BRDF sample at `v` that continues path `p` (`li`'s last stage),
 /// with the cosine sample `wi` of the request it drew and the request's
 /// roulette number `u_rr`: false if the path ends here.
-#[inline]
+#[inline(always)]
 fn continues(p: &mut Path, v: &Vertex, mut wi: V3, u_rr: f32) -> bool {
     let (hit, wo) = (&v.hit, v.wo);
     if wo.z == 0.0 {
@@ -388,8 +539,38 @@ fn continues(p: &mut Path, v: &Vertex, mut wi: V3, u_rr: f32) -> bool {
         }
         p.beta = p.beta / v.q_cont;
     }
-    p.prev = Some((hit.c.p, pdf * v.q_rr));
+    p.prev = Some((hit.c.p, pdf * v.q_rr, false));
     p.ray = hit.spawn_ray(wi_world);
+    p.depth += 1;
+    true
+}
+
+/// [`continues`] for a plugin BRDF's sample `bs`, as `li`'s last stage
+/// is, transmission and delta lobes included: false if the path ends.
+#[inline]
+fn continues_sampled(p: &mut Path, v: &Vertex, bs: Option<BrdfSample>, u_rr: f32) -> bool {
+    let hit = &v.hit;
+    let Some(bs) = bs else { return false };
+    if !(bs.pdf > 0.0) || bs.weight.is_black() {
+        return false;
+    }
+    let wi = hit.to_world(bs.wi);
+    if !agrees_with_face(hit, bs.wi, wi) {
+        return false;
+    }
+    p.beta *= bs.weight;
+    if v.rr_active {
+        if !(u_rr < v.q_cont) {
+            return false;
+        }
+        p.beta = p.beta / v.q_cont;
+    }
+    if bs.lobe.has(Lobes::TRANSMISSION) {
+        p.medium = (wi.dot(hit.c.ng) < 0.0).then(|| hit.attenuation());
+        p.eta2 *= bs.eta * bs.eta;
+    }
+    p.prev = Some((hit.c.p, bs.pdf * v.q_rr, bs.lobe.has(Lobes::SPECULAR)));
+    p.ray = hit.spawn_ray(wi);
     p.depth += 1;
     true
 }
