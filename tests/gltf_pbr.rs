@@ -246,33 +246,43 @@ fn an_image_that_cannot_be_decoded_names_the_file_and_the_image() {
     );
 }
 
-/// A textured surface's BRDF is bound per hit, which the host's path
-/// kernel does not do: such a scene renders through the plugins, and one
-/// with factors alone through the kernel (tests/render.rs holds its film).
+/// Textures bind a BRDF per hit, normal maps bend the shading normal, an
+/// emissive texture varies a light, and alpha lets rays through: the host's
+/// path kernel renders all of it through the same hit records and shadow
+/// rays as the plugins, so its film is theirs bit for bit, with glTF's
+/// model through its batch entries and with the shipped `diffuse` (its
+/// factors alone) shaded in the diffuse kernel.
 #[test]
-fn textures_keep_the_render_on_the_plugins() {
-    use snell::pipeline::Pipeline;
-    use snell::pipeline::run::{self, RunOptions};
-    use snell::render::{kernel, world::Shading};
+fn the_path_kernel_renders_textures_and_alpha_as_the_plugins_do() {
+    use snell::render::world::Shading;
     let dir = tempdir();
     write_png(dir.path());
-    let textured = write_quad(
-        dir.path(),
-        "textured",
-        r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0, "roughnessFactor": 0.5}}"#,
-        true,
-    );
-    let plain = write_quad(
-        dir.path(),
-        "plain",
-        r#"{"pbrMetallicRoughness": {"metallicFactor": 0, "roughnessFactor": 0.5}}"#,
-        false,
-    );
-    for (scene, runs) in [(textured, None), (plain, Some(Shading::Plugins))] {
-        let pipeline = quad_pipeline(dir.path(), &scene, "path", 1, 1.0, "");
-        let p = Pipeline::load(&pipeline, &[] as &[String]).unwrap_or_else(|e| panic!("{e}"));
-        let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
-        let shading = kernel::for_job(&prep.job(&p)).and(prep.world.shading);
-        assert_eq!(shading, runs, "{}", scene.display());
+    let masked = r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0}, "alphaMode": "MASK", "alphaCutoff": 0.5}"#;
+    let blended = r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.5}, "alphaMode": "BLEND"}"#;
+    for (name, material, brdf, shading) in [
+        (
+            "textured",
+            r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicRoughnessTexture": {"index": 0}}, "normalTexture": {"index": 0}}"#,
+            "",
+            Shading::Plugins,
+        ),
+        (
+            "glowing",
+            r#"{"pbrMetallicRoughness": {"metallicFactor": 0}, "emissiveTexture": {"index": 0}, "emissiveFactor": [1, 1, 1]}"#,
+            "",
+            Shading::Plugins,
+        ),
+        ("masked", masked, "", Shading::Plugins),
+        ("blended", blended, "", Shading::Plugins),
+        ("masked-diffuse", masked, "diffuse", Shading::Lambert),
+        ("blended-diffuse", blended, "diffuse", Shading::Lambert),
+    ] {
+        let quad = write_quad(dir.path(), name, material, true);
+        let pipeline = quad_pipeline(dir.path(), &quad, "path", 3, 0.5, brdf);
+        let sets = ["render.width=24".to_string(), "render.height=24".into()];
+        assert_kernel_renders_the_plugins_bits(&pipeline, &sets, |prep| {
+            assert!(!prep.world.textured.is_empty(), "{name}: nothing textured");
+            assert_eq!(prep.world.shading, shading, "{name}");
+        });
     }
 }

@@ -554,7 +554,7 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
         assert_kernel_renders_the_plugins_bits(&room, &sets, |prep| {
             assert_eq!(
                 prep.world.shading,
-                Some(snell::render::world::Shading::Lambert),
+                snell::render::world::Shading::Lambert,
                 "{sets:?}: not the diffuse kernel"
             )
         });
@@ -620,7 +620,7 @@ fn the_path_kernel_renders_the_plugins_bits_with_any_brdf() {
         assert_kernel_renders_the_plugins_bits(&room, &sets, |prep| {
             assert_eq!(
                 prep.world.shading,
-                Some(snell::render::world::Shading::Plugins),
+                snell::render::world::Shading::Plugins,
                 "{sets:?}: not the plugins' kernel"
             )
         });
@@ -653,46 +653,12 @@ fn the_diffuse_kernel_reads_large_meshes_records_after_tracing() {
     });
 }
 
-/// The film of `room` with `sets`, rendered by the diffuse kernel (which
-/// must be the one to run), equals the plugins' film, sample counts and all;
-/// `check` looks at the prepared scene first.
-fn assert_kernel_renders_the_plugins_bits(
-    room: &std::path::Path,
-    sets: &[String],
-    check: impl Fn(&snell::pipeline::run::Prepared),
-) {
-    use snell::pipeline::Pipeline;
-    use snell::pipeline::run::{self, RunOptions};
-    use snell::render::kernel;
-    let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
-    let p = Pipeline::load(room, sets).unwrap_or_else(|e| panic!("{e}"));
-    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
-    check(&prep);
-    assert!(
-        kernel::for_job(&prep.job(&p)).is_some(),
-        "{sets:?}: the kernel does not run"
-    );
-    drop(prep);
-    let (with, dropped) = render_counted(room, &refs);
-    let plugins: Vec<&str> = refs
-        .iter()
-        .copied()
-        .chain(["render.kernel=\"plugins\""])
-        .collect();
-    let (without, dropped_plugins) = render_counted(room, &plugins);
-    assert!(with.pixels.iter().any(|p| p.n > 0), "{sets:?}: empty film");
-    assert!(
-        with == without,
-        "{sets:?}: the kernel's film differs from the plugins'"
-    );
-    assert_eq!(dropped, dropped_plugins, "{sets:?}");
-}
-
 /// The kernel runs only where it is the plugins' equal: not for a user's
-/// `path`, not when the pipeline asks for the plugins (nor where textures
-/// bind a BRDF per hit: tests/gltf_pbr.rs). Lambert is the kernel's own
+/// `path`, not when the pipeline asks for the plugins. Lambert is the kernel's own
 /// only for the shipped `diffuse`: other BRDFs, a user's `diffuse` among
 /// them, and glTF's own model go through their plugins' batch entries.
+/// Under an environment light `"auto"` leaves plugin BRDFs to the plugins
+/// (where the kernel is slower), and `"kernel"` runs it there all the same.
 #[test]
 fn the_path_kernel_stays_out_of_scenes_it_does_not_model() {
     use snell::pipeline::Pipeline;
@@ -725,6 +691,8 @@ fn the_path_kernel_stays_out_of_scenes_it_does_not_model() {
             .to_string()
     );
     use snell::render::world::Shading;
+    let sky = "environment.color=[1, 1, 1]".to_string();
+    let ggx = "materials.brdf=\"ggx\"".to_string();
     for (sets, runs) in [
         (vec!["render.kernel=\"plugins\"".to_string()], None),
         (vec![own_path], None),
@@ -738,10 +706,16 @@ fn the_path_kernel_stays_out_of_scenes_it_does_not_model() {
             Some(Shading::Plugins),
         ),
         (vec![own_diffuse], Some(Shading::Plugins)),
+        (vec![sky.clone(), ggx.clone()], None),
+        (
+            vec![sky.clone(), ggx, "render.kernel=\"kernel\"".into()],
+            Some(Shading::Plugins),
+        ),
+        (vec![sky], Some(Shading::Lambert)),
     ] {
         let p = Pipeline::load(&room, &sets).unwrap_or_else(|e| panic!("{e}"));
         let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
-        let shading = kernel::for_job(&prep.job(&p)).and(prep.world.shading);
+        let shading = kernel::for_job(&prep.job(&p)).map(|_| prep.world.shading);
         assert_eq!(shading, runs, "{sets:?}");
     }
 }

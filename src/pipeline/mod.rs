@@ -212,7 +212,7 @@ struct RenderSection {
     #[serde(default)]
     sampler: SamplerName,
     #[serde(default)]
-    kernel: KernelName,
+    kernel: KernelChoice,
     #[serde(default = "unwritten")]
     pass_timeout: Spanned<f64>,
     params: Option<Spanned<BTreeMap<String, toml::Value>>>,
@@ -305,13 +305,17 @@ enum SamplerName {
     Independent,
 }
 
-/// `render.kernel`: whether the host's own kernels may stand in for the
+/// `render.kernel`: whether the host's own kernels stand in for the
 /// shipped plugins whose code they are held to (the same image either way).
-#[derive(Deserialize, Debug, Clone, Copy, Default)]
+#[derive(Deserialize, Debug, Clone, Copy, Default, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
-enum KernelName {
+pub enum KernelChoice {
+    /// where it was measured to be faster ([`crate::render::kernel::pays`])
     #[default]
     Auto,
+    /// wherever it can stand in (to compare, or to time it)
+    Kernel,
+    /// never: always call the plugins
     Plugins,
 }
 
@@ -554,10 +558,9 @@ pub struct Pipeline {
     pub seed: u64,
     /// Owen-scrambled Sobol points (default) or independent numbers
     pub sampler: SamplerKind,
-    /// `render.kernel = "auto"`: the host's path kernel runs in place of
-    /// the shipped `path` plugin where the scene allows it (and of the
-    /// shipped `diffuse`'s calls); `"plugins"` always calls the plugins
-    pub kernels: bool,
+    /// `render.kernel`: where the host's path kernel runs in place of the
+    /// shipped `path` plugin (and of the shipped `diffuse`'s calls)
+    pub kernel: KernelChoice,
     /// seconds one pass may take before the render is declared stuck (0: no limit)
     pub pass_timeout: f64,
     /// display transform
@@ -1111,7 +1114,7 @@ impl Pipeline {
                 SamplerName::Sobol => SamplerKind::Sobol,
                 SamplerName::Independent => SamplerKind::Independent,
             },
-            kernels: matches!(f.render.kernel, KernelName::Auto),
+            kernel: f.render.kernel,
             pass_timeout,
             tonemap: ToneMap {
                 operator: f.tonemap.operator,

@@ -791,7 +791,7 @@ pub fn prepare(
     let mut integrator = integrator_plugin
         .create_integrator(&plugin_params(&p.integrator)?)
         .map_err(|e| plugin_error(&p.integrator, e))?;
-    if !p.kernels {
+    if p.kernel == super::KernelChoice::Plugins {
         integrator.kernel = None;
     }
     let mut plugins = vec![format!(
@@ -878,6 +878,9 @@ pub fn prepare(
         let env = super::environment::load(spec)?;
         world.set_environment(env);
     }
+    if p.kernel == super::KernelChoice::Auto && !crate::render::kernel::pays(&world) {
+        integrator.kernel = None;
+    }
     let summary = world.summary();
     if world.lights.is_empty() {
         obs.warning("the scene has no lights and no [environment]: the image will be black");
@@ -897,7 +900,7 @@ pub fn prepare(
             world.accel.simd().name(),
             summary.features(),
             assigned,
-            match crate::render::kernel::applies(&integrator, &world) {
+            match crate::render::kernel::applies(&integrator) {
                 Some(_) => format!("; {}", crate::render::kernel::log_name(&world)),
                 None => String::new(),
             }

@@ -81,9 +81,8 @@ pub struct World {
     pub extent: f32,
     /// the batch entries of each BRDF plugin the surfaces use (ABI v1.6)
     pub batches: Vec<BrdfBatchHandle>,
-    /// how the path kernel shades this scene; `None` where it cannot (a
-    /// surface with textures or alpha, whose BRDF is bound per hit)
-    pub shading: Option<Shading>,
+    /// how the path kernel shades this scene
+    pub shading: Shading,
     _brdfs: Vec<BrdfInstance>,
 }
 
@@ -291,16 +290,16 @@ impl World {
             }
         }
         let alpha_cut = textured.iter().any(Textured::cuts);
-        let shading = textured.is_empty().then(|| {
-            if surfaces
-                .iter()
-                .all(|s| s.bsdf.table.is_null() || s.lambert.is_some())
-            {
-                Shading::Lambert
-            } else {
-                Shading::Plugins
-            }
-        });
+        // Textures and alpha need nothing of the kernel: the hit records
+        // and shadow rays it shares with the callbacks bind and cut them.
+        let shading = if surfaces
+            .iter()
+            .all(|s| s.bsdf.table.is_null() || s.lambert.is_some())
+        {
+            Shading::Lambert
+        } else {
+            Shading::Plugins
+        };
         Ok(World {
             accel,
             attrs,

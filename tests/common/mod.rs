@@ -96,6 +96,47 @@ pub fn render_prepared(path: &Path, sets: &[&str]) -> (run::Prepared, Film, u64,
     (prep, film, dropped, census)
 }
 
+/// The film of pipeline `room` with `sets`, rendered by the host's path
+/// kernel (`render.kernel = "kernel"`: it must be the one to run), equals
+/// the plugins' film, sample counts and all; `check` looks at the
+/// prepared scene first.
+pub fn assert_kernel_renders_the_plugins_bits(
+    room: &Path,
+    sets: &[String],
+    check: impl Fn(&run::Prepared),
+) {
+    use snell::render::kernel;
+    let refs: Vec<&str> = sets.iter().map(String::as_str).collect();
+    // The kernel wherever it can run, also where `"auto"` would not pick it.
+    let kernel_sets: Vec<String> = sets
+        .iter()
+        .cloned()
+        .chain(["render.kernel=\"kernel\"".to_string()])
+        .collect();
+    let kernel_refs: Vec<&str> = kernel_sets.iter().map(String::as_str).collect();
+    let p = Pipeline::load(room, &kernel_sets).unwrap_or_else(|e| panic!("{e}"));
+    let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();
+    check(&prep);
+    assert!(
+        kernel::for_job(&prep.job(&p)).is_some(),
+        "{sets:?}: the kernel does not run"
+    );
+    drop(prep);
+    let (with, dropped) = render_counted(room, &kernel_refs);
+    let plugins: Vec<&str> = refs
+        .iter()
+        .copied()
+        .chain(["render.kernel=\"plugins\""])
+        .collect();
+    let (without, dropped_plugins) = render_counted(room, &plugins);
+    assert!(with.pixels.iter().any(|p| p.n > 0), "{sets:?}: empty film");
+    assert!(
+        with == without,
+        "{sets:?}: the kernel's film differs from the plugins'"
+    );
+    assert_eq!(dropped, dropped_plugins, "{sets:?}");
+}
+
 /// The error of pipeline `text`, read as `dir/p.toml`, with overrides `sets`.
 pub fn parse_error(text: &str, sets: &[&str]) -> String {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

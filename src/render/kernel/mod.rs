@@ -1,5 +1,6 @@
 //! The path kernel: the shipped `path` integrator's estimator run in the
-//! host, eight paths at a time, for scenes without textures or alpha. A
+//! host, eight paths at a time, for any scene (textures and alpha are
+//! bound and cut by the host functions it shares with the callbacks). A
 //! surface with the shipped `diffuse` BRDF is shaded in the kernel itself
 //! with no plugin call; any other BRDF through its plugin's batch entries
 //! (ABI v1.6, [`batch`]), one call per plugin and stage for the lanes that
@@ -56,30 +57,34 @@ use std::f32::consts::FRAC_1_PI;
 
 /// The kernel `job` may run in place of its integrator plugin, if any.
 pub fn for_job<'a>(job: &'a super::Job) -> Option<&'a PathTracer> {
-    applies(job.integrator, job.world)
+    applies(job.integrator)
 }
 
-/// The estimator of `integrator` if the kernel can stand in for it on
-/// `world`: the shipped `path` (unless the pipeline asked for the plugins)
-/// in a scene without textures or alpha.
-pub fn applies<'a>(
-    integrator: &'a crate::plugin::IntegratorInstance,
-    world: &World,
-) -> Option<&'a PathTracer> {
-    integrator
-        .kernel
-        .as_ref()
-        .filter(|_| world.shading.is_some())
+/// The estimator of `integrator` if the kernel stands in for it: the
+/// shipped `path`, unless the pipeline asked for the plugins (or, with
+/// `render.kernel = "auto"`, the kernel does not [`pays`] on the scene).
+pub fn applies(integrator: &crate::plugin::IntegratorInstance) -> Option<&PathTracer> {
+    integrator.kernel.as_ref()
+}
+
+/// Whether `render.kernel = "auto"` lets the kernel run on `world`: always
+/// where every surface is Lambert's; with plugin BRDFs only where no
+/// environment light opens the scene. Under a sky the kernel's plugin
+/// stages save no instructions (what they gain elsewhere, the sphere
+/// light's lanes and Lambert's walls shaded in place, is not there) while
+/// each round's code outgrows the instruction cache: it ran 1.09-1.13x
+/// slower than the plugins there, and 0.83-0.95x in closed rooms
+/// (docs/performance.md, "The path kernel").
+pub fn pays(world: &World) -> bool {
+    world.shading == Shading::Lambert || world.lights.environment().is_none()
 }
 
 /// What the log says of the kernel that renders on `world` (where
 /// [`applies`] found one).
 pub fn log_name(world: &World) -> &'static str {
     match world.shading {
-        Some(Shading::Lambert) => {
-            "diffuse kernel in the host, in place of the path and diffuse plugins"
-        }
-        _ => {
+        Shading::Lambert => "diffuse kernel in the host, in place of the path and diffuse plugins",
+        Shading::Plugins => {
             "path kernel in the host, in place of the path plugin, BRDFs through their batch entries"
         }
     }
@@ -166,7 +171,7 @@ pub fn band(
     out: &mut [Rgb],
     first: impl Fn(usize) -> (Sampler, Ray),
 ) -> Result<u64, String> {
-    let plugins = world.shading != Some(Shading::Lambert);
+    let plugins = world.shading == Shading::Plugins;
     match (world.accel.prefetches(), plugins) {
         (true, false) => band_with::<true, false>(world, pt, out, first),
         (false, false) => band_with::<false, false>(world, pt, out, first),
@@ -326,7 +331,9 @@ fn band_with<const OVERLAP: bool, const PLUGINS: bool>(
             break;
         }
         // Light samples.
-        if sample_lights {
+        // (Where no lane draws, as when the camera rays of a band miss the
+        // scene, the stages that only draw are skipped.)
+        if sample_lights && lighting != 0 {
             let mut queries = [sphere_light::Query::default(); LANES];
             let u = samplers_where(&mut lanes, lighting, next_u3_lanes);
             for (k, vertex) in vertices.iter().enumerate() {
@@ -366,12 +373,19 @@ fn band_with<const OVERLAP: bool, const PLUGINS: bool>(
         }
         // The BRDF samples that continue the paths; ended paths hand
         // their lane to the next pixel.
-        let u = samplers_where(&mut lanes, drawing, next_u3_and_1d_lanes);
-        // The lanes' cosine samples together: a polynomial for eight
-        // sines and cosines in place of eight libm calls.
-        let of_lanes = |f: &dyn Fn(&(U3, f32)) -> f32| simd::F8::from(u.each_ref().map(f));
-        let wi = simd::cosine_hemisphere(of_lanes(&|u| u.0.u1), of_lanes(&|u| u.0.u2));
-        let (x, y, z) = (wi.x.to_array(), wi.y.to_array(), wi.z.to_array());
+        let (u, (x, y, z)) = if drawing != 0 {
+            let u = samplers_where(&mut lanes, drawing, next_u3_and_1d_lanes);
+            // The lanes' cosine samples together: a polynomial for eight
+            // sines and cosines in place of eight libm calls.
+            let of_lanes = |f: &dyn Fn(&(U3, f32)) -> f32| simd::F8::from(u.each_ref().map(f));
+            let wi = simd::cosine_hemisphere(of_lanes(&|u| u.0.u1), of_lanes(&|u| u.0.u2));
+            (u, (wi.x.to_array(), wi.y.to_array(), wi.z.to_array()))
+        } else {
+            (
+                [(U3::default(), 0.0); LANES],
+                ([0.0; LANES], [0.0; LANES], [0.0; LANES]),
+            )
+        };
         // The plugins' samples, where a lane's surface has one.
         let mut sampled = [None; LANES];
         if PLUGINS {
