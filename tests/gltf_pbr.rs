@@ -285,4 +285,17 @@ fn the_path_kernel_renders_textures_and_alpha_as_the_plugins_do() {
             assert_eq!(prep.world.shading, shading, "{name}");
         });
     }
+    // Without an environment light `"auto"` picks the kernel for textures
+    // too (tests/render.rs has the scenes under a sky that it leaves).
+    let quad = write_quad(dir.path(), "unlit", masked, true);
+    let pipeline = Builder::new(&quad)
+        .set("render.passes", 1)
+        .size(8, 8)
+        .export("image.exr")
+        .write(dir.path().join("unlit.toml"))
+        .unwrap();
+    let p = snell::pipeline::Pipeline::load(&pipeline, &[] as &[String]).unwrap();
+    let prep = snell::pipeline::run::prepare(&p, &Default::default(), &mut Quiet).unwrap();
+    assert!(!prep.world.textured.is_empty());
+    assert!(snell::render::kernel::for_job(&prep.job(&p)).is_some());
 }

@@ -657,8 +657,9 @@ fn the_diffuse_kernel_reads_large_meshes_records_after_tracing() {
 /// `path`, not when the pipeline asks for the plugins. Lambert is the kernel's own
 /// only for the shipped `diffuse`: other BRDFs, a user's `diffuse` among
 /// them, and glTF's own model go through their plugins' batch entries.
-/// Under an environment light `"auto"` leaves plugin BRDFs to the plugins
-/// (where the kernel is slower), and `"kernel"` runs it there all the same.
+/// Under an environment light `"auto"` leaves opaque plugin BRDFs to the
+/// plugins (where the kernel is slower) but not glass, and `"kernel"` runs
+/// it there all the same (though never for a user's `path`).
 #[test]
 fn the_path_kernel_stays_out_of_scenes_it_does_not_model() {
     use snell::pipeline::Pipeline;
@@ -693,9 +694,15 @@ fn the_path_kernel_stays_out_of_scenes_it_does_not_model() {
     use snell::render::world::Shading;
     let sky = "environment.color=[1, 1, 1]".to_string();
     let ggx = "materials.brdf=\"ggx\"".to_string();
+    let glass = format!(
+        "load.scene={:?}",
+        root().join("scenes/transmission.scn").display().to_string()
+    );
+    let ggx_dielectric = "materials.params.fresnel=\"dielectric\"".to_string();
     for (sets, runs) in [
         (vec!["render.kernel=\"plugins\"".to_string()], None),
-        (vec![own_path], None),
+        (vec![own_path.clone()], None),
+        (vec![own_path, "render.kernel=\"kernel\"".into()], None),
         (vec![], Some(Shading::Lambert)),
         (
             vec!["materials.brdf=\"ggx\"".into()],
@@ -708,10 +715,15 @@ fn the_path_kernel_stays_out_of_scenes_it_does_not_model() {
         (vec![own_diffuse], Some(Shading::Plugins)),
         (vec![sky.clone(), ggx.clone()], None),
         (
-            vec![sky.clone(), ggx, "render.kernel=\"kernel\"".into()],
+            vec![sky.clone(), ggx.clone(), "render.kernel=\"kernel\"".into()],
             Some(Shading::Plugins),
         ),
-        (vec![sky], Some(Shading::Lambert)),
+        (vec![sky.clone()], Some(Shading::Lambert)),
+        // Glass keeps paths going under a sky: there the kernel runs.
+        (
+            vec![sky, glass, ggx, ggx_dielectric],
+            Some(Shading::Plugins),
+        ),
     ] {
         let p = Pipeline::load(&room, &sets).unwrap_or_else(|e| panic!("{e}"));
         let prep = run::prepare(&p, &RunOptions::default(), &mut Quiet).unwrap();

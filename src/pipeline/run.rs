@@ -878,8 +878,19 @@ pub fn prepare(
         let env = super::environment::load(spec)?;
         world.set_environment(env);
     }
-    if p.kernel == super::KernelChoice::Auto && !crate::render::kernel::pays(&world) {
+    // "auto" keeps the kernel off the scenes it was measured slower on.
+    let declined = p.kernel == super::KernelChoice::Auto
+        && integrator.kernel.is_some()
+        && !crate::render::kernel::pays(&world);
+    if declined {
         integrator.kernel = None;
+    }
+    if p.kernel == super::KernelChoice::Kernel && integrator.kernel.is_none() {
+        obs.warning(&format!(
+            "render.kernel = \"kernel\": the host's kernel stands in only for the shipped `path` integrator, not for `{}` ({}), which renders through its plugin",
+            integrator_plugin.name,
+            integrator_plugin.path.display()
+        ));
     }
     let summary = world.summary();
     if world.lights.is_empty() {
@@ -902,6 +913,7 @@ pub fn prepare(
             assigned,
             match crate::render::kernel::applies(&integrator) {
                 Some(_) => format!("; {}", crate::render::kernel::log_name(&world)),
+                None if declined => "; the path plugin, not the host's kernel (render.kernel = \"auto\": opaque plugin BRDFs under an environment light render faster through it)".to_string(),
                 None => String::new(),
             }
         ),

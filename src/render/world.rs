@@ -45,7 +45,7 @@ pub struct SurfaceRt {
     pub batch: u32,
 }
 
-/// How the host's path kernel shades a scene it can render (`render/kernel`).
+/// How the host's path kernel shades this scene (`render/kernel`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Shading {
     /// every surface with a BRDF has the shipped `diffuse` one: Lambert in

@@ -68,15 +68,19 @@ pub fn applies(integrator: &crate::plugin::IntegratorInstance) -> Option<&PathTr
 }
 
 /// Whether `render.kernel = "auto"` lets the kernel run on `world`: always
-/// where every surface is Lambert's; with plugin BRDFs only where no
-/// environment light opens the scene. Under a sky the kernel's plugin
-/// stages save no instructions (what they gain elsewhere, the sphere
+/// where every surface is Lambert's or no environment light opens the
+/// scene, and under one where a surface transmits. Under a sky, opaque
+/// plugin BRDFs end most paths after a vertex or two: the kernel's plugin
+/// stages then save no instructions (what they gain elsewhere, the sphere
 /// light's lanes and Lambert's walls shaded in place, is not there) while
-/// each round's code outgrows the instruction cache: it ran 1.09-1.13x
-/// slower than the plugins there, and 0.83-0.95x in closed rooms
-/// (docs/performance.md, "The path kernel").
+/// each round's code outgrows the instruction cache, and it ran
+/// 1.09-1.13x slower than the plugins; glass keeps the paths going (0.97
+/// under a sky), and closed rooms ran 0.83-0.95x (docs/performance.md,
+/// "The path kernel").
 pub fn pays(world: &World) -> bool {
-    world.shading == Shading::Lambert || world.lights.environment().is_none()
+    world.shading == Shading::Lambert
+        || world.lights.environment().is_none()
+        || world.summary().transmissive > 0
 }
 
 /// What the log says of the kernel that renders on `world` (where
@@ -350,7 +354,7 @@ fn band_with<const OVERLAP: bool, const PLUGINS: bool>(
             }
             let mut samples = [None; LANES];
             let todo = match &sphere {
-                Some(light) if lighting != 0 => {
+                Some(light) => {
                     sphere_light::sample(light, world.extent, &queries, lighting, &mut samples)
                 }
                 _ => lighting,
