@@ -534,31 +534,16 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
             root().join("scenes/sky.exr").display().to_string()
         ),
     ]);
-    for opts in [
-        "mis=\"balance\"",
-        "mis=\"half\"",
-        "mis=\"light\"",
-        "mis=\"bsdf\"",
-        "rr=0.8",
-        "rr_depth=0",
-        "rr_scale=1",
-        "rr_scale=1.3",
-        "rr_in_mis=true",
-        "max_depth=3",
-    ] {
+    for opts in PATH_OPTIONS {
         cases.push(vec![format!("render.params.{opts}")]);
     }
     cases.push(vec!["render.sampler=\"independent\"".into()]);
-    for case in cases {
-        let sets: Vec<String> = size.iter().map(|s| s.to_string()).chain(case).collect();
-        assert_kernel_renders_the_plugins_bits(&room, &sets, |prep| {
-            assert_eq!(
-                prep.world.shading,
-                snell::render::world::Shading::Lambert,
-                "{sets:?}: not the diffuse kernel"
-            )
-        });
-    }
+    assert_cases_render_the_plugins_bits(
+        &room,
+        &size,
+        cases,
+        snell::render::world::Shading::Lambert,
+    );
 }
 
 /// With other BRDFs than Lambert's the kernel calls their plugins' batch
@@ -602,27 +587,43 @@ fn the_path_kernel_renders_the_plugins_bits_with_any_brdf() {
     let glass = || vec![scene("scenes/transmission.scn"), brdf("ggx")];
     cases.push([glass(), vec!["environment.color=[0.3, 0.4, 0.5]".into()]].concat());
     cases.push([glass(), vec!["render.sampler=\"independent\"".into()]].concat());
-    for opts in [
-        "mis=\"balance\"",
-        "mis=\"half\"",
-        "mis=\"light\"",
-        "mis=\"bsdf\"",
-        "rr=0.8",
-        "rr_depth=0",
-        "rr_scale=1",
-        "rr_in_mis=true",
-        "max_depth=3",
-    ] {
+    for opts in PATH_OPTIONS {
         cases.push([glass(), vec![format!("render.params.{opts}")]].concat());
     }
+    assert_cases_render_the_plugins_bits(
+        &room,
+        &size,
+        cases,
+        snell::render::world::Shading::Plugins,
+    );
+}
+
+/// Each option of the shipped `path` integrator at a value not its default.
+const PATH_OPTIONS: [&str; 10] = [
+    "mis=\"balance\"",
+    "mis=\"half\"",
+    "mis=\"light\"",
+    "mis=\"bsdf\"",
+    "rr=0.8",
+    "rr_depth=0",
+    "rr_scale=1",
+    "rr_scale=1.3",
+    "rr_in_mis=true",
+    "max_depth=3",
+];
+
+/// [`assert_kernel_renders_the_plugins_bits`] for each of `cases` (with
+/// the sets of `size` before its own), which `shading` must render.
+fn assert_cases_render_the_plugins_bits(
+    room: &std::path::Path,
+    size: &[&str],
+    cases: Vec<Vec<String>>,
+    shading: snell::render::world::Shading,
+) {
     for case in cases {
         let sets: Vec<String> = size.iter().map(|s| s.to_string()).chain(case).collect();
-        assert_kernel_renders_the_plugins_bits(&room, &sets, |prep| {
-            assert_eq!(
-                prep.world.shading,
-                snell::render::world::Shading::Plugins,
-                "{sets:?}: not the plugins' kernel"
-            )
+        assert_kernel_renders_the_plugins_bits(room, &sets, |prep| {
+            assert_eq!(prep.world.shading, shading, "{sets:?}: not that kernel")
         });
     }
 }
