@@ -74,9 +74,9 @@ pub fn applies(integrator: &crate::plugin::IntegratorInstance) -> Option<&PathTr
 /// stages then save no instructions (what they gain elsewhere, the sphere
 /// light's lanes and Lambert's walls shaded in place, is not there) while
 /// their branches per lane, over lanes in different states, mispredict
-/// more: it ran 1.09-1.13x slower than the plugins. Glass keeps the paths
-/// going (0.97 under a sky), and closed rooms ran 0.83-0.95x
-/// (docs/performance.md, "The path kernel").
+/// more (in callgrind's model): it ran 1.09-1.13x slower than the
+/// plugins. Glass keeps the paths going (0.97 under a sky), and the
+/// all-`ggx` room ran 0.83x (docs/performance.md, "The path kernel").
 pub fn pays(world: &World) -> bool {
     world.shading == Shading::Lambert
         || world.lights.environment().is_none()
