@@ -20,6 +20,11 @@
 #     'SNELL_PLUGIN_PATH=new target/release/snell run pipelines/cornell.toml --headless --fresh --threads 1 --set render.passes=8 --set pipeline.output_dir=/tmp/ab-a' \
 #     'SNELL_PLUGIN_PATH=old old/snell run pipelines/cornell.toml --headless --fresh --threads 1 --set render.passes=8 --set pipeline.output_dir=/tmp/ab-b'
 #
+# Plugins found on SNELL_PLUGIN_PATH are a user's, so the host's path kernel
+# does not stand in for their `path` (render.kernel = "kernel" warns, "auto"
+# says nothing but the `[bvh]` log line): that pair times the plugins. To time
+# the kernel, leave SNELL_PLUGIN_PATH unset and run each build's own binary.
+#
 # Instruction counts (callgrind) are exact but are not time: on this
 # machine a sampler change that cut a render's instructions by 4% measured
 # 1.005 ± 0.011 (one s.e.) here (docs/performance.md, "Measuring").
