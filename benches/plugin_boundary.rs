@@ -1,7 +1,9 @@
 //! The cost of the plugin boundary: the `ggx` BRDF's eval and sample called
 //! through its dylib's C table versus the same model code called directly;
 //! and the batch entries (ABI v1.6), the plugin's own and the host's
-//! adapter for older plugins, against one scalar call per lane.
+//! adapter for older plugins, against one scalar call per lane; and the
+//! host's queries (ABI v1.7): 1024 camera rays of the default scene traced
+//! and shadow-tested one call per ray against one call per 16.
 //! Run with `cargo bench --bench plugin_boundary`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -192,5 +194,69 @@ fn batch(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, boundary, batch);
+/// The host's closest-hit and any-hit queries through the callback table,
+/// one call per ray (`trace`, `occluded`) against one per [`LANES`] rays
+/// (`trace_n`, which traces rays from one point in packets, and
+/// `occluded_n`), on 1024 camera rays of `pipelines/cornell.toml`: rows
+/// of 32 pixels, as a band hands an integrator's `li_n` its lanes.
+fn host_queries(c: &mut Criterion) {
+    use snell::pipeline::Pipeline;
+    use snell::pipeline::run::{self, Quiet, RunOptions};
+    use snell_plugin::abi::HitC;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("pipelines/cornell.toml");
+    let sets = [
+        "render.width=320".to_string(),
+        "render.height=240".to_string(),
+    ];
+    let pl = Pipeline::load(&file, &sets).expect("pipeline");
+    let prep = run::prepare(&pl, &RunOptions::default(), &mut Quiet).expect("prepare");
+    let api = snell::render::host::host_api(&prep.world);
+    let rays: Vec<snell_plugin::Ray> = (0..1024)
+        .map(|i| {
+            let (x, y) = (144 + i % 32, 88 + i / 32 * 2);
+            prep.camera.ray(x as f32 + 0.5, y as f32 + 0.5)
+        })
+        .collect();
+    let mut hits = vec![std::mem::MaybeUninit::<HitC>::uninit(); LANES];
+    let mut g = c.benchmark_group("host_1024_camera_rays");
+    g.bench_function("trace_one_call_per_ray", |bn| {
+        bn.iter(|| {
+            rays.iter()
+                .map(|r| (api.trace)(api.ctx, r, hits[0].as_mut_ptr()))
+                .sum::<u32>()
+        })
+    });
+    g.bench_function("trace_n_one_call_per_16", |bn| {
+        bn.iter(|| {
+            rays.chunks(LANES)
+                .map(|r| {
+                    let out = hits.as_mut_ptr() as *mut HitC;
+                    (api.trace_n)(api.ctx, r.len() as u32, r.as_ptr(), out).count_ones()
+                })
+                .sum::<u32>()
+        })
+    });
+    g.bench_function("occluded_one_call_per_ray", |bn| {
+        bn.iter(|| {
+            rays.iter()
+                .map(|r| (api.occluded)(api.ctx, r.o, r.d, 2.0))
+                .sum::<u32>()
+        })
+    });
+    let short: Vec<_> = rays
+        .iter()
+        .map(|r| snell_plugin::Ray { tmax: 2.0, ..*r })
+        .collect();
+    g.bench_function("occluded_n_one_call_per_16", |bn| {
+        bn.iter(|| {
+            short
+                .chunks(LANES)
+                .map(|r| (api.occluded_n)(api.ctx, r.len() as u32, r.as_ptr()).count_ones())
+                .sum::<u32>()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, boundary, batch, host_queries);
 criterion_main!(benches);

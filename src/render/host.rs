@@ -3,10 +3,11 @@
 
 use super::lights::{ENVIRONMENT, Sampled};
 use super::world::World;
+use crate::accel::PACKET;
 use crate::geometry::{Prim, RayPre, offset_at, sphere};
 use glam::Vec3;
 use snell_plugin::abi::{
-    BrdfBatchTable, BrdfTable, EnvironmentC, HitC, HostApi, LightSampleC, TraceCost, U3,
+    BrdfBatchTable, BrdfTable, EnvironmentC, HitC, HostApi, LANES, LightSampleC, TraceCost, U3,
 };
 use snell_plugin::{Ray, Rgb, V3};
 use std::cell::{Cell, RefCell};
@@ -119,6 +120,81 @@ pub(crate) fn closest_found(w: &World, ray: &Ray) -> Option<Found> {
     Some(Found { prim, h })
 }
 
+extern "C" fn trace_n(ctx: *const c_void, n: u32, rays: *const Ray, hits: *mut HitC) -> u32 {
+    let n = n as usize;
+    if !(1..=LANES).contains(&n) {
+        return 0;
+    }
+    let w = world(ctx);
+    // SAFETY: `n` valid rays for the call (ABI contract).
+    let rays = unsafe { std::slice::from_raw_parts(rays, n) };
+    let found = closest_found_n(w, rays);
+    let mut mask = 0;
+    for (i, f) in found[..n].iter().enumerate() {
+        if let Some(f) = f {
+            // SAFETY: `hits` has `n` slots valid for writing (ABI contract).
+            unsafe { hits.add(i).write(f.record(w, &rays[i])) };
+            mask |= 1 << i;
+        }
+    }
+    mask
+}
+
+/// [`closest_found`] for each of up to [`LANES`] rays, and the memory
+/// their records read asked for: the `trace_n` callback's traversal.
+/// Rays from one point (a pinhole camera's) go through the BVH in packets
+/// ([`crate::accel::Accel::closest_packet`]), which find each ray's own
+/// hit bit for bit; others one by one. Where the records miss the cache
+/// ([`crate::accel::Accel::prefetches`]) every ray is traced before any
+/// record is read, as the path kernel does, so the misses overlap.
+pub(crate) fn closest_found_n(w: &World, rays: &[Ray]) -> [Option<Found>; LANES] {
+    let mut found = [None; LANES];
+    let rays = &rays[..rays.len().min(LANES)];
+    for (c, chunk) in rays.chunks(PACKET).enumerate() {
+        match closest_found_packet(w, chunk) {
+            Some(hits) => found[c * PACKET..][..chunk.len()].copy_from_slice(&hits[..chunk.len()]),
+            None => {
+                for (f, r) in found[c * PACKET..].iter_mut().zip(chunk) {
+                    *f = closest_found(w, r);
+                }
+            }
+        }
+    }
+    if w.accel.prefetches() {
+        for f in found.iter().flatten() {
+            w.prefetch_attrs(f.prim);
+        }
+        for f in found.iter().flatten() {
+            w.prefetch_normals(f.prim);
+        }
+    }
+    found
+}
+
+/// [`closest_found`] for each of up to [`PACKET`] rays from one point (a
+/// pinhole camera's), traced together as one packet; `None` (and nothing
+/// traced or counted) where the rays do not share a finite origin, a
+/// direction is not finite, or alpha cuts restart rays one at a time.
+#[inline]
+pub(crate) fn closest_found_packet(w: &World, rays: &[Ray]) -> Option<[Option<Found>; PACKET]> {
+    let n = rays.len();
+    let finite = |r: &Ray| vec(r.o).is_finite() && vec(r.d).is_finite();
+    if !(1..=PACKET).contains(&n)
+        || w.alpha_cut
+        || !rays.iter().all(|r| r.o == rays[0].o && finite(r))
+    {
+        return None;
+    }
+    RAYS.with(|c| c.set(c.get() + n as u64));
+    let pre: [RayPre; PACKET] = std::array::from_fn(|i| {
+        let r = &rays[i.min(n - 1)];
+        RayPre::new(vec(r.o), vec(r.d))
+    });
+    let tmax: [f32; PACKET] = std::array::from_fn(|i| rays[i.min(n - 1)].tmax);
+    let hits = w.accel.closest_packet(&pre[..n], &tmax[..n]);
+    Some(hits.map(|h| h.map(|(prim, h)| Found { prim, h })))
+}
+
 /// Most cut-out surfaces a ray looks past before it gives up (and stops
 /// at the last one).
 const MAX_CUTS: usize = 64;
@@ -175,6 +251,21 @@ extern "C" fn trace_cost(ctx: *const c_void, ray: *const Ray, out: *mut TraceCos
 
 extern "C" fn occluded(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32 {
     blocked(world(ctx), o, d, tmax) as u32
+}
+
+extern "C" fn occluded_n(ctx: *const c_void, n: u32, rays: *const Ray) -> u32 {
+    let n = n as usize;
+    if !(1..=LANES).contains(&n) {
+        return 0;
+    }
+    let w = world(ctx);
+    // SAFETY: `n` valid rays for the call (ABI contract).
+    let rays = unsafe { std::slice::from_raw_parts(rays, n) };
+    let mut mask = 0;
+    for (i, r) in rays.iter().enumerate() {
+        mask |= (blocked(w, r.o, r.d, r.tmax) as u32) << i;
+    }
+    mask
 }
 
 /// True if anything lies on the segment from `o` along `d` up to `tmax`
@@ -344,6 +435,31 @@ extern "C" fn occluded_logged(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u3
     occluded(ctx, o, d, tmax)
 }
 
+extern "C" fn trace_n_logged(ctx: *const c_void, n: u32, rays: *const Ray, out: *mut HitC) -> u32 {
+    log_n(n, rays, false);
+    trace_n(ctx, n, rays, out)
+}
+
+extern "C" fn occluded_n_logged(ctx: *const c_void, n: u32, rays: *const Ray) -> u32 {
+    log_n(n, rays, true);
+    occluded_n(ctx, n, rays)
+}
+
+/// Logs the rays of a batch query the host will answer (`n` in range).
+fn log_n(n: u32, rays: *const Ray, shadow: bool) {
+    if (1..=LANES).contains(&(n as usize)) {
+        // SAFETY: `n` valid rays for the call (ABI contract).
+        for r in unsafe { std::slice::from_raw_parts(rays, n as usize) } {
+            log(Traced {
+                o: vec(r.o),
+                d: vec(r.d),
+                tmax: r.tmax,
+                shadow,
+            });
+        }
+    }
+}
+
 fn log(t: Traced) {
     LOG.with(|l| l.borrow_mut().push(t));
 }
@@ -360,6 +476,8 @@ pub fn logging_host_api(world: &World) -> HostApi {
     HostApi {
         trace: trace_logged,
         occluded: occluded_logged,
+        trace_n: trace_n_logged,
+        occluded_n: occluded_n_logged,
         ..host_api(world)
     }
 }
@@ -375,5 +493,129 @@ pub fn host_api(world: &World) -> HostApi {
         trace_cost,
         environment,
         brdf_batch,
+        trace_n,
+        occluded_n,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::world::World;
+    use snell_plugin::Sampler;
+
+    /// A room's shapes (a box, a sphere, a cylinder, all lights: a world
+    /// without BRDF plugins) and a wavy sheet of triangles with smooth
+    /// normals, so records read a mesh's attributes.
+    fn world() -> World {
+        let mut scene = crate::scene::Scene::default();
+        let text = "light 1 1 1\nbox -2 -0.1 -2 4 0.1 4\nsphere 0.5 0.9 0 0.3\n\
+                    cylinder -0.6 0 0.2 0 0.7 0 0.2\n";
+        crate::scene::scn::parse(text, std::path::Path::new("t.scn"), &mut scene).unwrap();
+        let height = |x: f32, z: f32| 0.4 + 0.1 * (3.0 * x).sin() * (3.0 * z).cos();
+        let normal = |x: f32, z: f32| {
+            let (dx, dz) = (
+                0.3 * (3.0 * x).cos() * (3.0 * z).cos(),
+                -0.3 * (3.0 * x).sin() * (3.0 * z).sin(),
+            );
+            Vec3::new(-dx, 1.0, -dz).normalize()
+        };
+        let at = |i: usize, j: usize| {
+            let (x, z) = (-1.0 + i as f32 / 20.0, -1.0 + j as f32 / 20.0);
+            (Vec3::new(x, height(x, z), z), normal(x, z))
+        };
+        for i in 0..40 {
+            for j in 0..40 {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                scene.add_triangle([a.0, b.0, c.0], Some([a.1, b.1, c.1]), 0);
+                scene.add_triangle([a.0, c.0, d.0], Some([a.1, c.1, d.1]), 0);
+            }
+        }
+        World::build(&scene, &|_| None, crate::accel::Quality::Fast).unwrap()
+    }
+
+    /// `trace_n` gives each lane `trace`'s record (compared field by field,
+    /// through `Debug`, which prints each float's exact value) and
+    /// `occluded_n` each lane `occluded`'s answer, for 1 to 16 rays from
+    /// one point (the packets' path), from many points, and with lanes
+    /// whose rays are not finite; any other count reads nothing.
+    #[test]
+    fn batch_queries_answer_each_lane_as_the_single_ones_do() {
+        let world = world();
+        let api = host_api(&world);
+        let mut rng = Sampler::for_pixel(3, 0, 0);
+        let mut u = || rng.next_f32();
+        // A record to fill the slots with before the calls write them.
+        let filler = || {
+            closest_hit(
+                &world,
+                &Ray {
+                    o: V3::new(0.0, 1.0, 0.0),
+                    d: V3::new(0.0, -1.0, 0.0),
+                    tmax: f32::INFINITY,
+                },
+            )
+            .unwrap()
+        };
+        let (mut packed, mut hits_seen) = (0, 0);
+        for round in 0..600 {
+            let n = 1 + round % LANES;
+            let eye = V3::new(u() - 0.5, 1.0 + u(), 3.0);
+            let rays: [Ray; LANES] = std::array::from_fn(|i| {
+                let o = if round % 3 == 1 {
+                    V3::new(4.0 * u() - 2.0, 2.0 * u(), 4.0 * u() - 2.0)
+                } else {
+                    eye
+                };
+                let target = V3::new(2.0 * u() - 1.0, 0.5 * u(), 2.0 * u() - 1.0);
+                let mut d = (target - o).normalize();
+                if round % 3 == 2 && i == 3 {
+                    d.x = f32::NAN;
+                }
+                let tmax = if i % 4 == 0 { 3.0 * u() } else { f32::INFINITY };
+                Ray { o, d, tmax }
+            });
+            packed += (round % 3 == 0 && n > 1) as u32;
+            let mut got = [filler(); LANES];
+            let mask = (api.trace_n)(api.ctx, n as u32, rays.as_ptr(), got.as_mut_ptr());
+            assert_eq!(mask >> n, 0, "lanes past n");
+            let blocked = (api.occluded_n)(api.ctx, n as u32, rays.as_ptr());
+            for (i, r) in rays[..n].iter().enumerate() {
+                let mut want = filler();
+                let hit = (api.trace)(api.ctx, r, &mut want);
+                assert_eq!(mask >> i & 1, hit, "round {round} lane {i}: {r:?}");
+                if hit == 1 {
+                    hits_seen += 1;
+                    assert_eq!(
+                        format!("{:?}", got[i]),
+                        format!("{want:?}"),
+                        "round {round} lane {i}"
+                    );
+                }
+                assert_eq!(
+                    blocked >> i & 1,
+                    (api.occluded)(api.ctx, r.o, r.d, r.tmax),
+                    "round {round} lane {i}: {r:?}"
+                );
+            }
+        }
+        assert!(
+            packed > 100 && hits_seen > 2000,
+            "{packed} packets, {hits_seen} hits"
+        );
+        let ray = Ray {
+            o: V3::ZERO,
+            d: V3::Z,
+            tmax: 1.0,
+        };
+        let mut out = [filler(); LANES + 1];
+        for n in [0, LANES as u32 + 1] {
+            let rays = [ray; LANES + 1];
+            assert_eq!(
+                (api.trace_n)(api.ctx, n, rays.as_ptr(), out.as_mut_ptr()),
+                0
+            );
+            assert_eq!((api.occluded_n)(api.ctx, n, rays.as_ptr()), 0);
+        }
     }
 }

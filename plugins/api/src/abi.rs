@@ -26,8 +26,10 @@ pub const ABI_MAJOR: u32 = 1;
 /// [`PluginHeader::contract`]; v1.6 added batch BRDF calls: a BRDF plugin's
 /// [`PluginHeader::batch`] points to a [`BrdfBatchTable`], and
 /// [`HostApi::brdf_batch`] finds it, or the host's adapter over the scalar
-/// entries for older plugins, from a hit's table).
-pub const ABI_MINOR: u32 = 6;
+/// entries for older plugins, from a hit's table; v1.7 added the host's
+/// batch queries [`HostApi::trace_n`] and [`HostApi::occluded_n`], so an
+/// integrator's `li_n` can hand the host its lanes' rays in one call).
+pub const ABI_MINOR: u32 = 7;
 /// The version of what both sides of the ABI compute and must agree on to
 /// the bit, beyond the layouts above: the sampler's streams (the kinds
 /// [`SAMPLER_INDEPENDENT`] and [`SAMPLER_SOBOL`]: PCG32, and Owen-scrambled
@@ -591,6 +593,18 @@ pub struct HostApi {
     /// scalar entries for a plugin older than v1.6; null for any other pointer
     pub brdf_batch:
         extern "C" fn(ctx: *const c_void, table: *const BrdfTable) -> *const BrdfBatchTable,
+    /// (v1.7) closest hits of `n` rays at once (1 to [`LANES`]; the host
+    /// reads none for any other `n`): fills `hits[i]` for each ray `rays[i]`
+    /// that hits and returns the mask of those lanes. Each lane's record is
+    /// what [`HostApi::trace`] gives for its ray, bit for bit; the host
+    /// traces rays from one point (camera rays) together, and reads the
+    /// records after all the traces, so their cache misses overlap
+    pub trace_n:
+        extern "C" fn(ctx: *const c_void, n: u32, rays: *const Ray, hits: *mut HitC) -> u32,
+    /// (v1.7) the mask of the `n` segments (1 to [`LANES`]) `rays[i]`, from
+    /// `o` along `d` up to `tmax`, that something blocks: lane by lane what
+    /// [`HostApi::occluded`] answers
+    pub occluded_n: extern "C" fn(ctx: *const c_void, n: u32, rays: *const Ray) -> u32,
 }
 
 /// The work one closest-hit query did in the BVH.

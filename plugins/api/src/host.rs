@@ -1,6 +1,6 @@
 //! The integrator's view of the host: tracing, lights, and the BRDF at a hit.
 
-use crate::abi::{EnvironmentC, HitC, HostApi, LightSampleC, TraceCost, U3};
+use crate::abi::{EnvironmentC, HitC, HostApi, LANES, LightSampleC, TraceCost, U3};
 use crate::brdf::{BrdfBatchHandle, BrdfHandle, BrdfSample, Lobes};
 use crate::math::{Frame, Ray, Rgb, V3};
 
@@ -52,11 +52,68 @@ impl<'a> Host<'a> {
             return None;
         }
         // SAFETY: the host filled `c` when it returned non-zero.
-        let c = unsafe { c.assume_init() };
-        Some(Hit {
-            c,
-            frame: Frame::from_normal(c.ns),
-        })
+        Some(Hit::of(unsafe { c.assume_init() }))
+    }
+
+    /// Closest surfaces along several rays (ABI v1.7): `hits[i]` is what
+    /// [`Host::trace`] finds along `rays[i]`, bit for bit, for one host
+    /// call per [`LANES`] rays. The host traces rays from one point (camera
+    /// rays) together and overlaps the records' cache misses, so an
+    /// integrator's `li_n` gains by handing it its lanes at once.
+    ///
+    /// # Panics
+    /// If `hits` is not as long as `rays`.
+    #[inline]
+    pub fn trace_n(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), hits.len(), "trace_n: one hit slot per ray");
+        for (rays, hits) in rays.chunks(LANES).zip(hits.chunks_mut(LANES)) {
+            let mut c = [std::mem::MaybeUninit::<HitC>::uninit(); LANES];
+            let mask = self.trace_n_records(rays, &mut c);
+            for (i, (h, c)) in hits.iter_mut().zip(&c).enumerate() {
+                // SAFETY: the host filled the lanes of its mask.
+                *h = (mask & (1 << i) != 0).then(|| Hit::of(unsafe { c.assume_init() }));
+            }
+        }
+    }
+
+    /// The host's `trace_n` for up to [`LANES`] rays: fills the records of
+    /// the lanes that hit and returns their mask. Callers read the records
+    /// in place (a hit record is large, and copying sixteen of them
+    /// through an array of `Option<Hit>` measured in a render's profile).
+    #[inline]
+    pub(crate) fn trace_n_records(
+        &self,
+        rays: &[Ray],
+        records: &mut [std::mem::MaybeUninit<HitC>; LANES],
+    ) -> u32 {
+        assert!(rays.len() <= LANES, "trace_n: at most {LANES} rays a call");
+        if rays.is_empty() {
+            return 0;
+        }
+        (self.api.trace_n)(
+            self.api.ctx,
+            rays.len() as u32,
+            rays.as_ptr(),
+            records.as_mut_ptr() as *mut HitC,
+        )
+    }
+
+    /// Which of the segments `rays` (from `o` along `d` up to `tmax`)
+    /// something blocks (ABI v1.7): bit `i` for `rays[i]`, what
+    /// [`Host::occluded`] answers for it, in one host call.
+    ///
+    /// # Panics
+    /// If there are more than [`LANES`] rays.
+    #[inline]
+    pub fn occluded_n(&self, rays: &[Ray]) -> u32 {
+        assert!(
+            rays.len() <= LANES,
+            "occluded_n: at most {LANES} rays a call"
+        );
+        if rays.is_empty() {
+            return 0;
+        }
+        (self.api.occluded_n)(self.api.ctx, rays.len() as u32, rays.as_ptr())
     }
 
     /// The BVH work of a closest-hit query along `ray`, and whether it hit
@@ -119,6 +176,14 @@ impl<'a> Host<'a> {
 }
 
 impl Hit {
+    /// The hit of the host's record `c`, with its shading frame.
+    #[inline]
+    pub fn of(c: HitC) -> Hit {
+        Hit {
+            c,
+            frame: Frame::from_normal(c.ns),
+        }
+    }
     /// The hit point.
     #[inline]
     pub fn p(&self) -> V3 {
