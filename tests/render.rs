@@ -461,8 +461,13 @@ fn a_stop_asked_of_one_run_does_not_stop_the_next() {
 }
 
 /// The image does not depend on how many camera samples one integrator
-/// call carries (ABI v1.6 `li_n`): one at a time, five (so a band's last
-/// call is short) and sixteen render the same film, bit for bit.
+/// call carries (ABI v1.6 `li_n`): one at a time (`li`), five (so a band's
+/// last call is short) and sixteen render the same film, bit for bit, for
+/// every shipped integrator with a camera. Those whose `li_n` hands its
+/// lanes' camera rays to the host's `trace_n` (ABI v1.7) get them traced
+/// in packets (rays from one point), with the records read after the
+/// traces: a smooth-shaded mesh in the room gives the records a mesh's
+/// attributes.
 #[test]
 fn any_batch_width_renders_the_same_image() {
     use snell::pipeline::Pipeline;
@@ -470,35 +475,50 @@ fn any_batch_width_renders_the_same_image() {
     use snell::render::film::Film;
     use snell::render::{self, Control, Job};
     let dir = tempdir();
-    let p = scene_pipeline(
-        dir.path(),
-        "room.scn",
-        &room_scene(22, 6),
-        3,
-        22,
-        6,
-        "diffuse",
-    );
-    let pl = Pipeline::load(&p, &[]).unwrap();
-    let mut prep = run::prepare(&pl, &RunOptions::default(), &mut Quiet).unwrap();
-    assert!(
-        prep.integrator.li_n.is_some(),
-        "the path integrator has li_n"
-    );
-    // The batch entry is the plugins' path: the path kernel would skip it.
-    prep.integrator.kernel = None;
-    let films = [1, 5, 16].map(|lanes| {
-        let job = Job {
-            lanes,
-            ..prep.job(&pl)
-        };
-        let mut film = Film::new(prep.width, prep.height);
-        render::render(&job, &mut film, 0, &mut |_, _| Control::Continue).unwrap();
-        film
-    });
-    assert!(films[0].pixels.iter().any(|p| p.n > 0));
-    assert!(films[0] == films[1], "5 lanes differ from 1");
-    assert!(films[0] == films[2], "16 lanes differ from 1");
+    // A wavy sheet with a normal per vertex.
+    let mut obj = String::new();
+    let n = 12;
+    for i in 0..=n {
+        for j in 0..=n {
+            let (x, z) = (i as f32 / n as f32 - 0.5, j as f32 / n as f32 - 0.5);
+            let y = 0.1 * (6.0 * x).sin() * (6.0 * z).cos();
+            obj += &format!(
+                "v {x} {y} {z}\nvn {} 1 {}\n",
+                -0.6 * (6.0 * x).cos(),
+                0.6 * (6.0 * z).sin()
+            );
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let v = |a: usize, b: usize| a * (n + 1) + b + 1;
+            let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+            obj += &format!("f {a}//{a} {b}//{b} {c}//{c}\nf {a}//{a} {c}//{c} {d}//{d}\n");
+        }
+    }
+    write(dir.path(), "sheet.obj", &obj);
+    let scene = room_scene(22, 6) + "brdf 0.9 0.5 0.2 0 0 0 0\nmesh sheet.obj -0.3 0.6 -0.2 0.8\n";
+    let p = scene_pipeline(dir.path(), "room.scn", &scene, 3, 22, 6, "diffuse");
+    for integrator in ["path", "direct", "bsdf", "depth", "normals", "albedo"] {
+        let sets = [format!("render.integrator=\"{integrator}\"")];
+        let pl = Pipeline::load(&p, &sets).unwrap();
+        let mut prep = run::prepare(&pl, &RunOptions::default(), &mut Quiet).unwrap();
+        assert!(prep.integrator.li_n.is_some(), "{integrator} has li_n");
+        // The batch entry is the plugins' path: the path kernel would skip it.
+        prep.integrator.kernel = None;
+        let films = [1, 5, 16].map(|lanes| {
+            let job = Job {
+                lanes,
+                ..prep.job(&pl)
+            };
+            let mut film = Film::new(prep.width, prep.height);
+            render::render(&job, &mut film, 0, &mut |_, _| Control::Continue).unwrap();
+            film
+        });
+        assert!(films[0].pixels.iter().any(|p| p.n > 0));
+        assert!(films[0] == films[1], "{integrator}: 5 lanes differ from 1");
+        assert!(films[0] == films[2], "{integrator}: 16 lanes differ from 1");
+    }
 }
 
 /// The host's diffuse kernel stands in for the shipped `path` and `diffuse`

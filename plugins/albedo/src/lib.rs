@@ -5,7 +5,8 @@
 //! after one pass). Light sources without a BRDF show their emission scaled
 //! to at most 1 per channel; escaped rays are black.
 
-use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
+use snell_plugin::integrator::li_n_from_first_hits;
+use snell_plugin::{Hit, Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
 
 /// The `albedo` integrator.
 pub struct Albedo;
@@ -19,7 +20,20 @@ impl Integrator for Albedo {
     }
 
     fn li(&self, host: &Host, ray: Ray, s: &mut Sampler) -> Rgb {
-        let Some(hit) = host.trace(&ray) else {
+        self.at(&ray, host.trace(&ray), s)
+    }
+
+    fn li_n(&self, host: &Host, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
+        li_n_from_first_hits(host, rays, samplers, out, |ray, hit, s| {
+            self.at(ray, hit.map(|c| Hit::of(*c)), s)
+        });
+    }
+}
+
+impl Albedo {
+    /// The estimate for `ray`, whose first hit is `hit`.
+    fn at(&self, ray: &Ray, hit: Option<Hit>, s: &mut Sampler) -> Rgb {
+        let Some(hit) = hit else {
             return Rgb::BLACK;
         };
         let hit = hit.facing(-ray.d);

@@ -36,6 +36,36 @@ pub trait Integrator: Send + Sync + Sized + 'static {
     }
 }
 
+/// [`Integrator::li_n`] for an integrator whose estimate starts from the
+/// camera ray's first hit (an AOV, say): the lanes' rays traced with one
+/// [`Host::trace_n`] call (ABI v1.7), then `at(ray, record, sampler)` lane
+/// by lane, where `li` would take the record of `host.trace(ray)`: the
+/// same hits, so the same result per lane. The record is lent, not
+/// copied out first (a [`crate::host::Hit::of`] builds the hit from it).
+pub fn li_n_from_first_hits(
+    host: &Host,
+    rays: &[Ray],
+    samplers: &mut [Sampler],
+    out: &mut [Rgb],
+    at: impl Fn(&Ray, Option<&crate::abi::HitC>, &mut Sampler) -> Rgb,
+) {
+    for (c, rays) in rays.chunks(LANES).enumerate() {
+        let mut records = [std::mem::MaybeUninit::uninit(); LANES];
+        let mask = host.trace_n_records(rays, &mut records);
+        let lanes = c * LANES..c * LANES + rays.len();
+        for (i, ((ray, s), l)) in rays
+            .iter()
+            .zip(&mut samplers[lanes.clone()])
+            .zip(&mut out[lanes])
+            .enumerate()
+        {
+            // SAFETY: the host filled the records of its mask's lanes.
+            let hit = (mask & (1 << i) != 0).then(|| unsafe { records[i].assume_init_ref() });
+            *l = at(ray, hit, s);
+        }
+    }
+}
+
 /// The message of a caught panic.
 pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {

@@ -5,7 +5,8 @@
 //! Options: `remap = false` — if true, writes `0.5 n + 0.5` so a PNG (with
 //! `tonemap = "linear"`) shows every direction as a colour.
 
-use snell_plugin::{Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
+use snell_plugin::integrator::li_n_from_first_hits;
+use snell_plugin::{Hit, Host, Integrator, Params, Ray, Rgb, Sampler, export_integrator};
 
 /// The `normals` integrator.
 pub struct Normals {
@@ -23,8 +24,21 @@ impl Integrator for Normals {
         })
     }
 
-    fn li(&self, host: &Host, ray: Ray, _s: &mut Sampler) -> Rgb {
-        let Some(hit) = host.trace(&ray) else {
+    fn li(&self, host: &Host, ray: Ray, s: &mut Sampler) -> Rgb {
+        self.at(&ray, host.trace(&ray), s)
+    }
+
+    fn li_n(&self, host: &Host, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
+        li_n_from_first_hits(host, rays, samplers, out, |ray, hit, s| {
+            self.at(ray, hit.map(|c| Hit::of(*c)), s)
+        });
+    }
+}
+
+impl Normals {
+    /// The estimate for `ray`, whose first hit is `hit`.
+    fn at(&self, ray: &Ray, hit: Option<Hit>, _s: &mut Sampler) -> Rgb {
+        let Some(hit) = hit else {
             return Rgb::BLACK;
         };
         let n = hit.facing(-ray.d).c.ns;

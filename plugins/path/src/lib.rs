@@ -39,6 +39,10 @@ impl Integrator for Path {
     fn li(&self, host: &Host, ray: Ray, s: &mut Sampler) -> Rgb {
         self.0.li(host, ray, s)
     }
+
+    fn li_n(&self, host: &Host, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
+        self.0.li_n(host, rays, samplers, out)
+    }
 }
 
 export_integrator!(Path);

@@ -20,6 +20,8 @@
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use snell_plugin::abi::HitC;
+use snell_plugin::integrator::li_n_from_first_hits;
 use snell_plugin::{Hit, Host, Lobes, Params, Ray, Rgb, Sampler};
 
 /// How the two strategies' contributions are weighted.
@@ -307,6 +309,28 @@ impl PathTracer {
 
     /// Radiance arriving at the camera along `camera_ray`.
     pub fn li(&self, host: &Host, camera_ray: Ray, s: &mut Sampler) -> Rgb {
+        self.li_after(host, camera_ray, None, s)
+    }
+
+    /// [`PathTracer::li`] for several camera rays at once (ABI v1.7): their
+    /// first hits from one [`Host::trace_n`] call (which traces rays from
+    /// one point together), then each path alone, as `li` follows it.
+    pub fn li_n(&self, host: &Host, rays: &[Ray], samplers: &mut [Sampler], out: &mut [Rgb]) {
+        li_n_from_first_hits(host, rays, samplers, out, |ray, hit, s| {
+            self.li_after(host, *ray, Some(hit), s)
+        });
+    }
+
+    /// [`PathTracer::li`] along `camera_ray`, whose first hit's record
+    /// (what `host.trace` finds along it) is `first` if given; `None`
+    /// traces it.
+    pub fn li_after(
+        &self,
+        host: &Host,
+        camera_ray: Ray,
+        first: Option<Option<&HitC>>,
+        s: &mut Sampler,
+    ) -> Rgb {
         let mut l = Rgb::BLACK;
         let mut beta = Rgb::WHITE;
         let mut ray = camera_ray;
@@ -320,8 +344,13 @@ impl PathTracer {
         // Product of η² over the refractions so far (for throughput roulette).
         let mut eta2 = 1.0f32;
         let sample_lights = self.strategy != Strategy::Bsdf;
+        let mut first = first;
         loop {
-            let Some(hit) = host.trace(&ray) else {
+            let hit = match first.take() {
+                Some(c) => c.map(|c| Hit::of(*c)),
+                None => host.trace(&ray),
+            };
+            let Some(hit) = hit else {
                 // Escaped: the environment, weighed against the light
                 // sample that could have found the same direction.
                 if let Some((le, q)) = host.environment(ray.d) {
