@@ -462,12 +462,11 @@ fn a_stop_asked_of_one_run_does_not_stop_the_next() {
 
 /// The image does not depend on how many camera samples one integrator
 /// call carries (ABI v1.6 `li_n`): one at a time (`li`), five (so a band's
-/// last call is short) and sixteen render the same film, bit for bit, for
-/// every shipped integrator with a camera. Those whose `li_n` hands its
-/// lanes' camera rays to the host's `trace_n` (ABI v1.7) get them traced
-/// in packets (rays from one point), with the records read after the
-/// traces: a smooth-shaded mesh in the room gives the records a mesh's
-/// attributes.
+/// last call is short) and sixteen render the same film (every pixel's
+/// sums equal) for the shipped integrators whose `li_n` hands its lanes'
+/// camera rays to the host's `trace_n` (ABI v1.7), which traces them in
+/// packets (rays from one point) and reads the records after the traces:
+/// a smooth-shaded mesh in the room gives the records a mesh's attributes.
 #[test]
 fn any_batch_width_renders_the_same_image() {
     use snell::pipeline::Pipeline;

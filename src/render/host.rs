@@ -142,11 +142,14 @@ extern "C" fn trace_n(ctx: *const c_void, n: u32, rays: *const Ray, hits: *mut H
 
 /// [`closest_found`] for each of up to [`LANES`] rays, and the memory
 /// their records read asked for: the `trace_n` callback's traversal.
-/// Rays from one point (a pinhole camera's) go through the BVH in packets
-/// ([`crate::accel::Accel::closest_packet`]), which find each ray's own
-/// hit bit for bit; others one by one. Where the records miss the cache
-/// ([`crate::accel::Accel::prefetches`]) every ray is traced before any
-/// record is read, as the path kernel does, so the misses overlap.
+/// Each group of eight rays from one point (a pinhole camera's) is offered
+/// to [`crate::accel::Accel::closest_packet`], which walks them together
+/// where they also share a direction octant and the CPU has AVX2, and
+/// finds each ray's own hit bit for bit either way; other rays go one by
+/// one. Every ray is traced before the caller reads any record, and where
+/// the records miss the cache ([`crate::accel::Accel::prefetches`]) their
+/// memory is asked for first, as the path kernel does, so the misses
+/// overlap.
 pub(crate) fn closest_found_n(w: &World, rays: &[Ray]) -> [Option<Found>; LANES] {
     let mut found = [None; LANES];
     let rays = &rays[..rays.len().min(LANES)];
@@ -557,17 +560,25 @@ mod tests {
             )
             .unwrap()
         };
+        // (Made once: `closest_hit` counts the ray it traces.)
+        let fill = filler();
+        let untouched = format!("{fill:?}");
         let (mut packed, mut hits_seen) = (0, 0);
         for round in 0..600 {
             let n = 1 + round % LANES;
-            let eye = V3::new(u() - 0.5, 1.0 + u(), 3.0);
+            // From one point the lanes share a direction octant and their
+            // largest component (-z), so the packets walk together; the
+            // side of the eye the targets lie on picks the octant.
+            let eye = V3::new(0.0, 1.5 + 0.5 * u(), 3.0);
+            let side = if round % 2 == 0 { 1.0 } else { -1.0 };
             let rays: [Ray; LANES] = std::array::from_fn(|i| {
-                let o = if round % 3 == 1 {
-                    V3::new(4.0 * u() - 2.0, 2.0 * u(), 4.0 * u() - 2.0)
+                let (o, target) = if round % 3 == 1 {
+                    let o = V3::new(4.0 * u() - 2.0, 2.0 * u(), 4.0 * u() - 2.0);
+                    (o, V3::new(2.0 * u() - 1.0, 0.5 * u(), 2.0 * u() - 1.0))
                 } else {
-                    eye
+                    let x = side * (0.05 + 0.95 * u());
+                    (eye, V3::new(x, 1.2 * u(), 2.0 * u() - 1.0))
                 };
-                let target = V3::new(2.0 * u() - 1.0, 0.5 * u(), 2.0 * u() - 1.0);
                 let mut d = (target - o).normalize();
                 if round % 3 == 2 && i == 3 {
                     d.x = f32::NAN;
@@ -576,12 +587,14 @@ mod tests {
                 Ray { o, d, tmax }
             });
             packed += (round % 3 == 0 && n > 1) as u32;
-            let mut got = [filler(); LANES];
+            let mut got = [fill; LANES];
+            take_ray_count();
             let mask = (api.trace_n)(api.ctx, n as u32, rays.as_ptr(), got.as_mut_ptr());
-            assert_eq!(mask >> n, 0, "lanes past n");
             let blocked = (api.occluded_n)(api.ctx, n as u32, rays.as_ptr());
+            assert_eq!(take_ray_count(), 2 * n as u64, "rays counted");
+            assert_eq!(mask >> n, 0, "lanes past n");
             for (i, r) in rays[..n].iter().enumerate() {
-                let mut want = filler();
+                let mut want = fill;
                 let hit = (api.trace)(api.ctx, r, &mut want);
                 assert_eq!(mask >> i & 1, hit, "round {round} lane {i}: {r:?}");
                 if hit == 1 {
@@ -591,12 +604,18 @@ mod tests {
                         format!("{want:?}"),
                         "round {round} lane {i}"
                     );
+                } else {
+                    assert_eq!(format!("{:?}", got[i]), untouched, "a missed lane's slot");
                 }
                 assert_eq!(
                     blocked >> i & 1,
                     (api.occluded)(api.ctx, r.o, r.d, r.tmax),
                     "round {round} lane {i}: {r:?}"
                 );
+            }
+            assert_eq!(take_ray_count(), 2 * n as u64, "rays counted one at a time");
+            for g in &got[n..] {
+                assert_eq!(format!("{g:?}"), untouched, "a slot past n");
             }
         }
         assert!(
@@ -608,7 +627,7 @@ mod tests {
             d: V3::Z,
             tmax: 1.0,
         };
-        let mut out = [filler(); LANES + 1];
+        let mut out = [fill; LANES + 1];
         for n in [0, LANES as u32 + 1] {
             let rays = [ray; LANES + 1];
             assert_eq!(

@@ -596,9 +596,11 @@ pub struct HostApi {
     /// (v1.7) closest hits of `n` rays at once (1 to [`LANES`]; the host
     /// reads none for any other `n`): fills `hits[i]` for each ray `rays[i]`
     /// that hits and returns the mask of those lanes. Each lane's record is
-    /// what [`HostApi::trace`] gives for its ray, bit for bit; the host
-    /// traces rays from one point (camera rays) together, and reads the
-    /// records after all the traces, so their cache misses overlap
+    /// what [`HostApi::trace`] gives for its ray, bit for bit, and the
+    /// slots of the other lanes are left as they were; `hits` must not
+    /// overlap `rays`. The host traces rays from one point (camera rays)
+    /// together, and reads the records after all the traces, so their
+    /// cache misses overlap
     pub trace_n:
         extern "C" fn(ctx: *const c_void, n: u32, rays: *const Ray, hits: *mut HitC) -> u32,
     /// (v1.7) the mask of the `n` segments (1 to [`LANES`]) `rays[i]`, from
