@@ -99,7 +99,7 @@ PY
   done
   # The ceilings of snell's single-ray tracing: camera rays alone (the
   # `depth` integrator, one closest hit per sample, through the same render
-  # loop), and the path render's own rays traced again with nothing else
+  # loop; its `li_n` traces them in packets of eight), and the path render's own rays traced again with nothing else
   # (`snell bench`: the samples/s if shading, sampling and bookkeeping were
   # free). A path tracer cannot beat either.
   # (`snell bench` renders with `diffuse`: a scene with other materials gets none.)
