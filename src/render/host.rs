@@ -60,6 +60,12 @@ fn count_ray() {
 #[inline(always)]
 fn intake(ray: &Ray) -> Option<(Vec3, Vec3)> {
     count_ray();
+    finite(ray)
+}
+
+/// A ray's origin and direction, `None` if either is not finite.
+#[inline(always)]
+fn finite(ray: &Ray) -> Option<(Vec3, Vec3)> {
     let (o, d) = (vec(ray.o), vec(ray.d));
     (o.is_finite() && d.is_finite()).then_some((o, d))
 }
@@ -147,26 +153,32 @@ extern "C" fn trace_n(ctx: *const c_void, n: u32, rays: *const Ray, hits: *mut H
 /// where they also share a direction octant and the CPU has AVX2, and
 /// finds each ray's own hit bit for bit either way; other rays go one by
 /// one. Every ray is traced before the caller reads any record, and where
-/// the records miss the cache ([`crate::accel::Accel::prefetches`]) their
-/// memory is asked for first, as the path kernel does, so the misses
-/// overlap.
+/// the records miss the cache ([`crate::accel::Accel::prefetches`]) each
+/// group's attributes are asked for as soon as it is traced and then every
+/// hit's normals, as the path kernel does, so the misses overlap.
 pub(crate) fn closest_found_n(w: &World, rays: &[Ray]) -> [Option<Found>; LANES] {
     let mut found = [None; LANES];
     let rays = &rays[..rays.len().min(LANES)];
+    let prefetch = w.accel.prefetches();
     for (c, chunk) in rays.chunks(PACKET).enumerate() {
+        let found = &mut found[c * PACKET..][..chunk.len()];
         match closest_found_packet(w, chunk) {
-            Some(hits) => found[c * PACKET..][..chunk.len()].copy_from_slice(&hits[..chunk.len()]),
+            Some(hits) => found.copy_from_slice(&hits[..chunk.len()]),
             None => {
-                for (f, r) in found[c * PACKET..].iter_mut().zip(chunk) {
+                for (f, r) in found.iter_mut().zip(chunk) {
                     *f = closest_found(w, r);
                 }
             }
         }
-    }
-    if w.accel.prefetches() {
-        for f in found.iter().flatten() {
-            w.prefetch_attrs(f.prim);
+        // Asked for before the next group is traced, so the misses
+        // overlap its traversal.
+        if prefetch {
+            for f in found.iter().flatten() {
+                w.prefetch_attrs(f.prim);
+            }
         }
+    }
+    if prefetch {
         for f in found.iter().flatten() {
             w.prefetch_normals(f.prim);
         }
@@ -181,10 +193,9 @@ pub(crate) fn closest_found_n(w: &World, rays: &[Ray]) -> [Option<Found>; LANES]
 #[inline]
 pub(crate) fn closest_found_packet(w: &World, rays: &[Ray]) -> Option<[Option<Found>; PACKET]> {
     let n = rays.len();
-    let finite = |r: &Ray| vec(r.o).is_finite() && vec(r.d).is_finite();
     if !(1..=PACKET).contains(&n)
         || w.alpha_cut
-        || !rays.iter().all(|r| r.o == rays[0].o && finite(r))
+        || !rays.iter().all(|r| r.o == rays[0].o && finite(r).is_some())
     {
         return None;
     }
