@@ -474,35 +474,20 @@ fn any_batch_width_renders_the_same_image() {
     use snell::render::film::Film;
     use snell::render::{self, Control, Job};
     let dir = tempdir();
-    // A wavy sheet with a normal per vertex.
-    let mut obj = String::new();
-    let n = 12;
-    for i in 0..=n {
-        for j in 0..=n {
-            let (x, z) = (i as f32 / n as f32 - 0.5, j as f32 / n as f32 - 0.5);
-            let y = 0.1 * (6.0 * x).sin() * (6.0 * z).cos();
-            obj += &format!(
-                "v {x} {y} {z}\nvn {} 1 {}\n",
-                -0.6 * (6.0 * x).cos(),
-                0.6 * (6.0 * z).sin()
-            );
-        }
-    }
-    for i in 0..n {
-        for j in 0..n {
-            let v = |a: usize, b: usize| a * (n + 1) + b + 1;
-            let (a, b, c, d) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
-            obj += &format!("f {a}//{a} {b}//{b} {c}//{c}\nf {a}//{a} {c}//{c} {d}//{d}\n");
-        }
-    }
-    write(dir.path(), "sheet.obj", &obj);
-    let scene = room_scene(22, 6) + "brdf 0.9 0.5 0.2 0 0 0 0\nmesh sheet.obj -0.3 0.6 -0.2 0.8\n";
+    // The bench's bumpy sphere (smooth normals: the OBJ has none) in the room.
+    write(
+        dir.path(),
+        "bumpy.obj",
+        &snell::bench::bumpy_sphere_obj(800),
+    );
+    let scene = room_scene(22, 6) + "brdf 0.9 0.5 0.2 0 0 0 0\nmesh bumpy.obj -0.4 0.5 -0.3 0.3\n";
     let p = scene_pipeline(dir.path(), "room.scn", &scene, 3, 22, 6, "diffuse");
     for integrator in ["path", "direct", "bsdf", "depth", "normals", "albedo"] {
         let sets = [format!("render.integrator=\"{integrator}\"")];
         let pl = Pipeline::load(&p, &sets).unwrap();
         let mut prep = run::prepare(&pl, &RunOptions::default(), &mut Quiet).unwrap();
         assert!(prep.integrator.li_n.is_some(), "{integrator} has li_n");
+        assert!(!prep.world.vertex_normals.is_empty(), "the mesh is flat");
         // The batch entry is the plugins' path: the path kernel would skip it.
         prep.integrator.kernel = None;
         let films = [1, 5, 16].map(|lanes| {
