@@ -39,23 +39,76 @@ pub fn normal(min: Vec3, max: Vec3, p: Vec3) -> Vec3 {
     }
 }
 
+/// Every face of a box, as a [`faces_towards`] mask.
+pub const ALL_FACES: u32 = 0b11_1111;
+
+/// The faces of the box whose outward normals point towards `p` (the ones
+/// a point outside sees; a convex box hides the others behind them): bit
+/// `2·axis` for the face at `min[axis]`, bit `2·axis + 1` for the one at
+/// `max[axis]`. 0 where `p` is inside the box or on its surface.
+#[inline]
+pub fn faces_towards(min: Vec3, max: Vec3, p: Vec3) -> u32 {
+    let mut mask = 0;
+    for axis in 0..3 {
+        if p[axis] < min[axis] {
+            mask |= 1 << (2 * axis);
+        } else if p[axis] > max[axis] {
+            mask |= 2 << (2 * axis);
+        }
+    }
+    mask
+}
+
+/// The face (a [`faces_towards`] bit index) whose outward normal is `n`.
+#[inline]
+pub fn face_of_normal(n: Vec3) -> u32 {
+    let a = n.abs();
+    let axis = if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    };
+    2 * axis + (n[axis as usize] > 0.0) as u32
+}
+
+/// The areas of the faces of an axis: each axis has two of equal area.
+#[inline]
+fn face_areas(min: Vec3, max: Vec3) -> [f32; 3] {
+    let e = max - min;
+    [e.y * e.z, e.z * e.x, e.x * e.y]
+}
+
+/// The total area of the faces in `mask`.
+#[inline]
+pub fn faces_area(min: Vec3, max: Vec3, mask: u32) -> f32 {
+    let areas = face_areas(min, max);
+    (0..6)
+        .filter(|f| mask & (1 << f) != 0)
+        .map(|f| areas[f / 2])
+        .sum()
+}
+
 /// A uniform point on the surface: a face chosen by area with `u[2]`.
 pub fn sample(min: Vec3, max: Vec3, u: [f32; 3]) -> SurfacePoint {
+    sample_faces(min, max, ALL_FACES, u)
+}
+
+/// A uniform point on the faces in `mask` (not 0) together: a face chosen
+/// by area with `u[2]`, the point on it with `u[0]`, `u[1]`.
+pub fn sample_faces(min: Vec3, max: Vec3, mask: u32, u: [f32; 3]) -> SurfacePoint {
     let e = max - min;
-    let areas = [e.y * e.z, e.z * e.x, e.x * e.y];
-    let total = areas[0] + areas[1] + areas[2];
-    // Each axis has two faces of equal area; pick one of six.
-    let mut x = u[2] * 2.0 * total;
-    let mut face = 5;
-    for (i, a) in [areas[0], areas[0], areas[1], areas[1], areas[2], areas[2]]
-        .iter()
-        .enumerate()
-    {
-        if x < *a {
-            face = i;
+    let areas = face_areas(min, max);
+    let mut x = u[2] * faces_area(min, max, mask);
+    // The last face of the mask, should rounding carry `x` past them all.
+    let mut face = 31 - mask.leading_zeros() as usize;
+    for f in (0..6).filter(|f| mask & (1 << f) != 0) {
+        if x < areas[f / 2] {
+            face = f;
             break;
         }
-        x -= a;
+        x -= areas[f / 2];
     }
     let axis = face / 2;
     let high = face % 2 == 1;
@@ -100,6 +153,59 @@ mod tests {
             ];
             let s = sample(lo, hi, u);
             assert_eq!(normal(lo, hi, s.p), s.n);
+        }
+    }
+
+    /// From each of the 26 regions around a box (and inside it), the faces
+    /// that face the point are exactly those whose plane it lies beyond,
+    /// and the samples on them land on those faces only, in proportion to
+    /// their areas.
+    #[test]
+    fn visible_faces_are_sampled_by_area() {
+        let (lo, hi) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 2.0, 3.0));
+        let areas = [6.0f32, 6.0, 3.0, 3.0, 2.0, 2.0];
+        for i in 0..27 {
+            let at = |k: usize, a: usize| [-1.0, 0.5 * hi[a], hi[a] + 1.0][k];
+            let p = Vec3::new(at(i % 3, 0), at(i / 3 % 3, 1), at(i / 9, 2));
+            let mask = faces_towards(lo, hi, p);
+            for f in 0..6u32 {
+                let n = {
+                    let mut n = Vec3::ZERO;
+                    n[(f / 2) as usize] = if f % 2 == 1 { 1.0 } else { -1.0 };
+                    n
+                };
+                assert_eq!(face_of_normal(n), f);
+                let q = if f % 2 == 1 { hi } else { lo };
+                let beyond = (p - q).dot(n) > 0.0;
+                assert_eq!(mask & (1 << f) != 0, beyond, "point {p}, face {f}");
+            }
+            if mask == 0 {
+                assert_eq!(p, Vec3::new(0.5, 1.0, 1.5));
+                continue;
+            }
+            let total = faces_area(lo, hi, mask);
+            let mut hits = [0u32; 6];
+            let n = 1200;
+            for j in 0..n {
+                let u = [0.5, 0.5, (j as f32 + 0.5) / n as f32];
+                let s = sample_faces(lo, hi, mask, u);
+                let f = face_of_normal(s.n);
+                assert!(mask & (1 << f) != 0, "sampled a hidden face from {p}");
+                assert_eq!(normal(lo, hi, s.p), s.n);
+                hits[f as usize] += 1;
+            }
+            for f in 0..6 {
+                let want = if mask & (1 << f) != 0 {
+                    areas[f] / total
+                } else {
+                    0.0
+                };
+                let got = hits[f] as f32 / n as f32;
+                assert!(
+                    (got - want).abs() < 2.0 / n as f32,
+                    "face {f}: {got} vs {want}"
+                );
+            }
         }
     }
 }

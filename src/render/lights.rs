@@ -1,12 +1,14 @@
 //! Area lights: every emitting primitive, chosen in proportion to its power,
 //! sampled by area — except spheres seen from outside, which are sampled
-//! uniformly over the cone they subtend (no samples wasted on the far side).
+//! uniformly over the cone they subtend (no samples wasted on the far side),
+//! and boxes seen from outside, sampled by area over the faces turned
+//! towards the shading point (at most three of six: the others lie behind them).
 //! An environment, if any, is one more light, chosen by the power it sends
 //! into the scene's bounding sphere.
 
 use super::environment::Environment;
 use crate::accel::Accel;
-use crate::geometry::{Prim, sphere};
+use crate::geometry::{Prim, cuboid, sphere};
 use glam::Vec3;
 
 /// One emitting primitive.
@@ -230,7 +232,20 @@ impl Lights {
                 });
             }
         }
-        let point = prim.sample_area([u[0], u[1], u3], &accel.cylinders);
+        let (point, area) = match *prim {
+            Prim::Cuboid { min, max } if cuboid::faces_towards(min, max, p) != 0 => {
+                // Only the faces turned towards `p`: the others lie behind them.
+                let faces = cuboid::faces_towards(min, max, p);
+                (
+                    cuboid::sample_faces(min, max, faces, [u[0], u[1], u3]),
+                    cuboid::faces_area(min, max, faces),
+                )
+            }
+            _ => (
+                prim.sample_area([u[0], u[1], u3], &accel.cylinders),
+                light.area,
+            ),
+        };
         let d = point.p - p;
         let dist2 = d.length_squared();
         let dist = dist2.sqrt();
@@ -247,7 +262,7 @@ impl Lights {
             wi: d / dist,
             dist,
             le: light.le,
-            pdf: sel * dist2 / (light.area * cos_l),
+            pdf: sel * dist2 / (area * cos_l),
             light_prim: light.prim,
             front: false,
         })
@@ -265,12 +280,87 @@ impl Lights {
                 return sel * sphere::cone_pdf(radius, dist2);
             }
         }
+        let area = match accel.prims()[l.prim as usize] {
+            Prim::Cuboid { min, max } if cuboid::faces_towards(min, max, p) != 0 => {
+                let faces = cuboid::faces_towards(min, max, p);
+                if faces & (1 << cuboid::face_of_normal(nq)) == 0 {
+                    // A face turned away, which `sample` never picks from `p`.
+                    return 0.0;
+                }
+                cuboid::faces_area(min, max, faces)
+            }
+            _ => l.area,
+        };
         let d = q - p;
         let dist2 = d.length_squared();
         let cos_l = nq.dot(d).abs() / dist2.sqrt();
         if !(cos_l > 0.0) {
             return 0.0;
         }
-        sel * dist2 / (l.area * cos_l)
+        sel * dist2 / (area * cos_l)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::Quality;
+
+    /// A box light seen from outside (from beyond one, two and three of
+    /// its face planes): every sample lands on a face turned towards the
+    /// point, `pdf` gives each sample's own pdf, and the mean of 1/pdf is
+    /// the solid angle the box subtends (counted independently, by
+    /// uniform directions that hit it), so no sample is wasted and the
+    /// estimator is unbiased.
+    #[test]
+    fn box_light_samples_only_the_faces_it_shows() {
+        let (min, max) = (Vec3::new(-0.5, 1.0, -0.3), Vec3::new(0.5, 1.2, 0.3));
+        let accel = Accel::build(vec![Prim::Cuboid { min, max }], vec![], Quality::High);
+        let lights = Lights::new(vec![Light {
+            prim: 0,
+            le: Vec3::ONE,
+            two_sided: false,
+            area: crate::geometry::cuboid::faces_area(min, max, cuboid::ALL_FACES),
+        }]);
+        let mut rng = snell_plugin::Sampler::for_pixel(5, 0, 0);
+        for p in [
+            Vec3::new(0.1, 0.0, 0.05),
+            Vec3::new(1.5, 0.2, 0.1),
+            Vec3::new(-1.2, 2.0, 1.4),
+        ] {
+            let faces = cuboid::faces_towards(min, max, p);
+            let n = 40_000;
+            let mut inv_pdf = 0.0f64;
+            for _ in 0..n {
+                let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+                let s = lights
+                    .sample(&accel, p, u)
+                    .expect("a face turned towards p");
+                let q = s.p;
+                let nq = cuboid::normal(min, max, q);
+                assert!(faces & (1 << cuboid::face_of_normal(nq)) != 0);
+                assert!(nq.dot(p - q) > 0.0, "{q} faces away from {p}");
+                let pdf = lights.pdf(&accel, 0, p, q, nq);
+                assert!((pdf - s.pdf).abs() <= 1e-4 * s.pdf, "{pdf} vs {}", s.pdf);
+                inv_pdf += 1.0 / s.pdf as f64;
+            }
+            let omega = inv_pdf / n as f64;
+            let mut seen = 0u32;
+            let m = 400_000;
+            for _ in 0..m {
+                let d = sphere::uniform_direction(rng.next_f32(), rng.next_f32());
+                if cuboid::intersect(min, max, p, d.recip(), f32::INFINITY).is_some() {
+                    seen += 1;
+                }
+            }
+            let expected = 4.0 * std::f64::consts::PI * seen as f64 / m as f64;
+            let se = 4.0
+                * std::f64::consts::PI
+                * (expected / (4.0 * std::f64::consts::PI) / m as f64).sqrt();
+            assert!(
+                (omega - expected).abs() < 4.0 * se + 0.01 * expected,
+                "from {p}: mean 1/pdf {omega}, solid angle {expected} ± {se}"
+            );
+        }
     }
 }
