@@ -156,3 +156,26 @@ fn a_shard_counts_its_own_passes_in_lines_and_status() {
     assert_eq!(snell::render::Shard { index: 0, count: 3 }.owned(7), 3);
     assert_eq!(snell::render::Shard { index: 2, count: 3 }.owned(7), 2);
 }
+
+/// A finished shard whose last own pass comes before the render's last
+/// (shard 0 of 2 over 8 passes ends after pass 6) is made again by the
+/// same command, bit for bit, as a finished render is; resumed, it adds
+/// nothing.
+#[test]
+fn a_finished_shard_runs_again() {
+    let dir = tempdir();
+    let p = scene_pipeline(dir.path(), "s.scn", &scene(), 8, 24, 18, "diffuse");
+    let out = dir.path().join("out");
+    let film = out.join("film-shard-0-of-2.snellck");
+    ok_stdout(&run_headless(&p, &out, &["--shard", "0/2"]));
+    let first = std::fs::read(&film).unwrap();
+    ok_stdout(&run_headless(&p, &out, &["--shard", "0/2"]));
+    assert_eq!(std::fs::read(&film).unwrap(), first);
+    let o = run_headless(&p, &out, &["--shard", "0/2", "--resume"]);
+    let text = String::from_utf8_lossy(&o.stderr).to_string() + &ok_stdout(&o);
+    assert!(
+        text.contains("shard 0/2 rendered 4 of those passes"),
+        "{text}"
+    );
+    assert_eq!(std::fs::read(&film).unwrap(), first);
+}

@@ -941,6 +941,15 @@ pub fn prepare(
 /// A footprint worth a warning even when it fits.
 const LARGE_FOOTPRINT: u64 = 1 << 30;
 
+/// " of shard I/N" for a shard's film, nothing for a whole render's.
+fn shard_words(shard: Shard) -> String {
+    if shard == Shard::WHOLE {
+        String::new()
+    } else {
+        format!(" of shard {}", shard.label())
+    }
+}
+
 /// Refuses a run that would throw away an earlier run's passes in
 /// `ck_path`: an unfinished render of this very pipeline (a forgotten
 /// `--resume`), or a render holding more passes than this run will make.
@@ -959,21 +968,23 @@ fn refuse_losing(
         return Ok(());
     }
     let same = h.config_hash == hash && h.seed == p.seed;
-    let what = if same && h.passes_done < p.passes {
+    // Counted in the passes the film's shard owns: a finished shard stops
+    // after its last own pass, which may come before the render's last.
+    let (done, asked) = (h.shard.owned(h.passes_done), h.shard.owned(p.passes));
+    let what = if same && done < asked {
         format!(
-            "holds {} of this render's {} passes (stopped or failed before the end)",
-            h.passes_done, p.passes
+            "holds {done} of this render's {asked} passes{} (stopped or failed before the end)",
+            shard_words(h.shard)
         )
-    } else if h.passes_done > p.passes {
+    } else if done > asked {
         format!(
-            "holds {} passes{}, more than this run's {}",
-            h.passes_done,
+            "holds {done} passes{}{}, more than this run's {asked}",
+            shard_words(h.shard),
             if same {
                 ""
             } else {
                 " of another configuration"
             },
-            p.passes
         )
     } else {
         return Ok(());
@@ -989,7 +1000,7 @@ fn refuse_losing(
             format!("`{command} --fresh`"),
         )
     };
-    let resume = if same && h.passes_done < p.passes {
+    let resume = if same && done < asked {
         format!("continue it with {resume}, or ")
     } else {
         String::new()
@@ -1024,9 +1035,18 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         let (film, meta) = checkpoint::load(&ck_path, prep.width, prep.height, p.seed, hash)
             .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))?;
         obs.warning(&format!(
-            "resuming after pass {} from {}",
+            "resuming after pass {} from {}{}",
             meta.passes_done,
-            ck_path.display()
+            ck_path.display(),
+            if shard == Shard::WHOLE {
+                String::new()
+            } else {
+                format!(
+                    " (shard {} rendered {} of those passes)",
+                    shard.label(),
+                    shard.owned(meta.passes_done)
+                )
+            }
         ));
         if meta.passes_done > p.passes {
             obs.warning(&format!(
