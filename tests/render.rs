@@ -381,6 +381,15 @@ fn unwritable_outputs_are_refused_before_rendering() {
     std::fs::set_permissions(&image, std::fs::Permissions::from_mode(0o444)).unwrap();
     refused(&out, "image.exr is read-only");
     assert_eq!(std::fs::read_to_string(&image).unwrap(), "old");
+    // The files a run writes besides its exports: the preview and status.
+    for f in ["preview.png", "status.json"] {
+        let out = dir.path().join(format!("out-{f}"));
+        std::fs::create_dir_all(out.join(f)).unwrap();
+        refused(
+            &out,
+            &format!("{f} is a directory, not a file it can replace"),
+        );
+    }
     // `snell validate` says the same, without creating anything.
     let p2 = write(
         dir.path(),

@@ -680,11 +680,9 @@ pub fn check_outputs(
     std::fs::write(&probe, b"")
         .and_then(|()| std::fs::remove_file(&probe))
         .map_err(|e| fail(format!("cannot be written ({}): {e}", existing.display())))?;
-    let files = p
-        .exports
-        .iter()
-        .map(|e| out_dir.join(&e.path))
-        .chain([out_dir.join(CHECKPOINT_FILE)]);
+    let files = p.exports.iter().map(|e| out_dir.join(&e.path)).chain(
+        [CHECKPOINT_FILE, status::STATUS_FILE, status::PREVIEW_FILE].map(|f| out_dir.join(f)),
+    );
     for f in files {
         if let Ok(m) = std::fs::metadata(&f) {
             if m.is_dir() {
@@ -1302,7 +1300,11 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         "done"
     };
     status.end(&name, stage, (passes, p.passes), shard, &film);
-    status::write(&out_dir, &status, &film, &p.tonemap)?;
+    // The status is for watchers: failing to write it must not cost the
+    // exports (each pass's write has already warned of it).
+    if let Err(e) = status::write(&out_dir, &status, &film, &p.tonemap) {
+        obs.warning(&format!("the status was not written: {e}"));
+    }
     obs.stage_done(
         Stage::Render,
         t.elapsed(),
