@@ -183,6 +183,28 @@ fn a_display_server_that_cannot_be_an_address_is_an_argument_error() {
     assert!(!dir.path().join("out").exists(), "nothing rendered");
 }
 
+/// A mistyped thread count is refused at once (100000 threads took
+/// minutes and gigabytes to start, deaf to signals, before a pass ran).
+#[test]
+fn a_thread_count_past_the_limit_is_an_argument_error() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", &room_scene(8, 8));
+    write(dir.path(), "p.toml", GOOD);
+    for cmd in [
+        &["run", "p.toml", "--headless"][..],
+        &["converge", "p.toml"],
+    ] {
+        let args = [cmd, &["--threads", "100000"]].concat();
+        let (code, _, e) = run(&args, dir.path());
+        assert_eq!(code, Some(2), "{e}");
+        assert!(
+            e.contains("--threads 100000 is more than snell starts (at most 1024"),
+            "{e}"
+        );
+    }
+    assert!(!dir.path().join("out").exists(), "nothing rendered");
+}
+
 #[test]
 fn brdf_queries_refuse_bad_parameters_and_zero_directions() {
     let dir = tempdir();

@@ -32,7 +32,7 @@ pub struct Args {
     /// instead: sweep resolution, spp and triangle count (1k–1M), write scaling.csv and scaling.png here
     #[arg(long, value_name = "DIR")]
     scaling: Option<PathBuf>,
-    /// worker threads (default: all cores)
+    /// worker threads, 1 to 1024 (default: all cores)
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
 }

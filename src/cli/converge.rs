@@ -33,7 +33,7 @@ pub struct Args {
     /// output directory (default: the pipeline's output_dir/converge)
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// worker threads (default: all cores)
+    /// worker threads, 1 to 1024 (default: all cores)
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
     /// allow plugins given by a path outside the plugin search path

@@ -140,11 +140,20 @@ fn load_pipeline(file: &std::path::Path, sets: &[String]) -> Option<Pipeline> {
         .ok()
 }
 
+/// The most worker threads a run starts: past the cores they only take
+/// turns, and a mistyped count (100000) would spend minutes and gigabytes
+/// starting threads before the first pass, deaf to Ctrl-C meanwhile.
+const MAX_THREADS: usize = 1024;
+
 /// Sizes the global worker pool (`None`: one thread per core).
 fn set_threads(threads: Option<usize>) -> Result<(), String> {
     match threads {
         None => Ok(()),
         Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) if n > MAX_THREADS => Err(format!(
+            "--threads {n} is more than snell starts (at most {MAX_THREADS}; this machine has {} cores)",
+            std::thread::available_parallelism().map_or(1, |c| c.get())
+        )),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()

@@ -20,7 +20,7 @@ pub struct Args {
     /// plain progress lines instead of the dashboard
     #[arg(long)]
     headless: bool,
-    /// worker threads (default: all cores)
+    /// worker threads, 1 to 1024 (default: all cores)
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
     /// allow plugins given by a path outside the plugin search path (loading runs their code)
