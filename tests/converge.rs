@@ -150,6 +150,33 @@ fn bad_variants_and_mismatched_references_are_clear_errors() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("variant `odd`") && e.contains("sideways"), "{e}");
+    // Every variant is checked before anything renders, the reference too:
+    // an unknown integrator last in the list, a mistyped key.
+    for args in [
+        &["--integrator", "path,nope"][..],
+        &[
+            "--variant",
+            "ok:render.seed=2",
+            "--variant",
+            "typo:render.pases=2",
+        ],
+    ] {
+        let o = snell()
+            .args(["converge", p.to_str().unwrap()])
+            .args(args)
+            .output()
+            .unwrap();
+        let (so, e) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert_eq!(o.status.code(), Some(2), "{so}{e}");
+        assert!(e.contains("nope") || e.contains("pases"), "{e}");
+        assert!(
+            !so.contains("reference:"),
+            "rendered before the error:\n{so}"
+        );
+    }
     // A reference of another size.
     let small = dir.path().join("small.exr");
     snell::image::export::write_exr(&small, 4, 4, &[[0.5; 3]; 16]).unwrap();
@@ -166,6 +193,7 @@ fn bad_variants_and_mismatched_references_are_clear_errors() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("the reference is 4 × 4 but variant"), "{e}");
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("pass 1"));
     let o = snell()
         .args(["converge", p.to_str().unwrap(), "--time-budget", "soon"])
         .output()

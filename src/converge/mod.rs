@@ -309,6 +309,17 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
             sets: vec![],
         }]
     };
+    // Every variant's pipeline and plugins are checked before anything
+    // renders: a typo in the last must not cost the reference's render.
+    let mut sizes = Vec::with_capacity(variants.len());
+    for v in &variants {
+        let p = variant_pipeline(opts, v)?;
+        run::check_plugins(&p, opts.allow_plugin_path).map_err(|e| ConvergeError::Variant {
+            variant: v.name.clone(),
+            message: e.to_string(),
+        })?;
+        sizes.push((v.name.clone(), p.size));
+    }
     let budget = opts.time_budget.or(spec.time_budget);
     let passes = opts.passes.or(spec.passes).unwrap_or(base.passes);
     let out = opts
@@ -323,6 +334,16 @@ pub fn converge(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Outcome, Co
         Some(path) => {
             let (w, h, rgb) =
                 crate::image::read::read_exr(&path).map_err(ConvergeError::Reference)?;
+            // Where a variant's pipeline sets its size, a reference of
+            // another is refused now (the others once their scenes load).
+            if let Some((name, (vw, vh))) = sizes.iter().find_map(|(n, size)| match *size {
+                (Some(vw), Some(vh)) if (vw, vh) != (w, h) => Some((n, (vw, vh))),
+                _ => None,
+            }) {
+                return Err(ConvergeError::Reference(format!(
+                    "the reference is {w} × {h} but variant `{name}` renders {vw} × {vh}"
+                )));
+            }
             let source = path.display().to_string();
             (
                 rgb,

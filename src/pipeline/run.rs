@@ -710,6 +710,28 @@ pub fn check_outputs(
     Ok(())
 }
 
+/// Finds `p`'s integrator plugin and makes it with its options, and finds
+/// its default BRDF plugin, as [`prepare`] does, without loading the scene:
+/// for a command that renders several pipelines in turn, to refuse a
+/// mistyped one before the first renders.
+pub fn check_plugins(p: &Pipeline, allow_plugin_path: bool) -> Result<(), RunError> {
+    let dirs = plugin::search_dirs(&p.plugin_dirs);
+    let integrator = plugin::find(
+        &p.integrator.spec,
+        Kind::Integrator,
+        &dirs,
+        allow_plugin_path,
+    )
+    .map_err(|e| plugin_error(&p.integrator, e))?;
+    integrator
+        .create_integrator(&plugin_params(&p.integrator)?)
+        .map_err(|e| plugin_error(&p.integrator, e))?;
+    plugin::find(&p.brdf.spec, Kind::Brdf, &dirs, allow_plugin_path)
+        .map_err(|e| plugin_error(&p.brdf, e))?;
+    plugin_params(&p.brdf)?;
+    Ok(())
+}
+
 /// Loads the scene and plugins and builds the world (everything but rendering).
 pub fn prepare(
     p: &Pipeline,
