@@ -59,6 +59,40 @@ fn schema_errors_use_the_users_words() {
         "{e}"
     );
     assert!(!e.contains("RenderSection"), "{e}");
+    // Numbers and lists in words, not Rust's type names.
+    for (file, sets, says) in [
+        (
+            GOOD.replace("passes = 2", "passes = \"two\""),
+            &[][..],
+            "expected a whole number from 0 to 4294967295",
+        ),
+        (
+            GOOD.to_string(),
+            &["render.seed=-1"][..],
+            "expected a whole number, 0 or more",
+        ),
+        (
+            GOOD.to_string(),
+            &["render.width=1e3"][..],
+            "expected a whole number",
+        ),
+        (
+            GOOD.replace("exposure = 0.0", "exposure = \"bright\""),
+            &[][..],
+            "expected a number",
+        ),
+        (
+            GOOD.replace("[[export]]", "[export]"),
+            &[][..],
+            "expected a list",
+        ),
+    ] {
+        let e = parse_error(&file, sets);
+        assert!(e.contains(says), "{e}");
+        for rust in ["u32", "u64", "f32", "sequence"] {
+            assert!(!e.contains(&format!("expected {rust}")), "{e}");
+        }
+    }
 }
 
 #[test]

@@ -99,6 +99,31 @@ fn humane(message: &str) -> String {
             "expected a table of keys (set one of its keys, e.g. `section.key=value`)",
         );
     }
+    // Rust's type names, in words (whole words only: `u32` not `u32x`).
+    for (rust, words) in [
+        ("expected u8", "expected a whole number from 0 to 255"),
+        ("expected u16", "expected a whole number from 0 to 65535"),
+        (
+            "expected u32",
+            "expected a whole number from 0 to 4294967295",
+        ),
+        ("expected u64", "expected a whole number, 0 or more"),
+        ("expected usize", "expected a whole number, 0 or more"),
+        ("expected i32", "expected a whole number"),
+        ("expected i64", "expected a whole number"),
+        ("expected f32", "expected a number"),
+        ("expected f64", "expected a number"),
+        (
+            "expected a sequence",
+            "expected a list: `[a, b]`, or for tables one `[[section]]` per entry",
+        ),
+    ] {
+        if let Some(i) = m.find(rust)
+            && !m[i + rust.len()..].starts_with(|c: char| c.is_alphanumeric())
+        {
+            m.replace_range(i..i + rust.len(), words);
+        }
+    }
     for what in ["unknown field `", "unknown variant `"] {
         if let Some(i) = m.find(what) {
             let rest = &m[i + what.len()..];
