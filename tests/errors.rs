@@ -147,6 +147,19 @@ fn a_missing_scene_names_the_pipeline_line_and_key() {
         e.contains("p.toml:4 [load.scene]") && e.contains("cannot read scene `s.scn`"),
         "{e}"
     );
+    // A directory, or a device, named from `--set`: blamed on the argument.
+    for (scene, says) in [
+        (".", "is a directory, not a scene file"),
+        ("/dev/null", "is not a regular file"),
+    ] {
+        let set = format!("load.scene={scene}");
+        let (code, _, e) = run(&["validate", "p.toml", "--set", &set], dir.path());
+        assert_eq!(code, Some(2), "{e}");
+        assert!(
+            e.contains(&format!("--set {set}")) && e.contains(says),
+            "{e}"
+        );
+    }
 }
 
 #[test]

@@ -740,12 +740,23 @@ pub fn prepare(
 ) -> Result<Prepared, RunError> {
     let t = Instant::now();
     // A scene that is not there is the pipeline's mistake: name its line.
-    if let Err(source) = std::fs::metadata(&p.scene) {
-        return Err(RunError::SceneUnreadable {
-            at: p.scene_at.clone(),
-            path: p.scene.clone(),
-            source,
-        });
+    let unreadable = |source| RunError::SceneUnreadable {
+        at: p.scene_at.clone(),
+        path: p.scene.clone(),
+        source,
+    };
+    match std::fs::metadata(&p.scene) {
+        Err(source) => return Err(unreadable(source)),
+        // A directory or a device has no format to tell by its name.
+        Ok(m) if !m.is_file() => {
+            let what = if m.is_dir() {
+                "is a directory, not a scene file"
+            } else {
+                "is not a regular file"
+            };
+            return Err(unreadable(std::io::Error::other(what)));
+        }
+        Ok(_) => {}
     }
     let mut scene = Scene::load(&p.scene)?;
     if let Some(both) = p.two_sided_lights {
