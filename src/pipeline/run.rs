@@ -487,6 +487,18 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         }
     }
     h.update(&SAMPLES.to_le_bytes());
+    // Box lights are sampled over the faces turned towards the shading
+    // point since the eighteenth session's build: their scenes' films take
+    // other samples than before, which `--resume` and `merge` must not mix
+    // with an older film's. Only where a box emits, so other scenes keep
+    // their hashes.
+    let emits = |s: &Surface| matches!(s, Surface::Light { .. } | Surface::Emissive { .. });
+    if scene.shapes.iter().any(|s| {
+        matches!(s.geometry, Geometry::Cuboid { .. })
+            && scene.surfaces.get(s.surface as usize).is_some_and(emits)
+    }) {
+        h.update(b"|box lights by their visible faces");
+    }
     h.digest()
 }
 
