@@ -162,6 +162,32 @@ fn a_missing_scene_names_the_pipeline_line_and_key() {
     }
 }
 
+/// A map that cannot light the render is blamed on the line and key that
+/// name it, or on the `--set` argument.
+#[test]
+fn an_environment_map_error_names_where_the_map_is_named() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", &room_scene(8, 8));
+    write(dir.path(), "bad.exr", "not an image");
+    let file = format!("{GOOD}[environment]\nmap = \"bad.exr\"\n");
+    write(dir.path(), "p.toml", &file);
+    let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("p.toml:14 [environment.map]: environment map"),
+        "{e}"
+    );
+    let (code, _, e) = run(
+        &["validate", "p.toml", "--set", "environment.map=nothere.exr"],
+        dir.path(),
+    );
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("--set environment.map=nothere.exr: environment map"),
+        "{e}"
+    );
+}
+
 #[test]
 fn scene_errors_print_colours_as_written_and_empty_meshes_fail() {
     let dir = tempdir();

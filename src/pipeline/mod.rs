@@ -570,6 +570,9 @@ pub struct Pipeline {
     pub materials: MaterialRules,
     /// the environment light, if any
     pub environment: Option<EnvironmentSpec>,
+    /// where its map is named, for messages (`file:line [environment.map]`
+    /// or the `--set` argument; empty without a map)
+    pub environment_at: String,
     /// camera overrides, if any
     pub camera: Option<CameraSpec>,
     /// `light.two_sided`: every emitter emits from both sides (`true`) or
@@ -1127,6 +1130,11 @@ impl Pipeline {
             brdf,
             materials,
             environment,
+            environment_at: f
+                .environment
+                .as_ref()
+                .and_then(|e| e.map.as_ref())
+                .map_or(String::new(), |m| loc.at(m.span(), "environment.map")),
             camera,
             two_sided_lights: f.light.as_ref().and_then(|l| l.two_sided),
             passes,

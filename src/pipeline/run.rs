@@ -117,8 +117,13 @@ pub enum RunError {
         abi: (u32, u32),
     },
     /// the environment map cannot be used
-    #[error(transparent)]
-    Environment(#[from] super::environment::EnvironmentError),
+    #[error("{at}: {source}")]
+    Environment {
+        /// the pipeline's line and key, or the `--set` argument
+        at: String,
+        /// why
+        source: super::environment::EnvironmentError,
+    },
     /// `[camera]` gives no view
     #[error(
         "[camera]: from {from} and to {to} must differ, and up {up:?} must not point along the view"
@@ -918,7 +923,10 @@ pub fn prepare(
                 abi: integrator_plugin.abi,
             });
         }
-        let env = super::environment::load(spec)?;
+        let env = super::environment::load(spec).map_err(|source| RunError::Environment {
+            at: p.environment_at.clone(),
+            source,
+        })?;
         world.set_environment(env);
     }
     // "auto" keeps the kernel off the scenes it was measured slower on.
