@@ -293,8 +293,17 @@ fn scene_file(name: &str, dir: &Path, size: (u32, u32)) -> Result<(String, PathB
         file => {
             let p = PathBuf::from(file);
             if !p.is_file() {
+                // A path is a file the user meant; a bare word, a scene name.
+                let why = if file.contains(['/', '.']) {
+                    match std::fs::metadata(&p) {
+                        Err(e) => format!("cannot read scene `{file}`: {e}"),
+                        Ok(_) => format!("`{file}` is not a scene file"),
+                    }
+                } else {
+                    format!("unknown bench scene `{file}`")
+                };
                 return Err(BenchError::Scene(format!(
-                    "unknown bench scene `{file}` (room, transmission, mesh, gen:N or a scene file)"
+                    "{why} (room, transmission, mesh, gen:N or a scene file)"
                 )));
             }
             // The bench pipeline lives in a temporary directory.
@@ -418,7 +427,8 @@ pub fn measure(
     opts: &Options,
     log: &mut dyn FnMut(&str),
 ) -> Result<Figures, BenchError> {
-    let tmp = tempdir()?;
+    let dir = TempDir::new()?;
+    let tmp = dir.0.clone();
     let (label, file) = scene_file(name, &tmp, opts.size)?;
     let brdf = if label == "transmission" {
         "ggx"
@@ -436,7 +446,17 @@ pub fn measure(
         .map_err(io_at(&tmp))?;
     let p = Pipeline::load(&pfile, &[])?;
     let mut stages = LoadTime(0.0);
-    let prep = run::prepare(&p, &RunOptions::default(), &mut stages)?;
+    // The pipeline is the bench's own: a plugin it cannot load was named
+    // by `--integrator`, not by a line of its file.
+    let prep = run::prepare(&p, &RunOptions::default(), &mut stages).map_err(|e| match e {
+        run::RunError::Plugin { at, source } if at.contains("[render.integrator]") => {
+            run::RunError::Plugin {
+                at: format!("--integrator {}", opts.integrator),
+                source,
+            }
+        }
+        e => e,
+    })?;
     let load_s = stages.0;
     let w = &prep.world;
     let stats = w.accel.stats;
@@ -522,7 +542,6 @@ pub fn measure(
     let render_traversal_mrays_s = replay(&w.accel, &traced);
     let traced_per_sample = traced.len() as f64 / (width as f64 * height as f64).max(1.0);
     let summary = w.summary();
-    let _ = std::fs::remove_dir_all(&tmp);
     Ok(Figures {
         scene: label,
         file: file.display().to_string(),
@@ -554,11 +573,22 @@ pub fn measure(
     })
 }
 
-/// A temporary directory for generated scenes (removed after each scene).
-fn tempdir() -> Result<PathBuf, BenchError> {
-    let d = std::env::temp_dir().join(format!("snell-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&d).map_err(io_at(&d))?;
-    Ok(d)
+/// A temporary directory for a scene's generated files, removed when it
+/// goes out of scope, on errors too.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new() -> Result<TempDir, BenchError> {
+        let d = std::env::temp_dir().join(format!("snell-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&d).map_err(io_at(&d))?;
+        Ok(TempDir(d))
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// One table row: its label and how to print it for a scene.

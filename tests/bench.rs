@@ -78,4 +78,36 @@ fn bench_rejects_unknown_scenes_and_sizes() {
     let o = snell().args(["bench", "--size", "big"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--size must be WxH"));
+    // A path that is not there is named as a file, not as a scene name.
+    let o = snell()
+        .args(["bench", "--scene", "nowhere.scn"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read scene `nowhere.scn`"));
+    // A plugin the bench cannot load is blamed on `--integrator`, not on
+    // the bench's own pipeline file, and that file's directory is removed.
+    let tmp = tempdir();
+    let o = snell()
+        .args([
+            "bench",
+            "--integrator",
+            "nope",
+            "--spp",
+            "1",
+            "--size",
+            "8x8",
+        ])
+        .env("TMPDIR", tmp.path())
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("--integrator nope: no integrator plugin named `nope`"),
+        "{e}"
+    );
+    assert!(!e.contains("bench.toml"), "{e}");
+    let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
 }

@@ -56,7 +56,7 @@ pub fn run(args: Args) -> i32 {
         .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
         .filter(|&(w, h)| w > 0 && h > 0 && w <= 16384 && h <= 16384);
     let Some(size) = size else {
-        esay!("error: --size must be WxH, e.g. 320x240");
+        esay!("error: --size must be WxH, each from 1 to 16384, e.g. 320x240");
         return exit::input();
     };
     if spp == 0 || rays == 0 {
