@@ -188,6 +188,21 @@ fn an_environment_map_error_names_where_the_map_is_named() {
     );
 }
 
+/// A plugin directory that is not there is said, not silently skipped.
+#[test]
+fn a_plugin_directory_that_is_not_there_is_a_warning() {
+    let dir = tempdir();
+    write(dir.path(), "s.scn", &room_scene(8, 8));
+    let file = GOOD.replace("[pipeline]\n", "[pipeline]\nplugin_dirs = [\"nothere\"]\n");
+    write(dir.path(), "p.toml", &file);
+    let (code, out, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(0), "{out}{e}");
+    assert!(
+        (out.clone() + &e).contains("nothere is not a directory: no plugins are looked for there"),
+        "{out}{e}"
+    );
+}
+
 #[test]
 fn scene_errors_print_colours_as_written_and_empty_meshes_fail() {
     let dir = tempdir();

@@ -392,6 +392,9 @@ fn plugins_lists_no_fixtures_and_an_invalid_library_with_its_reason() {
         junk.starts_with("invalid") && junk.contains("cannot load library"),
         "{junk}"
     );
+    // With the loader's reason after libloading's "dlopen failed".
+    let why = junk.split("dlopen failed").nth(1).unwrap_or("");
+    assert!(why.len() > 3, "no reason given: {junk}");
     assert_eq!(list(true).status.code(), Some(1));
 }
 

@@ -828,6 +828,12 @@ pub fn prepare(
     );
 
     let t = Instant::now();
+    for d in p.plugin_dirs.iter().filter(|d| !d.is_dir()) {
+        obs.warning(&format!(
+            "plugin directory {} is not a directory: no plugins are looked for there",
+            d.display()
+        ));
+    }
     let dirs = plugin::search_dirs(&p.plugin_dirs);
     let integrator_plugin = plugin::find(
         &p.integrator.spec,

@@ -332,7 +332,12 @@ pub fn load(path: &Path) -> Result<Plugin, PluginError> {
     // come only from the search path or an explicitly allowed path.
     let lib = unsafe { libloading::Library::new(&key) }.map_err(|e| PluginError::Load {
         path: path.to_path_buf(),
-        msg: e.to_string(),
+        // libloading's own words are "dlopen failed"; the loader's reason
+        // (not an ELF file, a missing dependency) is the error's source.
+        msg: match std::error::Error::source(&e) {
+            Some(why) => format!("{e}: {why}"),
+            None => e.to_string(),
+        },
     })?;
     // Never unloaded: see the module docs.
     let lib: &'static libloading::Library = Box::leak(Box::new(lib));
