@@ -179,3 +179,44 @@ fn a_finished_shard_runs_again() {
     );
     assert_eq!(std::fs::read(&film).unwrap(), first);
 }
+
+/// A shard index from the environment that is no index says which
+/// variable held what; `--shards` alone is an argument error.
+#[test]
+fn shard_arguments_say_what_is_wrong() {
+    let dir = tempdir();
+    let p = scene_pipeline(dir.path(), "s.scn", &scene(), 2, 24, 18, "diffuse");
+    for (task, says) in [
+        ("/root", "$SNELL_TEST_TASK = `/root` is not a shard index"),
+        (
+            "3",
+            "$SNELL_TEST_TASK = 3 is not a shard index below --shards 2",
+        ),
+    ] {
+        let o = snell()
+            .arg("run")
+            .arg(&p)
+            .args([
+                "--headless",
+                "--shard-from-env",
+                "SNELL_TEST_TASK",
+                "--shards",
+                "2",
+            ])
+            .env("SNELL_TEST_TASK", task)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(e.contains(says), "{e}");
+    }
+    let o = snell()
+        .arg("run")
+        .arg(&p)
+        .args(["--headless", "--shards", "2"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("--shard-from-env"), "{e}");
+}

@@ -45,7 +45,7 @@ pub struct Args {
     #[arg(long, value_name = "VAR", requires = "shards")]
     shard_from_env: Option<String>,
     /// the shard count N for --shard-from-env
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", requires = "shard_from_env")]
     shards: Option<u32>,
 }
 
@@ -179,7 +179,16 @@ fn parse_shard(
         (None, Some(var)) => {
             let v =
                 std::env::var(&var).map_err(|_| format!("--shard-from-env: ${var} is not set"))?;
-            Shard::parse(&format!("{}/{}", v.trim(), shards.unwrap_or(0)))
+            let n = shards.unwrap_or(0);
+            match v.trim().parse::<u32>() {
+                Ok(i) if i < n => Ok(Shard { index: i, count: n }),
+                Ok(i) => Err(format!(
+                    "--shard-from-env {var}: ${var} = {i} is not a shard index below --shards {n}"
+                )),
+                Err(_) => Err(format!(
+                    "--shard-from-env {var}: ${var} = `{v}` is not a shard index (a whole number below --shards {n})"
+                )),
+            }
         }
         (None, None) => Ok(Shard::WHOLE),
     }
