@@ -203,6 +203,27 @@ fn a_plugin_directory_that_is_not_there_is_a_warning() {
     );
 }
 
+/// A `screen` within its per-side range but past the image limit names
+/// the scene's line as the size's source and the limit.
+#[test]
+fn an_image_too_large_says_where_its_size_comes_from() {
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "s.scn",
+        &room_scene(8, 8).replacen("screen 8 8", "screen 16384 16384", 1),
+    );
+    let file = GOOD.replace("width = 8\nheight = 8\n", "");
+    write(dir.path(), "p.toml", &file);
+    let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("16384 × 16384 (from the `screen` line of")
+            && e.contains("at most 67108864 pixels"),
+        "{e}"
+    );
+}
+
 #[test]
 fn scene_errors_print_colours_as_written_and_empty_meshes_fail() {
     let dir = tempdir();

@@ -137,12 +137,17 @@ pub enum RunError {
         up: [f32; 3],
     },
     /// a size of zero or beyond the limit
-    #[error("image size {width} × {height} is out of range")]
+    #[error(
+        "image size {width} × {height} (from {from}) is out of range: at most {} pixels (64 Mpixels) in all; set render.width and render.height lower",
+        super::MAX_PIXELS
+    )]
     ImageSize {
         /// pixels across
         width: u32,
         /// pixels down
         height: u32,
+        /// where the size came from
+        from: String,
     },
     /// the render does not fit the memory left
     #[error("a {width} × {height} render needs {need}, but the machine has {} available: lower render.width and render.height", crate::report::fmt_bytes(*have))]
@@ -800,7 +805,20 @@ pub fn prepare(
         ((None, None), None) => (640, 480),
     };
     if width == 0 || height == 0 || width as u64 * height as u64 > super::MAX_PIXELS {
-        return Err(RunError::ImageSize { width, height });
+        let from = match (p.size, scene.size) {
+            ((Some(_), Some(_)), _) => "render.width and render.height".to_string(),
+            ((None, None), Some(_)) => format!("the `screen` line of {}", p.scene.display()),
+            (_, Some(_)) => format!(
+                "render.width or render.height with the aspect of the `screen` line of {}",
+                p.scene.display()
+            ),
+            _ => "render.width or render.height".to_string(),
+        };
+        return Err(RunError::ImageSize {
+            width,
+            height,
+            from,
+        });
     }
     // Render in camera-relative coordinates (see `Scene::recenter`).
     let cam = scene
