@@ -38,13 +38,14 @@ fn bad_cameras_name_the_key() {
     };
     fails(&["camera.fov=180"], "camera.fov");
     fails(&["camera.from=[1, 2]"], "camera.from must be three");
+    // Each rule of a view says which failed, on the argument that set it.
     fails(
         &["camera.from=[5, 0, 0]", "camera.to=[5, 0, 0]"],
-        "must differ",
+        "--set camera.to=[5, 0, 0]: the camera is at [5, 0, 0] and looks at [5, 0, 0], the same point",
     );
     fails(
         &["camera.from=[0, 0, 0]", "camera.to=[0, 4, 0]"],
-        "must not point along",
+        "camera.up [0, 1, 0] points along the view from [0, 0, 0] to [0, 4, 0]",
     );
 }
 

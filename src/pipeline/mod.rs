@@ -573,6 +573,9 @@ pub struct Pipeline {
     /// where its map is named, for messages (`file:line [environment.map]`
     /// or the `--set` argument; empty without a map)
     pub environment_at: String,
+    /// where `[camera]` places the camera, for messages (its `to`, `from`
+    /// or `up` line; empty without a `[camera]`)
+    pub camera_at: String,
     /// camera overrides, if any
     pub camera: Option<CameraSpec>,
     /// `light.two_sided`: every emitter emits from both sides (`true`) or
@@ -1136,6 +1139,16 @@ impl Pipeline {
                 .and_then(|e| e.map.as_ref())
                 .map_or(String::new(), |m| loc.at(m.span(), "environment.map")),
             camera,
+            camera_at: f.camera.as_ref().map_or(String::new(), |c| {
+                [
+                    (&c.to, "camera.to"),
+                    (&c.from, "camera.from"),
+                    (&c.up, "camera.up"),
+                ]
+                .into_iter()
+                .find_map(|(v, key)| v.as_ref().map(|v| loc.at(v.span(), key)))
+                .unwrap_or_else(|| "[camera]".to_string())
+            }),
             two_sided_lights: f.light.as_ref().and_then(|l| l.two_sided),
             passes,
             size: (

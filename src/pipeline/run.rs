@@ -125,16 +125,12 @@ pub enum RunError {
         source: super::environment::EnvironmentError,
     },
     /// `[camera]` gives no view
-    #[error(
-        "[camera]: from {from} and to {to} must differ, and up {up:?} must not point along the view"
-    )]
+    #[error("{at}: {why}")]
     Camera {
-        /// eye
-        from: glam::Vec3,
-        /// target
-        to: glam::Vec3,
-        /// up
-        up: [f32; 3],
+        /// the pipeline's `[camera]` line and key, or the `--set` argument
+        at: String,
+        /// which of the two rules failed, with the numbers
+        why: String,
     },
     /// a size of zero or beyond the limit
     #[error(
@@ -627,6 +623,7 @@ fn override_camera(
     scene: &Scene,
     cam: crate::scene::Camera,
     spec: &super::CameraSpec,
+    at: &str,
 ) -> Result<crate::scene::Camera, RunError> {
     use glam::Vec3;
     let ry = spec.fov.map_or(cam.ry, |f| (0.5 * f).to_radians().tan());
@@ -641,10 +638,28 @@ fn override_camera(
         },
         Vec3::from_array,
     );
-    crate::scene::Camera::look_at(from, to, Vec3::from_array(spec.up), ry).ok_or(RunError::Camera {
-        from,
-        to,
-        up: spec.up,
+    let up = Vec3::from_array(spec.up);
+    crate::scene::Camera::look_at(from, to, up, ry).ok_or_else(|| {
+        let v = |x: Vec3| format!("[{}, {}, {}]", x.x, x.y, x.z);
+        // `look_at`'s two conditions, in its order.
+        let why = if (to - from).try_normalize().is_none() {
+            format!(
+                "the camera is at {} and looks at {}, the same point: move camera.to or camera.from",
+                v(from),
+                v(to)
+            )
+        } else {
+            format!(
+                "camera.up {} points along the view from {} to {}: give an up across it",
+                v(up),
+                v(from),
+                v(to)
+            )
+        };
+        RunError::Camera {
+            at: at.to_string(),
+            why,
+        }
     })
 }
 
@@ -826,7 +841,7 @@ pub fn prepare(
         .unwrap_or_else(|| scene.framing_camera(width as f32 / height as f32));
     let cam = match &p.camera {
         None => cam,
-        Some(spec) => override_camera(&scene, cam, spec)?,
+        Some(spec) => override_camera(&scene, cam, spec, &p.camera_at)?,
     };
     scene.recenter(cam.eye);
     let cam = crate::scene::Camera {
