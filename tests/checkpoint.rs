@@ -228,4 +228,7 @@ fn resuming_with_fewer_passes_than_the_checkpoint_warns_and_keeps_them() {
         "{text}"
     );
     assert_eq!(std::fs::read(out.join("image.exr")).unwrap(), before);
+    // Watchers see a render done at its 6 passes, not at pass 6 of 2.
+    let s = snell::pipeline::status::read(&out).unwrap();
+    assert_eq!((s.pass, s.passes, s.stage.as_str()), (6, 6, "done"));
 }

@@ -79,7 +79,9 @@ impl Status {
         self.stage = stage.into();
         self.pipeline = pipeline.into();
         self.pass = shard.owned(passes);
-        self.passes = shard.owned(asked);
+        // A film resumed with fewer passes than it holds keeps them all:
+        // it is done at its own count, not past the one asked.
+        self.passes = shard.owned(asked.max(passes));
         self.shard = shard.label();
         self.eta_s = 0.0;
         (self.width, self.height) = (film.width, film.height);
