@@ -272,6 +272,52 @@ fn a_gltf_with_a_missing_buffer_names_the_buffer_file() {
     );
 }
 
+/// A glTF whose numbers cannot be used is refused naming the part: an
+/// accessor that reads past its buffer (it was skipped, leaving "no
+/// shapes"), an emission past f32 (the emitter vanished), a missing image.
+#[test]
+fn a_broken_gltf_names_the_accessor_material_or_image() {
+    // One triangle: (0, 0, 0), (1, 0, 0), (0, 1, 0) as 36 bytes.
+    let tri = "AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA";
+    let gltf = |count: u32, material: &str| {
+        format!(
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+            "nodes":[{{"mesh":0}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"material":0}}]}}],
+            "materials":[{material}],
+            "buffers":[{{"uri":"data:application/octet-stream;base64,{tri}","byteLength":36}}],
+            "bufferViews":[{{"buffer":0,"byteLength":36}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":{count},"type":"VEC3",
+                "min":[0,0,0],"max":[1,1,0]}}],
+            "textures":[{{"source":0}}],"images":[{{"uri":"nothere.png"}}]}}"#
+        )
+    };
+    for (file, says) in [
+        (
+            gltf(100, "{}"),
+            "mesh 0 primitive 0: POSITION accessor 0 (100 items) reads past the end",
+        ),
+        (
+            gltf(3, r#"{"emissiveFactor":[1e40,1,1]}"#),
+            "material `material0`: emissiveFactor [inf, 1.0, 1.0]",
+        ),
+        (
+            gltf(
+                3,
+                r#"{"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}}"#,
+            ),
+            "image 0: `nothere.png`: no file",
+        ),
+    ] {
+        let dir = tempdir();
+        write(dir.path(), "m.gltf", &file);
+        write(dir.path(), "p.toml", &GOOD.replace("s.scn", "m.gltf"));
+        let (code, _, e) = run(&["validate", "p.toml"], dir.path());
+        assert_eq!(code, Some(2), "{e}");
+        assert!(e.contains("m.gltf") && e.contains(says), "{e}");
+    }
+}
+
 #[test]
 fn a_display_server_that_cannot_be_an_address_is_an_argument_error() {
     let dir = tempdir();

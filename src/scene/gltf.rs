@@ -184,7 +184,24 @@ impl Ctx<'_> {
             }
             let surface = self.surface_of(&prim.material(), scene)?;
             let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+            // The reader gives `None` both for an attribute that is not
+            // there and for one whose data lies outside its buffer: the
+            // second is a broken file, said as such.
+            let unreadable = |what: &str, a: Option<gltf::Accessor>| match a {
+                Some(a) => Err(SceneError::file(
+                    self.path,
+                    format!(
+                        "mesh {} primitive {}: {what} accessor {} ({} items) reads past the end of its buffer view or buffer",
+                        mesh.index(),
+                        prim.index(),
+                        a.index(),
+                        a.count()
+                    ),
+                )),
+                None => Ok(()),
+            };
             let Some(positions) = reader.read_positions() else {
+                unreadable("POSITION", prim.get(&gltf::Semantic::Positions))?;
                 continue;
             };
             let positions: Vec<Vec3> = positions
@@ -194,12 +211,21 @@ impl Ctx<'_> {
                 it.map(|n| (normal_m * Vec3::from(n)).normalize_or_zero())
                     .collect()
             });
+            if normals.is_none() {
+                unreadable("NORMAL", prim.get(&gltf::Semantic::Normals))?;
+            }
             let uvs: Option<Vec<Vec2>> = reader
                 .read_tex_coords(0)
                 .map(|it| it.into_f32().map(Vec2::from).collect());
+            if uvs.is_none() {
+                unreadable("TEXCOORD_0", prim.get(&gltf::Semantic::TexCoords(0)))?;
+            }
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
-                None => (0..positions.len() as u32).collect(),
+                None => {
+                    unreadable("indices", prim.indices())?;
+                    (0..positions.len() as u32).collect()
+                }
             };
             for tri in indices.chunks_exact(3) {
                 let mut t = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
@@ -257,6 +283,19 @@ impl Ctx<'_> {
                 .map_or_else(|| format!("material{i}"), str::to_string),
             None => "default".to_string(),
         };
+        // An emission too large for f32 (or NaN) would drop the emitter
+        // without a word: the file's numbers are wrong, say which.
+        let e = Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0);
+        if !e.is_finite() || e.min_element() < 0.0 {
+            return Err(SceneError::file(
+                self.path,
+                format!(
+                    "material `{name}`: emissiveFactor {:?} × emissive strength {} is not a finite radiance >= 0",
+                    m.emissive_factor(),
+                    m.emissive_strength().unwrap_or(1.0)
+                ),
+            ));
+        }
         let pbr = self.pbr(m, scene)?;
         let s = scene.add_gltf_surface(material(m), &name, pbr);
         match m.index() {
@@ -401,6 +440,15 @@ fn decode(
                 view.index(),
                 view.offset().saturating_add(view.length())
             ));
+        }
+    }
+    // The crate's error names no file: say which image file is missing.
+    if let gltf::image::Source::Uri { uri, .. } = image.source()
+        && !uri.starts_with("data:")
+    {
+        let file = base.join(uri.replace("%20", " "));
+        if !file.is_file() {
+            return Err(format!("`{uri}`: no file {}", file.display()));
         }
     }
     let data = gltf::image::Data::from_source(image.source(), Some(base), buffers)
