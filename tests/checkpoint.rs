@@ -157,7 +157,12 @@ fn foreign_damaged_or_missing_checkpoints_are_refused() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("corrupt checkpoint"));
     let o = run_headless(&p, &dir.path().join("empty"), &["--resume"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read checkpoint"));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("cannot read checkpoint")
+            && e.contains("nothing to resume here: run without --resume"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -105,7 +105,11 @@ fn merge_refuses_films_that_do_not_belong_together() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("different seed"));
     let o = merge(&[&f0, &f0]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("overlapping passes"));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("are the same shard (their passes overlap)"),
+        "{e}"
+    );
     // merging one of two shards works, with a warning
     let o = merge(&[&f0]);
     assert!(

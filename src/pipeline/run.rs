@@ -178,6 +178,14 @@ pub enum RunError {
     /// `--resume` found no checkpoint of this render
     #[error(transparent)]
     Checkpoint(#[from] checkpoint::CheckpointError),
+    /// `--resume` found no checkpoint it can continue
+    #[error("{source}{}", if advice.is_empty() { String::new() } else { format!("; {advice}") })]
+    Resume {
+        /// why
+        source: checkpoint::CheckpointError,
+        /// what to do instead
+        advice: String,
+    },
     /// the render stopped because a plugin failed
     #[error(transparent)]
     Render(#[from] render::RenderError),
@@ -1123,7 +1131,27 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     let hash = prep.config_hash;
     let (film, first_pass) = if opts.resume {
         let (film, meta) = checkpoint::load(&ck_path, prep.width, prep.height, p.seed, hash)
-            .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))?;
+            .and_then(|(f, m)| checkpoint::check_shard(&ck_path, &m, shard).map(|()| (f, m)))
+            .map_err(|e| {
+                let advice = match &e {
+                    checkpoint::CheckpointError::Io(_, io)
+                        if io.kind() == std::io::ErrorKind::NotFound =>
+                    {
+                        "there is nothing to resume here: run without --resume"
+                    }
+                    checkpoint::CheckpointError::Corrupt(..) => {
+                        "delete it, or start over with --fresh"
+                    }
+                    checkpoint::CheckpointError::Mismatch(..) => {
+                        "start over with --fresh, or use another --out"
+                    }
+                    checkpoint::CheckpointError::Io(..) => "",
+                };
+                RunError::Resume {
+                    source: e,
+                    advice: advice.to_string(),
+                }
+            })?;
         obs.warning(&format!(
             "resuming after pass {} from {}{}",
             meta.passes_done,

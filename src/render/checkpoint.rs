@@ -39,12 +39,10 @@ pub enum CheckpointError {
     #[error("{0}: cannot read checkpoint: {1}")]
     Io(String, std::io::Error),
     /// not a checkpoint, truncated, or altered
-    #[error("{0}: corrupt checkpoint ({1}); delete it to start over")]
+    #[error("{0}: corrupt checkpoint ({1})")]
     Corrupt(String, &'static str),
     /// made by another pipeline, scene, seed or sampling generation
-    #[error(
-        "{0}: checkpoint is from a different {1}; refusing to mix it in (delete it or use another --out)"
-    )]
+    #[error("{0}: checkpoint is from a different {1}; refusing to mix it in")]
     Mismatch(String, &'static str),
 }
 
@@ -169,22 +167,22 @@ pub fn merge(films: Vec<(String, Film, Meta)>) -> Result<(Film, Meta, Vec<u32>),
     let mut seen = vec![meta.shard.index];
     for (name, f, m) in it {
         let why = if m.config_hash != meta.config_hash {
-            Some("a different pipeline or scene (or a snell build that samples other paths)")
+            Some(
+                "are of different pipelines or scenes (or of snell builds that sample other paths)",
+            )
         } else if m.seed != meta.seed {
-            Some("a different seed")
+            Some("have different seeds")
         } else if (f.width, f.height) != (film.width, film.height) {
-            Some("a different image size")
+            Some("have different image sizes")
         } else if m.shard.count != meta.shard.count {
-            Some("a different shard count")
+            Some("have different shard counts")
         } else if seen.contains(&m.shard.index) {
-            Some("the same shard (overlapping passes)")
+            Some("are the same shard (their passes overlap)")
         } else {
             None
         };
         if let Some(why) = why {
-            return Err(format!(
-                "{name}: film is from {why} than {first_name}; refusing to merge"
-            ));
+            return Err(format!("{name} and {first_name} {why}; refusing to merge"));
         }
         seen.push(m.shard.index);
         for (a, b) in film.pixels.iter_mut().zip(&f.pixels) {
