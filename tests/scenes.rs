@@ -92,7 +92,14 @@ fn errors_name_file_line_and_problem() {
         ),
         ("camera 0 0 0 0.5 w 3\n", "unknown orientation term `w`"),
         ("camera 0 0 0 0.5 q 0 0 0 0\n", "quaternion has zero length"),
-        ("camera 0 0 0 0.5 x\n", "missing value"),
+        (
+            "camera 0 0 0 0.5 x\n",
+            "orientation term `x` needs an angle in degrees",
+        ),
+        (
+            "light 1 1 1\nmesh m.obj 0 0 0 1 y 30 a 90 0 1\n",
+            "orientation term `a` needs an angle and an axis",
+        ),
         ("camera 0 0 0 -1\n", "ry = tan(fov/2) must be > 0"),
         (
             "light 1 1 1\nmesh nope.obj 0 0 0 1\n",

@@ -293,6 +293,21 @@ impl<'a> Args<'a> {
         let mut q = Quat::IDENTITY;
         while self.pos < self.args.len() {
             let term = self.word()?.to_string();
+            // A term cut short says what it takes, not which value is missing.
+            let takes = match term.as_str() {
+                "x" | "y" | "z" => Some((1, "an angle in degrees")),
+                "q" => Some((4, "a quaternion: q w x y z")),
+                "a" => Some((4, "an angle and an axis: a deg ax ay az")),
+                _ => None,
+            };
+            if let Some((n, what)) = takes
+                && self.args.len() - self.pos < n
+            {
+                return Err(self.err(format!(
+                    "`{}`: orientation term `{term}` needs {what}",
+                    self.cmd
+                )));
+            }
             let r = match term.as_str() {
                 "x" => Quat::from_rotation_x(self.num()?.to_radians()),
                 "y" => Quat::from_rotation_y(self.num()?.to_radians()),
