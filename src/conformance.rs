@@ -662,15 +662,17 @@ fn direction(s: &str, what: &str) -> Result<V3, BrdfError> {
 }
 
 fn v3(s: &str, what: &str) -> Result<V3, BrdfError> {
+    // `--u` takes three uniform numbers, the directions a vector.
+    let form = if what == "--u" { "U1,U2,U3" } else { "X,Y,Z" };
     let xs: Vec<f32> = s
         .split(',')
         .map(|x| x.trim().parse::<f32>())
         .collect::<Result<_, _>>()
-        .map_err(|_| BrdfError::Argument(format!("{what} {s}: expected X,Y,Z")))?;
+        .map_err(|_| BrdfError::Argument(format!("{what} {s}: expected {form}")))?;
     match xs[..] {
         [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Ok(V3::new(x, y, z)),
         _ => Err(BrdfError::Argument(format!(
-            "{what} {s}: expected three finite numbers X,Y,Z"
+            "{what} {s}: expected three finite numbers {form}"
         ))),
     }
 }

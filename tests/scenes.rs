@@ -354,6 +354,19 @@ fn kd_plus_ks_above_one_is_accepted_with_a_warning() {
 }
 
 #[test]
+fn a_second_screen_line_is_a_warning_naming_both_sizes() {
+    let s = scn("screen 64 48\nlight 1 1 1\nsphere 0 0 0 1\nscreen 32 24\n").unwrap();
+    assert_eq!(s.size, Some((32, 24)));
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("t.scn:4") && w.contains("32 x 24 replaces the earlier 64 x 48")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
 fn absurd_mesh_sizes_fail_early_with_a_clear_error() {
     // A glTF file that declares three billion indices in a few bytes.
     let dir = tempdir();

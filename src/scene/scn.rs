@@ -49,6 +49,12 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                         )));
                     }
                 }
+                if let Some((pw, ph)) = scene.size {
+                    scene.warnings.push(format!(
+                        "{}:{line}: `screen` again: {w} x {h} replaces the earlier {pw} x {ph}",
+                        path.display()
+                    ));
+                }
                 scene.size = Some((w, h));
             }
             "camera" => {
