@@ -143,3 +143,12 @@ pub fn fmt_bytes(b: u64) -> String {
         format!("{b} B")
     }
 }
+
+/// `n` and the noun for it: "1 pass", "3 passes".
+pub fn count(n: usize, one: &str, many: &str) -> String {
+    if n == 1 {
+        format!("1 {one}")
+    } else {
+        format!("{n} {many}")
+    }
+}

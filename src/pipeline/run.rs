@@ -861,10 +861,10 @@ pub fn prepare(
         Stage::Load,
         t.elapsed(),
         &format!(
-            "{}: {} shapes, {} surfaces",
+            "{}: {}, {}",
             p.scene.display(),
-            scene.shapes.len(),
-            scene.surfaces.len()
+            crate::report::count(scene.shapes.len(), "shape", "shapes"),
+            crate::report::count(scene.surfaces.len(), "surface", "surfaces")
         ),
     );
 
@@ -1429,8 +1429,8 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
         Stage::Render,
         t.elapsed(),
         &format!(
-            "{} passes{} of {} × {} ({} dropped samples){}",
-            shard.owned(passes),
+            "{}{} of {} × {} ({} dropped samples){}",
+            crate::report::count(shard.owned(passes) as usize, "pass", "passes"),
             shard.suffix(),
             prep.width,
             prep.height,
@@ -1468,7 +1468,11 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
     obs.stage_done(
         Stage::Export,
         t.elapsed(),
-        &format!("{} files", files.len()),
+        &if shard == Shard::WHOLE {
+            crate::report::count(files.len(), "file", "files")
+        } else {
+            "none: a shard writes its film (`snell merge` makes the images)".to_string()
+        },
     );
     if !keep {
         files.push(ck_path);
