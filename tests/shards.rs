@@ -115,7 +115,8 @@ fn merge_refuses_films_that_do_not_belong_together() {
     assert!(
         o.status.success() && String::from_utf8_lossy(&o.stderr).contains("merged 1 of 2 shards")
     );
-    // Films that fit but an output that cannot be written: a failure while running (1), not bad input.
+    // An --out that is a file can be no directory: found before any film
+    // is read, it is bad input (2), as `snell run` says of its --out.
     let blocked = dir.path().join("blocked");
     std::fs::write(&blocked, "a file where the output directory should be").unwrap();
     let o = snell()
@@ -125,12 +126,9 @@ fn merge_refuses_films_that_do_not_belong_together() {
         .arg(&blocked)
         .output()
         .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("blocked: exists and is not a directory"), "{e}");
     let o = snell()
         .arg("run")
         .arg(&p)

@@ -34,6 +34,14 @@ pub enum MergeError {
     /// the films were rendered from another pipeline
     #[error("the films were not rendered from {} (its scene, plugins or seed differ)", .0.display())]
     NotFrom(PathBuf),
+    /// `--out` cannot hold the outputs (found before any film is read)
+    #[error("{}: {what}", dir.display())]
+    OutDir {
+        /// the output directory
+        dir: PathBuf,
+        /// what is wrong with it
+        what: String,
+    },
     /// an output cannot be written
     #[error(transparent)]
     Write(#[from] WriteError),
@@ -64,6 +72,18 @@ pub struct Merged {
 /// and uses its exports, else writes `merged.exr` and an ACES `merged.png`.
 /// Returns the files written and the shards merged.
 pub fn merge(films: &[PathBuf], out: &Path, pipeline: Option<&Path>) -> Result<Merged, MergeError> {
+    // Before the films are read and summed: a path that cannot be a
+    // directory is the user's to change, as `snell run` says of its --out.
+    let out_dir = |what: String| MergeError::OutDir {
+        dir: out.to_path_buf(),
+        what,
+    };
+    if out.exists() && !out.is_dir() {
+        return Err(out_dir(
+            "exists and is not a directory (use another --out)".into(),
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(|e| out_dir(format!("cannot be created: {e}")))?;
     let loaded = films
         .iter()
         .map(|f| checkpoint::read(f).map(|(film, meta)| (f.display().to_string(), film, meta)))
