@@ -438,3 +438,38 @@ fn obj_without_normals_gets_smooth_normals_within_the_crease() {
         }
     }
 }
+
+/// A mesh whose every triangle is degenerate says so (not "no
+/// triangles"); an OBJ whose material library is missing names it.
+#[test]
+fn degenerate_meshes_and_missing_material_libraries_are_named() {
+    let dir = tempdir();
+    write(
+        dir.path(),
+        "flat.obj",
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n",
+    );
+    let p = write(
+        dir.path(),
+        "t.scn",
+        "light 1 1 1\nsphere 0 0 0 1\nmesh flat.obj 0 0 0 1\n",
+    );
+    let e = Scene::load(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("t.scn:3") && e.contains("every triangle of the file is degenerate"),
+        "{e}"
+    );
+    write(
+        dir.path(),
+        "m.obj",
+        "mtllib gone.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+    );
+    let s = Scene::load(&dir.path().join("m.obj")).unwrap();
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("materials of `gone.mtl` not loaded")),
+        "{:?}",
+        s.warnings
+    );
+}

@@ -40,8 +40,19 @@ pub fn load(
             .map(|m| scene.add_surface(surface_of(m), &m.name))
             .collect(),
         (None, Err(e)) => {
+            // tobj's error names no file: the `mtllib` lines do.
+            let libs: Vec<&str> = text
+                .lines()
+                .filter_map(|l| l.trim().strip_prefix("mtllib "))
+                .map(str::trim)
+                .collect();
+            let which = if libs.is_empty() {
+                String::new()
+            } else {
+                format!(" of `{}`", libs.join("`, `"))
+            };
             scene.warnings.push(format!(
-                "{}: materials not loaded ({e}); using grey diffuse",
+                "{}: materials{which} not loaded ({e}); using grey diffuse",
                 path.display()
             ));
             Vec::new()
