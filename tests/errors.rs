@@ -147,6 +147,16 @@ fn a_missing_scene_names_the_pipeline_line_and_key() {
         e.contains("p.toml:4 [load.scene]") && e.contains("cannot read scene `s.scn`"),
         "{e}"
     );
+    // A number where only a file fits is a file's name, as a bare word is.
+    let (code, _, e) = run(
+        &["validate", "p.toml", "--set", "load.scene=123"],
+        dir.path(),
+    );
+    assert_eq!(code, Some(2), "{e}");
+    assert!(
+        e.contains("--set load.scene=123: cannot read scene `123`"),
+        "{e}"
+    );
     // A directory, or a device, named from `--set`: blamed on the argument.
     for (scene, says) in [
         (".", "is a directory, not a scene file"),

@@ -37,6 +37,16 @@ pub fn parse(arg: &str) -> Result<Override, String> {
     })
 }
 
+/// The keys whose values are strings alone: files and plugin names.
+const STRING_KEYS: [&str; 6] = [
+    "load.scene",
+    "environment.map",
+    "pipeline.output_dir",
+    "render.integrator",
+    "materials.brdf",
+    "render.kernel",
+];
+
 /// Byte offset of each override's value in the virtual text: the file,
 /// a newline, then one `--set KEY=VALUE` line per override.
 pub fn value_offsets(file_text: &str, sets: &[Override]) -> Vec<usize> {
@@ -56,7 +66,11 @@ pub fn value_docs(sets: &[Override], offsets: &[usize]) -> Vec<String> {
     sets.iter()
         .zip(offsets)
         .map(|(s, &off)| {
-            let value = if DeValue::parse(&s.value).is_ok() {
+            // Keys that only take a string (a file or a plugin's name) take
+            // `123` or `true` as one too, as they take any bare word.
+            let text_only = STRING_KEYS.contains(&s.key.as_str())
+                && !s.value.starts_with(['"', '\'', '[', '{']);
+            let value = if DeValue::parse(&s.value).is_ok() && !text_only {
                 s.value.clone()
             } else {
                 // A bare word, as shells leave `load.scene="x.scn"`: a string.
