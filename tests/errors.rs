@@ -326,6 +326,29 @@ fn a_broken_gltf_names_the_accessor_material_or_image() {
         assert_eq!(code, Some(2), "{e}");
         assert!(e.contains("m.gltf") && e.contains(says), "{e}");
     }
+    // A percent-escaped image name is the crate's to decode: it loads.
+    let dir = tempdir();
+    let file = gltf(
+        3,
+        r#"{"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}}"#,
+    )
+    .replace("nothere.png", "t%C3%A9x%20a.png");
+    write(dir.path(), "m.gltf", &file);
+    let tonemap = snell::image::tonemap::ToneMap {
+        operator: snell::image::tonemap::Operator::Linear,
+        exposure: 0.0,
+    };
+    snell::image::export::write_png(
+        &dir.path().join("téx a.png"),
+        2,
+        2,
+        &[[0.5; 3]; 4],
+        &tonemap,
+    )
+    .unwrap();
+    write(dir.path(), "p.toml", &GOOD.replace("s.scn", "m.gltf"));
+    let (code, out, e) = run(&["validate", "p.toml"], dir.path());
+    assert_eq!(code, Some(0), "{out}{e}");
 }
 
 #[test]

@@ -42,9 +42,8 @@ pub fn load(
     // The crate's error names no file: say which buffer is missing, and where.
     for b in gltf.document.buffers() {
         if let gltf::buffer::Source::Uri(uri) = b.source()
-            && !uri.starts_with("data:")
+            && let Some(file) = plain_file(base, uri)
         {
-            let file = base.join(uri.replace("%20", " "));
             if !file.is_file() {
                 return Err(err(format!(
                     "buffer {} `{uri}`: no file {}",
@@ -187,8 +186,10 @@ impl Ctx<'_> {
             // The reader gives `None` both for an attribute that is not
             // there and for one whose data lies outside its buffer: the
             // second is a broken file, said as such.
+            // (An accessor with no buffer view is all zeros by the spec:
+            // the crate reads none, and it is left out as before.)
             let unreadable = |what: &str, a: Option<gltf::Accessor>| match a {
-                Some(a) => Err(SceneError::file(
+                Some(a) if a.view().is_some() || a.sparse().is_some() => Err(SceneError::file(
                     self.path,
                     format!(
                         "mesh {} primitive {}: {what} accessor {} ({} items) reads past the end of its buffer view or buffer",
@@ -198,7 +199,7 @@ impl Ctx<'_> {
                         a.count()
                     ),
                 )),
-                None => Ok(()),
+                _ => Ok(()),
             };
             let Some(positions) = reader.read_positions() else {
                 unreadable("POSITION", prim.get(&gltf::Semantic::Positions))?;
@@ -421,6 +422,13 @@ impl Ctx<'_> {
     }
 }
 
+/// The file a relative URI names, where it is a plain path: no scheme
+/// (`data:`, `file:`, `http:`) and no percent-escapes, which the crate
+/// decodes its own way (so for those its error speaks instead).
+fn plain_file(base: &Path, uri: &str) -> Option<std::path::PathBuf> {
+    (!uri.contains(':') && !uri.contains('%')).then(|| base.join(uri))
+}
+
 /// Decodes a glTF image into 8-bit RGBA texels.
 fn decode(
     image: &gltf::Image,
@@ -444,12 +452,10 @@ fn decode(
     }
     // The crate's error names no file: say which image file is missing.
     if let gltf::image::Source::Uri { uri, .. } = image.source()
-        && !uri.starts_with("data:")
+        && let Some(file) = plain_file(base, uri)
+        && !file.is_file()
     {
-        let file = base.join(uri.replace("%20", " "));
-        if !file.is_file() {
-            return Err(format!("`{uri}`: no file {}", file.display()));
-        }
+        return Err(format!("`{uri}`: no file {}", file.display()));
     }
     let data = gltf::image::Data::from_source(image.source(), Some(base), buffers)
         .map_err(|e| format!("cannot be decoded ({e})"))?;
