@@ -237,3 +237,27 @@ fn resuming_with_fewer_passes_than_the_checkpoint_warns_and_keeps_them() {
     let s = snell::pipeline::status::read(&out).unwrap();
     assert_eq!((s.pass, s.passes, s.stage.as_str()), (6, 6, "done"));
 }
+
+/// A checkpoint whose header is damaged (a shard count of 0, which only
+/// the full read's checks would catch) is no panic for the run that
+/// finds it: it is refused or replaced, never divided by.
+#[test]
+fn a_damaged_header_is_no_panic() {
+    let dir = tempdir();
+    let p = setup(dir.path());
+    let out = dir.path().join("out");
+    ok_stdout(&run_headless(&p, &out, &[]));
+    let ck = out.join("checkpoint.snellck");
+    let mut bytes = std::fs::read(&ck).unwrap();
+    bytes[28..32].copy_from_slice(&0u32.to_le_bytes());
+    std::fs::write(&ck, &bytes).unwrap();
+    for args in [&[][..], &["--resume"][..]] {
+        let o = run_headless(&p, &out, args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            matches!(o.status.code(), Some(0) | Some(2)),
+            "{args:?}: {e}"
+        );
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+    }
+}

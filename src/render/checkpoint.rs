@@ -65,9 +65,11 @@ pub fn header(path: &Path) -> Option<Meta> {
     let u64_at = |o: usize| u64::from_le_bytes(header[o..o + 8].try_into().unwrap());
     (&header[..8] == MAGIC && u32_at(8) == VERSION).then(|| Meta {
         passes_done: u32_at(20),
+        // Unchecked here (no checksum is read): a damaged count of 0 must
+        // not divide by zero in whoever counts the shard's passes.
         shard: crate::render::Shard {
             index: u32_at(24),
-            count: u32_at(28),
+            count: u32_at(28).max(1),
         },
         seed: u64_at(32),
         config_hash: u64_at(40),
