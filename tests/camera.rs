@@ -45,7 +45,16 @@ fn bad_cameras_name_the_key() {
     );
     fails(
         &["camera.from=[0, 0, 0]", "camera.to=[0, 4, 0]"],
-        "camera.up [0, 1, 0] points along the view from [0, 0, 0] to [0, 4, 0]",
+        "--set camera.to=[0, 4, 0]: camera.up [0, 1, 0] points along the view from [0, 0, 0] to [0, 4, 0]",
+    );
+    // The up rule names the `up` that is written.
+    fails(
+        &[
+            "camera.from=[0, 0, 0]",
+            "camera.to=[4, 0, 0]",
+            "camera.up=[1, 0, 0]",
+        ],
+        "--set camera.up=[1, 0, 0]: camera.up [1, 0, 0] points along the view",
     );
 }
 

@@ -193,7 +193,11 @@ fn bad_variants_and_mismatched_references_are_clear_errors() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("the reference is 4 × 4 but variant"), "{e}");
-    assert!(!String::from_utf8_lossy(&o.stdout).contains("pass 1"));
+    let so = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        !so.contains("variant `") && !so.contains("passes in"),
+        "{so}"
+    );
     let o = snell()
         .args(["converge", p.to_str().unwrap(), "--time-budget", "soon"])
         .output()

@@ -573,9 +573,11 @@ pub struct Pipeline {
     /// where its map is named, for messages (`file:line [environment.map]`
     /// or the `--set` argument; empty without a map)
     pub environment_at: String,
-    /// where `[camera]` places the camera, for messages (its `to`, `from`
-    /// or `up` line; empty without a `[camera]`)
+    /// where `[camera]` places the camera, for messages (its `to` or `from`
+    /// line, or the pipeline file; empty without a `[camera]`)
     pub camera_at: String,
+    /// where `[camera]` sets `up` (else as `camera_at`)
+    pub camera_up_at: String,
     /// camera overrides, if any
     pub camera: Option<CameraSpec>,
     /// `light.two_sided`: every emitter emits from both sides (`true`) or
@@ -833,6 +835,25 @@ fn check_materials(
         });
     }
     Ok((brdf, rules))
+}
+
+/// Where `[camera]` writes the first of `keys` it has (`camera.KEY`, its
+/// line or `--set` argument), else the pipeline file's `[camera]`.
+fn camera_at(f: &File, loc: &Locator, keys: &[&str]) -> String {
+    let Some(c) = &f.camera else {
+        return String::new();
+    };
+    keys.iter()
+        .find_map(|&key| {
+            let v = match key {
+                "to" => &c.to,
+                "from" => &c.from,
+                _ => &c.up,
+            };
+            v.as_ref()
+                .map(|v| loc.at(v.span(), &format!("camera.{key}")))
+        })
+        .unwrap_or_else(|| format!("{} [camera]", loc.file.display()))
 }
 
 /// Checks `[camera]`: points of three finite numbers, a field of view in (0°, 180°).
@@ -1139,16 +1160,8 @@ impl Pipeline {
                 .and_then(|e| e.map.as_ref())
                 .map_or(String::new(), |m| loc.at(m.span(), "environment.map")),
             camera,
-            camera_at: f.camera.as_ref().map_or(String::new(), |c| {
-                [
-                    (&c.to, "camera.to"),
-                    (&c.from, "camera.from"),
-                    (&c.up, "camera.up"),
-                ]
-                .into_iter()
-                .find_map(|(v, key)| v.as_ref().map(|v| loc.at(v.span(), key)))
-                .unwrap_or_else(|| "[camera]".to_string())
-            }),
+            camera_at: camera_at(&f, loc, &["to", "from"]),
+            camera_up_at: camera_at(&f, loc, &["up", "to", "from"]),
             two_sided_lights: f.light.as_ref().and_then(|l| l.two_sided),
             passes,
             size: (

@@ -134,8 +134,12 @@ pub enum RunError {
     },
     /// a size of zero or beyond the limit
     #[error(
-        "image size {width} × {height} (from {from}) is out of range: at most {} pixels (64 Mpixels) in all; set render.width and render.height lower",
-        super::MAX_PIXELS
+        "image size {width} × {height} (from {from}) is out of range: {}",
+        if *width == 0 || *height == 0 {
+            "each side needs at least one pixel; set render.width and render.height".to_string()
+        } else {
+            format!("at most {} pixels (64 Mpixels) in all; set render.width and render.height lower", super::MAX_PIXELS)
+        }
     )]
     ImageSize {
         /// pixels across
@@ -631,7 +635,7 @@ fn override_camera(
     scene: &Scene,
     cam: crate::scene::Camera,
     spec: &super::CameraSpec,
-    at: &str,
+    (at, up_at): (&str, &str),
 ) -> Result<crate::scene::Camera, RunError> {
     use glam::Vec3;
     let ry = spec.fov.map_or(cam.ry, |f| (0.5 * f).to_radians().tan());
@@ -650,7 +654,8 @@ fn override_camera(
     crate::scene::Camera::look_at(from, to, up, ry).ok_or_else(|| {
         let v = |x: Vec3| format!("[{}, {}, {}]", x.x, x.y, x.z);
         // `look_at`'s two conditions, in its order.
-        let why = if (to - from).try_normalize().is_none() {
+        let same = (to - from).try_normalize().is_none();
+        let why = if same {
             format!(
                 "the camera is at {} and looks at {}, the same point: move camera.to or camera.from",
                 v(from),
@@ -665,7 +670,7 @@ fn override_camera(
             )
         };
         RunError::Camera {
-            at: at.to_string(),
+            at: if same { at } else { up_at }.to_string(),
             why,
         }
     })
@@ -849,7 +854,7 @@ pub fn prepare(
         .unwrap_or_else(|| scene.framing_camera(width as f32 / height as f32));
     let cam = match &p.camera {
         None => cam,
-        Some(spec) => override_camera(&scene, cam, spec, &p.camera_at)?,
+        Some(spec) => override_camera(&scene, cam, spec, (&p.camera_at, &p.camera_up_at))?,
     };
     scene.recenter(cam.eye);
     let cam = crate::scene::Camera {
