@@ -98,6 +98,7 @@ pub fn sample(min: Vec3, max: Vec3, u: [f32; 3]) -> SurfacePoint {
 /// A uniform point on the faces in `mask` (not 0) together: a face chosen
 /// by area with `u[2]`, the point on it with `u[0]`, `u[1]`.
 pub fn sample_faces(min: Vec3, max: Vec3, mask: u32, u: [f32; 3]) -> SurfacePoint {
+    debug_assert!(mask != 0 && mask & !ALL_FACES == 0, "face mask {mask:#b}");
     let e = max - min;
     let areas = face_areas(min, max);
     let mut x = u[2] * faces_area(min, max, mask);

@@ -232,15 +232,16 @@ impl Lights {
                 });
             }
         }
+        let faces = match *prim {
+            Prim::Cuboid { min, max } => cuboid::faces_towards(min, max, p),
+            _ => 0,
+        };
         let (point, area) = match *prim {
-            Prim::Cuboid { min, max } if cuboid::faces_towards(min, max, p) != 0 => {
-                // Only the faces turned towards `p`: the others lie behind them.
-                let faces = cuboid::faces_towards(min, max, p);
-                (
-                    cuboid::sample_faces(min, max, faces, [u[0], u[1], u3]),
-                    cuboid::faces_area(min, max, faces),
-                )
-            }
+            // Only the faces turned towards `p`: the others lie behind them.
+            Prim::Cuboid { min, max } if faces != 0 => (
+                cuboid::sample_faces(min, max, faces, [u[0], u[1], u3]),
+                cuboid::faces_area(min, max, faces),
+            ),
             _ => (
                 prim.sample_area([u[0], u[1], u3], &accel.cylinders),
                 light.area,
@@ -320,7 +321,7 @@ mod tests {
             prim: 0,
             le: Vec3::ONE,
             two_sided: false,
-            area: crate::geometry::cuboid::faces_area(min, max, cuboid::ALL_FACES),
+            area: cuboid::faces_area(min, max, cuboid::ALL_FACES),
         }]);
         let mut rng = snell_plugin::Sampler::for_pixel(5, 0, 0);
         for p in [
@@ -343,6 +344,14 @@ mod tests {
                 let pdf = lights.pdf(&accel, 0, p, q, nq);
                 assert!((pdf - s.pdf).abs() <= 1e-4 * s.pdf, "{pdf} vs {}", s.pdf);
                 inv_pdf += 1.0 / s.pdf as f64;
+            }
+            // A point on a face turned away has pdf 0: no ray from `p`
+            // reaches it first, and `sample` never picks it.
+            for f in (0..6).filter(|f| faces & (1 << f) == 0) {
+                let mut nq = Vec3::ZERO;
+                nq[f / 2] = if f % 2 == 1 { 1.0 } else { -1.0 };
+                let q = (min + max) * 0.5 + nq * (max - min) * 0.5;
+                assert_eq!(lights.pdf(&accel, 0, p, q, nq), 0.0, "face {f} from {p}");
             }
             let omega = inv_pdf / n as f64;
             let mut seen = 0u32;
