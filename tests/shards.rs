@@ -222,3 +222,27 @@ fn shard_arguments_say_what_is_wrong() {
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains("--shard-from-env"), "{e}");
 }
+
+/// `merge --pipeline` hashes the scene as the run did, `[light] two_sided = false`
+/// applied: shards of such a pipeline merge against it.
+#[test]
+fn shards_of_a_two_sided_lights_pipeline_merge_against_it() {
+    let dir = tempdir();
+    let p = scene_pipeline(dir.path(), "s.scn", &scene(), 2, 24, 18, "diffuse");
+    let text = std::fs::read_to_string(&p).unwrap() + "\n[light]\ntwo_sided = false\n";
+    let p = write(dir.path(), "two.toml", &text);
+    let out = dir.path().join("shards");
+    ok_stdout(&run_headless(&p, &out, &["--shard", "0/2"]));
+    ok_stdout(&run_headless(&p, &out, &["--shard", "1/2"]));
+    let o = snell()
+        .arg("merge")
+        .arg(out.join("film-shard-0-of-2.snellck"))
+        .arg(out.join("film-shard-1-of-2.snellck"))
+        .arg("--out")
+        .arg(dir.path().join("merged"))
+        .arg("--pipeline")
+        .arg(&p)
+        .output()
+        .unwrap();
+    ok_stdout(&o);
+}

@@ -12,7 +12,6 @@ use crate::image::export::{self, Format};
 use crate::image::tonemap::{Operator, ToneMap};
 use crate::render::checkpoint;
 use crate::report::Failure;
-use crate::scene::Scene;
 use crate::scene::SceneError;
 use std::path::{Path, PathBuf};
 
@@ -94,7 +93,8 @@ pub fn merge(films: &[PathBuf], out: &Path, pipeline: Option<&Path>) -> Result<M
     let (exports, tonemap): (Vec<(PathBuf, Format)>, ToneMap) = match pipeline {
         Some(pf) => {
             let p = Pipeline::load(pf, &[])?;
-            let scene = Scene::load(&p.scene)?;
+            // As the run hashed it: with the pipeline's `[light] two_sided`.
+            let scene = run::pipeline_scene(&p)?;
             if run::config_hash(&scene, &p) != meta.config_hash || p.seed != meta.seed {
                 return Err(MergeError::NotFrom(pf.to_path_buf()));
             }

@@ -697,8 +697,8 @@ fn plugin_error(choice: &PluginChoice, source: PluginError) -> RunError {
 
 /// Checks that the render's files can be written into `out_dir` (created
 /// if `create`, else its nearest existing ancestor is checked): a
-/// directory, writable, and no export or checkpoint in it a directory or
-/// read-only.
+/// directory, writable, and no export, checkpoint, status or preview in
+/// it a directory or read-only.
 pub fn check_outputs(
     p: &Pipeline,
     out_dir: &std::path::Path,
@@ -760,6 +760,18 @@ pub fn check_outputs(
     Ok(())
 }
 
+/// `p`'s scene as the pipeline renders it (`[light] two_sided` applied):
+/// what [`config_hash`] is taken of, by a run and by `snell merge` alike.
+pub fn pipeline_scene(p: &Pipeline) -> Result<Scene, SceneError> {
+    let mut scene = Scene::load(&p.scene)?;
+    if let Some(both) = p.two_sided_lights {
+        for s in &mut scene.surfaces {
+            *s = s.with_sides(both);
+        }
+    }
+    Ok(scene)
+}
+
 /// Finds `p`'s integrator plugin and makes it with its options, and finds
 /// its default BRDF plugin, as [`prepare`] does, without loading the scene:
 /// for a command that renders several pipelines in turn, to refuse a
@@ -808,12 +820,7 @@ pub fn prepare(
         }
         Ok(_) => {}
     }
-    let mut scene = Scene::load(&p.scene)?;
-    if let Some(both) = p.two_sided_lights {
-        for s in &mut scene.surfaces {
-            *s = s.with_sides(both);
-        }
-    }
+    let mut scene = pipeline_scene(p)?;
     // Of the scene as the file has it (before recentering), as `snell merge` sees it.
     let config_hash = config_hash(&scene, p);
     for w in &scene.warnings {
@@ -1172,9 +1179,16 @@ pub fn run(p: &Pipeline, opts: &RunOptions, obs: &mut dyn Observer) -> Result<Ru
             }
         ));
         if meta.passes_done > p.passes {
+            // In the shard's own passes, as the run's other lines count them.
+            let (held, asked) = (shard.owned(meta.passes_done), shard.owned(p.passes));
+            let than = if shard == Shard::WHOLE {
+                format!("render.passes = {}", p.passes)
+            } else {
+                format!("its {asked} of render.passes = {}", p.passes)
+            };
             obs.warning(&format!(
-                "the checkpoint holds {} passes, more than render.passes = {}: none are added, and the outputs keep all {} (nothing is thrown away)",
-                meta.passes_done, p.passes, meta.passes_done
+                "the checkpoint holds {held} passes{}, more than {than}: none are added, and the outputs keep all {held} (nothing is thrown away)",
+                shard.suffix(),
             ));
         }
         (film, meta.passes_done)
@@ -1549,6 +1563,21 @@ mod hash_tests {
         let p = Pipeline::load(&root.join("pipelines/cornell.toml"), &[]).unwrap();
         let scene = Scene::load(&p.scene).unwrap();
         assert_eq!(config_hash(&scene, &p), 0xc390_0b17_49b9_b3b8);
+    }
+
+    /// A scene with a box light hashes apart from the builds before its
+    /// visible-face sampling (their hash of this very pipeline was
+    /// 0x1cbd_d199_670e_a2ac), so their films are not mixed with this one's.
+    #[test]
+    fn a_box_lit_scene_hashes_apart_from_the_older_sampling() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let p = Pipeline::load(
+            &root.join("pipelines/cornell.toml"),
+            &["load.scene=scenes/two-lights.scn".to_string()],
+        )
+        .unwrap();
+        let scene = Scene::load(&p.scene).unwrap();
+        assert_eq!(config_hash(&scene, &p), 0xb88c_725d_eb61_8bd5);
     }
 
     /// A texture's texels hashed in one call are the stream of one update
