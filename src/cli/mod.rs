@@ -151,8 +151,12 @@ fn set_threads(threads: Option<usize>) -> Result<(), String> {
         None => Ok(()),
         Some(0) => Err("--threads must be at least 1".into()),
         Some(n) if n > MAX_THREADS => Err(format!(
-            "--threads {n} is more than snell starts (at most {MAX_THREADS}; this machine has {} cores)",
-            std::thread::available_parallelism().map_or(1, |c| c.get())
+            "--threads {n} is more than snell starts (at most {MAX_THREADS}; this machine has {})",
+            crate::report::count(
+                std::thread::available_parallelism().map_or(1, |c| c.get()),
+                "core",
+                "cores"
+            )
         )),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)

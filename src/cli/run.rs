@@ -180,6 +180,9 @@ fn parse_shard(
             let v =
                 std::env::var(&var).map_err(|_| format!("--shard-from-env: ${var} is not set"))?;
             let n = shards.unwrap_or(0);
+            if n == 0 {
+                return Err("--shards must be at least 1".into());
+            }
             match v.trim().parse::<u32>() {
                 Ok(i) if i < n => Ok(Shard { index: i, count: n }),
                 Ok(i) => Err(format!(

@@ -43,14 +43,13 @@ pub fn load(
     for b in gltf.document.buffers() {
         if let gltf::buffer::Source::Uri(uri) = b.source()
             && let Some(file) = plain_file(base, uri)
+            && !file.is_file()
         {
-            if !file.is_file() {
-                return Err(err(format!(
-                    "buffer {} `{uri}`: no file {}",
-                    b.index(),
-                    file.display()
-                )));
-            }
+            return Err(err(format!(
+                "buffer {} `{uri}`: no file {}",
+                b.index(),
+                file.display()
+            )));
         }
     }
     let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
