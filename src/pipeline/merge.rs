@@ -73,16 +73,10 @@ pub struct Merged {
 pub fn merge(films: &[PathBuf], out: &Path, pipeline: Option<&Path>) -> Result<Merged, MergeError> {
     // Before the films are read and summed: a path that cannot be a
     // directory is the user's to change, as `snell run` says of its --out.
-    let out_dir = |what: String| MergeError::OutDir {
+    run::make_out_dir(out, true).map_err(|what| MergeError::OutDir {
         dir: out.to_path_buf(),
         what,
-    };
-    if out.exists() && !out.is_dir() {
-        return Err(out_dir(
-            "exists and is not a directory (use another --out)".into(),
-        ));
-    }
-    std::fs::create_dir_all(out).map_err(|e| out_dir(format!("cannot be created: {e}")))?;
+    })?;
     let loaded = films
         .iter()
         .map(|f| checkpoint::read(f).map(|(film, meta)| (f.display().to_string(), film, meta)))

@@ -695,6 +695,18 @@ fn plugin_error(choice: &PluginChoice, source: PluginError) -> RunError {
     }
 }
 
+/// Refuses an `--out` that exists and is no directory, and creates it if
+/// `create`: what is wrong, in words for `DIR: …`.
+pub fn make_out_dir(out_dir: &std::path::Path, create: bool) -> Result<(), String> {
+    if out_dir.exists() && !out_dir.is_dir() {
+        return Err("exists and is not a directory (use another --out)".into());
+    }
+    if create {
+        std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot be created: {e}"))?;
+    }
+    Ok(())
+}
+
 /// Checks that the render's files can be written into `out_dir` (created
 /// if `create`, else its nearest existing ancestor is checked): a
 /// directory, writable, and no export, checkpoint, status or preview in
@@ -708,13 +720,8 @@ pub fn check_outputs(
         dir: out_dir.to_path_buf(),
         what,
     };
-    if out_dir.exists() && !out_dir.is_dir() {
-        return Err(fail(
-            "exists and is not a directory (use another --out)".into(),
-        ));
-    }
-    if create {
-        std::fs::create_dir_all(out_dir).map_err(|e| fail(format!("cannot be created: {e}")))?;
+    if let Err(what) = make_out_dir(out_dir, create) {
+        return Err(fail(what));
     }
     // A relative path's ancestors end in "", which never exists: then ".".
     let existing = out_dir
