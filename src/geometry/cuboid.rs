@@ -62,15 +62,8 @@ pub fn faces_towards(min: Vec3, max: Vec3, p: Vec3) -> u32 {
 /// The face (a [`faces_towards`] bit index) whose outward normal is `n`.
 #[inline]
 pub fn face_of_normal(n: Vec3) -> u32 {
-    let a = n.abs();
-    let axis = if a.x >= a.y && a.x >= a.z {
-        0
-    } else if a.y >= a.z {
-        1
-    } else {
-        2
-    };
-    2 * axis + (n[axis as usize] > 0.0) as u32
+    let axis = n.abs().max_position();
+    2 * axis as u32 + (n[axis] > 0.0) as u32
 }
 
 /// The areas of the faces of an axis: each axis has two of equal area.

@@ -64,6 +64,21 @@ fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
+/// The bounds of a box light and the faces it turns towards `p`, where
+/// `p` is outside it: there [`Lights::sample`] and [`Lights::pdf`] take
+/// those faces alone, the others lying behind them (`None` for any other
+/// shape, and from inside the box, where all six are sampled).
+#[inline]
+fn shown_faces(prim: &Prim, p: Vec3) -> Option<(Vec3, Vec3, u32)> {
+    match *prim {
+        Prim::Cuboid { min, max } => {
+            let faces = cuboid::faces_towards(min, max, p);
+            (faces != 0).then_some((min, max, faces))
+        }
+        _ => None,
+    }
+}
+
 impl Lights {
     /// Selection by power (luminance × area); uniform if all are black.
     pub fn new(lights: Vec<Light>) -> Lights {
@@ -232,17 +247,12 @@ impl Lights {
                 });
             }
         }
-        let faces = match *prim {
-            Prim::Cuboid { min, max } => cuboid::faces_towards(min, max, p),
-            _ => 0,
-        };
-        let (point, area) = match *prim {
-            // Only the faces turned towards `p`: the others lie behind them.
-            Prim::Cuboid { min, max } if faces != 0 => (
+        let (point, area) = match shown_faces(prim, p) {
+            Some((min, max, faces)) => (
                 cuboid::sample_faces(min, max, faces, [u[0], u[1], u3]),
                 cuboid::faces_area(min, max, faces),
             ),
-            _ => (
+            None => (
                 prim.sample_area([u[0], u[1], u3], &accel.cylinders),
                 light.area,
             ),
@@ -281,16 +291,11 @@ impl Lights {
                 return sel * sphere::cone_pdf(radius, dist2);
             }
         }
-        let area = match accel.prims()[l.prim as usize] {
-            Prim::Cuboid { min, max } if cuboid::faces_towards(min, max, p) != 0 => {
-                let faces = cuboid::faces_towards(min, max, p);
-                if faces & (1 << cuboid::face_of_normal(nq)) == 0 {
-                    // A face turned away, which `sample` never picks from `p`.
-                    return 0.0;
-                }
-                cuboid::faces_area(min, max, faces)
-            }
-            _ => l.area,
+        let area = match shown_faces(&accel.prims()[l.prim as usize], p) {
+            // A face turned away, which `sample` never picks from `p`.
+            Some((_, _, faces)) if faces & (1 << cuboid::face_of_normal(nq)) == 0 => return 0.0,
+            Some((min, max, faces)) => cuboid::faces_area(min, max, faces),
+            None => l.area,
         };
         let d = q - p;
         let dist2 = d.length_squared();
