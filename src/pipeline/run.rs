@@ -510,10 +510,12 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     // other samples than before, which `--resume` and `merge` must not mix
     // with an older film's. Only where a box emits, so other scenes keep
     // their hashes.
-    let emits = |s: &Surface| matches!(s, Surface::Light { .. } | Surface::Emissive { .. });
     if scene.shapes.iter().any(|s| {
         matches!(s.geometry, Geometry::Cuboid { .. })
-            && scene.surfaces.get(s.surface as usize).is_some_and(emits)
+            && scene
+                .surfaces
+                .get(s.surface as usize)
+                .is_some_and(|s| s.emission().is_some())
     }) {
         h.update(b"|box lights by their visible faces");
     }
@@ -1058,15 +1060,6 @@ pub fn prepare(
 /// A footprint worth a warning even when it fits.
 const LARGE_FOOTPRINT: u64 = 1 << 30;
 
-/// " of shard I/N" for a shard's film, nothing for a whole render's.
-fn shard_words(shard: Shard) -> String {
-    if shard == Shard::WHOLE {
-        String::new()
-    } else {
-        format!(" of shard {}", shard.label())
-    }
-}
-
 /// Refuses a run that would throw away an earlier run's passes in
 /// `ck_path`: an unfinished render of this very pipeline (a forgotten
 /// `--resume`), or a render holding more passes than this run will make.
@@ -1091,12 +1084,12 @@ fn refuse_losing(
     let what = if same && done < asked {
         format!(
             "holds {done} of this render's {asked} passes{} (stopped or failed before the end)",
-            shard_words(h.shard)
+            h.shard.suffix()
         )
     } else if done > asked {
         format!(
             "holds {done} passes{}{}, more than this run's {asked}",
-            shard_words(h.shard),
+            h.shard.suffix(),
             if same {
                 ""
             } else {
