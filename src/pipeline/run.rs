@@ -781,22 +781,33 @@ pub fn pipeline_scene(p: &Pipeline) -> Result<Scene, SceneError> {
     Ok(scene)
 }
 
+/// `p`'s integrator plugin, found in `dirs`, and its instance made with
+/// the pipeline's options; errors blamed on the lines that chose them.
+fn make_integrator(
+    p: &Pipeline,
+    dirs: &[std::path::PathBuf],
+    allow_plugin_path: bool,
+) -> Result<(Plugin, IntegratorInstance), RunError> {
+    let plugin = plugin::find(
+        &p.integrator.spec,
+        Kind::Integrator,
+        dirs,
+        allow_plugin_path,
+    )
+    .map_err(|e| plugin_error(&p.integrator, e))?;
+    let instance = plugin
+        .create_integrator(&plugin_params(&p.integrator)?)
+        .map_err(|e| plugin_error(&p.integrator, e))?;
+    Ok((plugin, instance))
+}
+
 /// Finds `p`'s integrator plugin and makes it with its options, and finds
 /// its default BRDF plugin, as [`prepare`] does, without loading the scene:
 /// for a command that renders several pipelines in turn, to refuse a
 /// mistyped one before the first renders.
 pub fn check_plugins(p: &Pipeline, allow_plugin_path: bool) -> Result<(), RunError> {
     let dirs = plugin::search_dirs(&p.plugin_dirs);
-    let integrator = plugin::find(
-        &p.integrator.spec,
-        Kind::Integrator,
-        &dirs,
-        allow_plugin_path,
-    )
-    .map_err(|e| plugin_error(&p.integrator, e))?;
-    integrator
-        .create_integrator(&plugin_params(&p.integrator)?)
-        .map_err(|e| plugin_error(&p.integrator, e))?;
+    make_integrator(p, &dirs, allow_plugin_path)?;
     plugin::find(&p.brdf.spec, Kind::Brdf, &dirs, allow_plugin_path)
         .map_err(|e| plugin_error(&p.brdf, e))?;
     plugin_params(&p.brdf)?;
@@ -897,16 +908,7 @@ pub fn prepare(
         ));
     }
     let dirs = plugin::search_dirs(&p.plugin_dirs);
-    let integrator_plugin = plugin::find(
-        &p.integrator.spec,
-        Kind::Integrator,
-        &dirs,
-        opts.allow_plugin_path,
-    )
-    .map_err(|e| plugin_error(&p.integrator, e))?;
-    let mut integrator = integrator_plugin
-        .create_integrator(&plugin_params(&p.integrator)?)
-        .map_err(|e| plugin_error(&p.integrator, e))?;
+    let (integrator_plugin, mut integrator) = make_integrator(p, &dirs, opts.allow_plugin_path)?;
     if p.kernel == super::KernelChoice::Plugins {
         integrator.kernel = None;
     }
