@@ -285,7 +285,7 @@ impl Ctx<'_> {
         };
         // An emission too large for f32 (or NaN) would drop the emitter
         // without a word: the file's numbers are wrong, say which.
-        let e = Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0);
+        let e = emission(m);
         if !e.is_finite() || e.min_element() < 0.0 {
             return Err(SceneError::file(
                 self.path,
@@ -331,7 +331,6 @@ impl Ctx<'_> {
             gltf::material::AlphaMode::Mask => AlphaMode::Mask(m.alpha_cutoff().unwrap_or(0.5)),
             gltf::material::AlphaMode::Blend => AlphaMode::Blend,
         };
-        let strength = m.emissive_strength().unwrap_or(1.0);
         let base_color = self.info(pbr.base_color_texture(), true, scene)?;
         let metallic_roughness = self.info(pbr.metallic_roughness_texture(), false, scene)?;
         let emissive = self.info(m.emissive_texture(), true, scene)?;
@@ -358,7 +357,7 @@ impl Ctx<'_> {
             metallic_roughness,
             normal,
             emissive,
-            emissive_factor: Vec3::from(m.emissive_factor()) * strength,
+            emissive_factor: emission(m),
             transmission,
         })
     }
@@ -509,10 +508,14 @@ fn decode(
     })
 }
 
+/// The radiance `m` emits: its emissive factor times its strength.
+fn emission(m: &gltf::Material) -> Vec3 {
+    Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0)
+}
+
 /// The snell surface of a glTF material (mapping in the module docs).
 pub fn material(m: &gltf::Material) -> Surface {
-    let strength = m.emissive_strength().unwrap_or(1.0);
-    let e = Vec3::from(m.emissive_factor()) * strength;
+    let e = emission(m);
     let emits = e.max_element() > 0.0 && e.is_finite();
     let pbr = m.pbr_metallic_roughness();
     if emits && pbr.base_color_factor()[..3].iter().all(|&c| !(c > 0.0)) {
