@@ -449,7 +449,7 @@ pub fn measure(
     // The pipeline is the bench's own: a plugin it cannot load was named
     // by `--integrator`, not by a line of its file.
     let prep = run::prepare(&p, &RunOptions::default(), &mut stages).map_err(|e| match e {
-        run::RunError::Plugin { at, source } if at.contains("[render.integrator]") => {
+        run::RunError::Plugin { at, source } if at == p.integrator.spec_at => {
             run::RunError::Plugin {
                 at: format!("--integrator {}", opts.integrator),
                 source,
