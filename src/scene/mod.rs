@@ -155,6 +155,8 @@ pub struct Scene {
     pub shapes: Vec<Shape>,
     /// harmless problems that were skipped (degenerate triangles, …)
     pub warnings: Vec<String>,
+    /// triangles the meshes loaded so far skipped as degenerate
+    pub degenerate: usize,
 }
 
 /// A scene file could not be loaded; names the file and, where known, the line.
@@ -375,8 +377,9 @@ impl Geometry {
     }
 }
 
-/// Folds counts of skipped triangles into one warning.
+/// Counts a file's skipped triangles into `scene.degenerate` and says them in one warning.
 pub(crate) fn warn_skipped(scene: &mut Scene, file: &Path, skipped: usize) {
+    scene.degenerate += skipped;
     if skipped > 0 {
         scene.warnings.push(format!(
             "{}: skipped {skipped} degenerate triangle{}",

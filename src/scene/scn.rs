@@ -198,7 +198,7 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                 };
                 let mesh_path = path.parent().unwrap_or(Path::new(".")).join(file);
                 let ext = crate::files::extension(&mesh_path);
-                let (before, warned) = (scene.shapes.len(), scene.warnings.len());
+                let (before, degenerate) = (scene.shapes.len(), scene.degenerate);
                 let loaded = match ext.as_str() {
                     "obj" => super::obj::load(&mesh_path, &placement, current, scene),
                     "gltf" | "glb" => super::gltf::load(&mesh_path, &placement, current, scene),
@@ -211,11 +211,8 @@ pub fn parse(text: &str, path: &Path, scene: &mut Scene) -> Result<(), SceneErro
                 loaded.map_err(|e| at(format!("`mesh {file}`: {e}")))?;
                 // An empty mesh is a wrong path or a failed export, never intent.
                 if scene.shapes.len() == before {
-                    // Its loader's warnings say whether it had triangles at all.
-                    let degenerate = scene.warnings[warned..]
-                        .iter()
-                        .any(|w| w.contains("degenerate triangle"));
-                    return Err(at(if degenerate {
+                    // Whether it had triangles at all, all of them skipped.
+                    return Err(at(if scene.degenerate > degenerate {
                         format!(
                             "`mesh {file}`: every triangle of the file is degenerate (zero area, or not finite): nothing to render"
                         )
