@@ -519,6 +519,17 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     }) {
         h.update(b"|box lights by their visible faces");
     }
+    // Two or more lights are chosen by a light tree since the nineteenth
+    // session's build, by power before: the same rule for their films.
+    let emitting = |s: &crate::scene::Shape| {
+        scene
+            .surfaces
+            .get(s.surface as usize)
+            .is_some_and(|s| s.emission().is_some())
+    };
+    if scene.shapes.iter().filter(|s| emitting(s)).nth(1).is_some() {
+        h.update(b"|lights chosen by a light tree");
+    }
     h.digest()
 }
 
@@ -1567,9 +1578,10 @@ mod hash_tests {
         assert_eq!(config_hash(&scene, &p), 0xc390_0b17_49b9_b3b8);
     }
 
-    /// A scene with a box light hashes apart from the builds before its
-    /// visible-face sampling (their hash of this very pipeline was
-    /// 0x1cbd_d199_670e_a2ac), so their films are not mixed with this one's.
+    /// A scene with a box light, and two lights, hashes apart from the
+    /// builds before its visible-face sampling (their hash of this very
+    /// pipeline was 0x1cbd_d199_670e_a2ac) and before the light tree
+    /// (0xb88c_725d_eb61_8bd5), so their films are not mixed with this one's.
     #[test]
     fn a_box_lit_scene_hashes_apart_from_the_older_sampling() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -1579,7 +1591,7 @@ mod hash_tests {
         )
         .unwrap();
         let scene = Scene::load(&p.scene).unwrap();
-        assert_eq!(config_hash(&scene, &p), 0xb88c_725d_eb61_8bd5);
+        assert_eq!(config_hash(&scene, &p), 0xe3a2_d677_3533_6a05);
     }
 
     /// A texture's texels hashed in one call are the stream of one update

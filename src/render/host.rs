@@ -318,8 +318,9 @@ extern "C" fn sample_light(
 /// length: the `sample_light` callback, and the diffuse kernel's.
 #[inline(always)]
 pub(crate) fn light_sample(w: &World, hit: &HitC, u: U3) -> Option<LightSampleC> {
-    let p = vec(hit.p);
-    let s = w.lights.sample(&w.accel, p, [u.u1, u.u2, u.u3])?;
+    let s = w
+        .lights
+        .sample(&w.accel, vec(hit.p), vec(hit.ns), [u.u1, u.u2, u.u3])?;
     if !(s.dist > 0.0) || !(s.pdf > 0.0) || !s.pdf.is_finite() {
         return None;
     }
@@ -345,19 +346,25 @@ extern "C" fn light_pdf(
 ) -> f32 {
     // SAFETY: valid for the call (ABI contract).
     let (from, on) = unsafe { (&*from, &*on_light) };
-    light_pdf_of(world(ctx), from.p, on)
+    light_pdf_of(world(ctx), from.p, from.ns, on)
 }
 
-/// Solid-angle pdf that [`light_sample`] from the point `from` picks the
-/// point of `on` (0 unless `on` is on a light): the `light_pdf` callback,
-/// and the diffuse kernel's.
+/// Solid-angle pdf that [`light_sample`] from the point `from` (shading
+/// normal `from_n`) picks the point of `on` (0 unless `on` is on a light):
+/// the `light_pdf` callback, and the diffuse kernel's.
 #[inline(always)]
-pub(crate) fn light_pdf_of(w: &World, from: V3, on: &HitC) -> f32 {
+pub(crate) fn light_pdf_of(w: &World, from: V3, from_n: V3, on: &HitC) -> f32 {
     if on.light == u32::MAX {
         return 0.0;
     }
-    w.lights
-        .pdf(&w.accel, on.light, vec(from), vec(on.p), vec(on.ng))
+    w.lights.pdf(
+        &w.accel,
+        on.light,
+        vec(from),
+        vec(from_n),
+        vec(on.p),
+        vec(on.ng),
+    )
 }
 
 extern "C" fn environment(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> u32 {

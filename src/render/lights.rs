@@ -1,12 +1,15 @@
-//! Area lights: every emitting primitive, chosen in proportion to its power,
-//! sampled by area — except spheres seen from outside, which are sampled
-//! uniformly over the cone they subtend (no samples wasted on the far side),
-//! and boxes seen from outside, sampled by area over the faces turned
-//! towards the shading point (at most three of six: the others lie behind them).
+//! Area lights: every emitting primitive, chosen by what the shading point
+//! may receive from it (a [`LightTree`] over their bounds, power and
+//! emission cones; a lone light is always chosen), sampled by area — except
+//! spheres seen from outside, which are sampled uniformly over the cone
+//! they subtend (no samples wasted on the far side), and boxes seen from
+//! outside, sampled by area over the faces turned towards the shading
+//! point (at most three of six: the others lie behind them).
 //! An environment, if any, is one more light, chosen by the power it sends
 //! into the scene's bounding sphere.
 
 use super::environment::Environment;
+use super::light_tree::{LightBounds, LightTree};
 use crate::accel::Accel;
 use crate::geometry::{Prim, cuboid, sphere};
 use glam::Vec3;
@@ -29,8 +32,8 @@ pub struct Light {
 pub struct Lights {
     /// the lights
     pub lights: Vec<Light>,
-    pmf: Vec<f32>,
-    cdf: Vec<f32>,
+    /// the choice among two or more lights
+    tree: LightTree,
     /// the environment and the probability of choosing it
     environment: Option<(Environment, f32)>,
 }
@@ -79,31 +82,42 @@ fn shown_faces(prim: &Prim, p: Vec3) -> Option<(Vec3, Vec3, u32)> {
     }
 }
 
+/// A light's bounds for the tree: its primitive's box and power, and the
+/// cone of its normals (a flat triangle's one normal; every direction for
+/// the closed shapes).
+fn bounds_of(l: &Light, prim: &Prim, accel: &Accel) -> LightBounds {
+    let (min, max) = prim.bounds(&accel.cylinders);
+    let (w, cos_o) = match prim {
+        Prim::Triangle(v) => ((v[1] - v[0]).cross(v[2] - v[0]).normalize_or(Vec3::Z), 1.0),
+        _ => (Vec3::Z, -1.0),
+    };
+    LightBounds {
+        min,
+        max,
+        phi: luminance(l.le).max(0.0) * l.area,
+        w,
+        cos_o,
+        cos_e: 0.0,
+        two_sided: l.two_sided,
+    }
+}
+
 impl Lights {
-    /// Selection by power (luminance × area); uniform if all are black.
-    pub fn new(lights: Vec<Light>) -> Lights {
-        let mut w: Vec<f32> = lights
-            .iter()
-            .map(|l| luminance(l.le).max(0.0) * l.area)
-            .collect();
-        let total: f64 = w.iter().map(|&x| x as f64).sum();
-        if !(total > 0.0) || !total.is_finite() {
-            w = vec![1.0; lights.len()];
-        }
-        let total: f64 = w.iter().map(|&x| x as f64).sum();
-        let pmf: Vec<f32> = w.iter().map(|&x| (x as f64 / total) as f32).collect();
-        let mut acc = 0.0f64;
-        let cdf = w
-            .iter()
-            .map(|&x| {
-                acc += x as f64 / total;
-                acc as f32
-            })
-            .collect();
+    /// The lights of the primitives of `accel`, chosen by a light tree
+    /// when there are two or more.
+    pub fn new(lights: Vec<Light>, accel: &Accel) -> Lights {
+        let tree = if lights.len() > 1 {
+            let bounds: Vec<LightBounds> = lights
+                .iter()
+                .map(|l| bounds_of(l, &accel.prims()[l.prim as usize], accel))
+                .collect();
+            LightTree::new(&bounds)
+        } else {
+            LightTree::default()
+        };
         Lights {
             lights,
-            pmf,
-            cdf,
+            tree,
             environment: None,
         }
     }
@@ -153,8 +167,7 @@ impl Lights {
     pub fn bytes(&self) -> usize {
         use std::mem::size_of_val;
         size_of_val(self.lights.as_slice())
-            + size_of_val(self.pmf.as_slice())
-            + size_of_val(self.cdf.as_slice())
+            + self.tree.bytes()
             + self.environment.as_ref().map_or(0, |(e, _)| e.bytes())
     }
 
@@ -176,29 +189,29 @@ impl Lights {
         self.lights.is_empty() && self.environment.is_none()
     }
 
-    /// Picks a light with `u`, returning it, its probability and `u` rescaled to `[0, 1)`.
+    /// Picks a light for the point `p` with normal `n` with `u`, returning
+    /// it, its probability and `u` rescaled to `[0, 1)`.
     #[inline]
-    fn pick(&self, u: f32) -> (usize, f32, f32) {
+    fn pick(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
         if self.lights.len() == 1 {
-            // The common case: no search, and `u` is already uniform.
-            return (0, 1.0, u);
+            // The common case: no choice, and `u` is already uniform.
+            return Some((0, 1.0, u));
         }
-        let i = self
-            .cdf
-            .partition_point(|&c| c <= u)
-            .min(self.lights.len() - 1);
-        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
-        let p = self.pmf[i];
-        let ur = if p > 0.0 {
-            ((u - lo) / p).clamp(0.0, 0.999_999_94)
-        } else {
-            0.0
-        };
-        (i, p, ur)
+        self.tree.sample(p, n, u)
     }
 
-    /// Samples a light point as seen from `p`.
-    pub fn sample(&self, accel: &Accel, p: Vec3, u: [f32; 3]) -> Option<Sampled> {
+    /// The probability that [`Lights::pick`] picks `light` for `p`, `n`.
+    #[inline]
+    fn pick_pmf(&self, light: usize, p: Vec3, n: Vec3) -> f32 {
+        if self.lights.len() == 1 {
+            return 1.0;
+        }
+        self.tree.pmf(light, p, n)
+    }
+
+    /// Samples a light point as seen from `p`, a point with (shading)
+    /// normal `n` (0 where there is none).
+    pub fn sample(&self, accel: &Accel, p: Vec3, n: Vec3, u: [f32; 3]) -> Option<Sampled> {
         let mut u2 = u[2];
         let mut share = 1.0;
         if let Some((env, p_env)) = &self.environment {
@@ -220,7 +233,7 @@ impl Lights {
         if self.lights.is_empty() {
             return None;
         }
-        let (i, sel, u3) = self.pick(u2);
+        let (i, sel, u3) = self.pick(p, n, u2)?;
         let sel = sel * share;
         let light = &self.lights[i];
         let prim = &accel.prims()[light.prim as usize];
@@ -279,12 +292,16 @@ impl Lights {
         })
     }
 
-    /// Solid-angle pdf that [`Lights::sample`] from `p` picks point `q` (normal `nq`) on `light`.
-    pub fn pdf(&self, accel: &Accel, light: u32, p: Vec3, q: Vec3, nq: Vec3) -> f32 {
+    /// Solid-angle pdf that [`Lights::sample`] from `p` (normal `n`) picks
+    /// point `q` (normal `nq`) on `light`.
+    pub fn pdf(&self, accel: &Accel, light: u32, p: Vec3, n: Vec3, q: Vec3, nq: Vec3) -> f32 {
         let Some(l) = self.lights.get(light as usize) else {
             return 0.0;
         };
-        let sel = self.pmf[light as usize] * self.area_share();
+        let sel = self.pick_pmf(light as usize, p, n) * self.area_share();
+        if !(sel > 0.0) {
+            return 0.0;
+        }
         if let Prim::Sphere { center, radius } = accel.prims()[l.prim as usize] {
             let dist2 = (center - p).length_squared();
             if dist2 > radius * radius * 1.0001 {
@@ -322,12 +339,15 @@ mod tests {
     fn box_light_samples_only_the_faces_it_shows() {
         let (min, max) = (Vec3::new(-0.5, 1.0, -0.3), Vec3::new(0.5, 1.2, 0.3));
         let accel = Accel::build(vec![Prim::Cuboid { min, max }], vec![], Quality::High);
-        let lights = Lights::new(vec![Light {
-            prim: 0,
-            le: Vec3::ONE,
-            two_sided: false,
-            area: cuboid::faces_area(min, max, cuboid::ALL_FACES),
-        }]);
+        let lights = Lights::new(
+            vec![Light {
+                prim: 0,
+                le: Vec3::ONE,
+                two_sided: false,
+                area: cuboid::faces_area(min, max, cuboid::ALL_FACES),
+            }],
+            &accel,
+        );
         let mut rng = snell_plugin::Sampler::for_pixel(5, 0, 0);
         for p in [
             Vec3::new(0.1, 0.0, 0.05),
@@ -340,13 +360,13 @@ mod tests {
             for _ in 0..n {
                 let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
                 let s = lights
-                    .sample(&accel, p, u)
+                    .sample(&accel, p, Vec3::ZERO, u)
                     .expect("a face turned towards p");
                 let q = s.p;
                 let nq = cuboid::normal(min, max, q);
                 assert!(faces & (1 << cuboid::face_of_normal(nq)) != 0);
                 assert!(nq.dot(p - q) > 0.0, "{q} faces away from {p}");
-                let pdf = lights.pdf(&accel, 0, p, q, nq);
+                let pdf = lights.pdf(&accel, 0, p, Vec3::ZERO, q, nq);
                 assert!((pdf - s.pdf).abs() <= 1e-4 * s.pdf, "{pdf} vs {}", s.pdf);
                 inv_pdf += 1.0 / s.pdf as f64;
             }
@@ -356,7 +376,11 @@ mod tests {
                 let mut nq = Vec3::ZERO;
                 nq[f / 2] = if f % 2 == 1 { 1.0 } else { -1.0 };
                 let q = (min + max) * 0.5 + nq * (max - min) * 0.5;
-                assert_eq!(lights.pdf(&accel, 0, p, q, nq), 0.0, "face {f} from {p}");
+                assert_eq!(
+                    lights.pdf(&accel, 0, p, Vec3::ZERO, q, nq),
+                    0.0,
+                    "face {f} from {p}"
+                );
             }
             let omega = inv_pdf / n as f64;
             let mut seen = 0u32;
@@ -376,5 +400,141 @@ mod tests {
                 "from {p}: mean 1/pdf {omega}, solid angle {expected} ± {se}"
             );
         }
+    }
+
+    /// Several lights of every kind (spheres, a box, one-sided triangles
+    /// facing towards and away from the point, a two-sided one), chosen by
+    /// the tree: light sampling's estimate of the light arriving at a point,
+    /// weighted by the cosine at its normal, equals a count by uniform
+    /// directions (each light on its own, occlusion left out on both
+    /// sides), and `pdf` gives each sample's own pdf. A light the tree left
+    /// out where it can light the point, or a selection probability that
+    /// `pdf` did not retrace, would fail it.
+    #[test]
+    fn many_lights_estimate_what_arrives() {
+        use crate::geometry::triangle::RayPre;
+        let tri = |a: Vec3, b: Vec3, c: Vec3| Prim::Triangle([a, b, c]);
+        let prims = vec![
+            Prim::Sphere {
+                center: Vec3::new(0.0, 1.5, 0.0),
+                radius: 0.3,
+            },
+            Prim::Sphere {
+                center: Vec3::new(3.0, 0.5, -1.0),
+                radius: 0.6,
+            },
+            Prim::Cuboid {
+                min: Vec3::new(-1.5, 0.2, -0.5),
+                max: Vec3::new(-1.0, 0.9, 0.4),
+            },
+            // Faces the point (its normal points to +z, the point is in front).
+            tri(
+                Vec3::new(-0.5, 0.0, -1.0),
+                Vec3::new(0.5, 0.0, -1.0),
+                Vec3::new(0.0, 1.0, -1.0),
+            ),
+            // Faces away from the point: it sends it nothing.
+            tri(
+                Vec3::new(-0.5, 0.0, 1.2),
+                Vec3::new(0.5, 0.0, 1.2),
+                Vec3::new(0.0, 1.0, 1.2),
+            ),
+            // Two-sided, seen from its back.
+            tri(
+                Vec3::new(1.0, 0.0, 0.8),
+                Vec3::new(1.0, 1.0, 0.8),
+                Vec3::new(1.8, 0.0, 0.8),
+            ),
+        ];
+        let accel = Accel::build(prims, vec![], Quality::High);
+        let le_of = |prim: &Prim| match prim {
+            Prim::Sphere { radius, .. } => Vec3::splat(2.0 / radius),
+            Prim::Cuboid { .. } => Vec3::new(1.0, 3.0, 0.5),
+            Prim::Triangle(v) => Vec3::splat(1.0 + v[0].z.abs()),
+            Prim::Cylinder(_) => unreachable!(),
+        };
+        let two_sided_of = |prim: &Prim| matches!(prim, Prim::Triangle(v) if v[0].x == 1.0);
+        let list: Vec<Light> = accel
+            .prims()
+            .iter()
+            .enumerate()
+            .map(|(i, prim)| Light {
+                prim: i as u32,
+                le: le_of(prim),
+                two_sided: two_sided_of(prim),
+                area: prim.area(&accel.cylinders),
+            })
+            .collect();
+        let lights = Lights::new(list.clone(), &accel);
+        let p = Vec3::new(0.1, 0.4, 0.1);
+        let n = Vec3::new(0.2, 1.0, 0.3).normalize();
+        let mut rng = snell_plugin::Sampler::for_pixel(9, 0, 0);
+        let m = 400_000;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for _ in 0..m {
+            let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+            let Some(s) = lights.sample(&accel, p, n, u) else {
+                continue;
+            };
+            let i = list.iter().position(|l| l.prim == s.light_prim).unwrap();
+            let q = s.p;
+            let nq = match accel.prims()[i] {
+                Prim::Sphere { center, .. } => (q - center).normalize(),
+                Prim::Cuboid { min, max } => cuboid::normal(min, max, q),
+                Prim::Triangle(v) => (v[1] - v[0]).cross(v[2] - v[0]).normalize(),
+                Prim::Cylinder(_) => unreachable!(),
+            };
+            let pdf = lights.pdf(&accel, i as u32, p, n, q, nq);
+            assert!(
+                (pdf - s.pdf).abs() <= 1e-3 * s.pdf,
+                "light {i}: {pdf} vs {}",
+                s.pdf
+            );
+            let f = (luminance(s.le) * s.wi.dot(n).abs() / s.pdf) as f64;
+            sum += f;
+            sum2 += f * f;
+        }
+        let estimate = sum / m as f64;
+        let se_light = ((sum2 / m as f64 - estimate * estimate) / m as f64).sqrt();
+        // The same by uniform directions, each light counted where the
+        // direction meets its emitting side.
+        let k = 2_000_000;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for _ in 0..k {
+            let d = sphere::uniform_direction(rng.next_f32(), rng.next_f32());
+            let pre = RayPre::new(p, d);
+            let mut f = 0.0f64;
+            for (prim, l) in accel.prims().iter().zip(&list) {
+                if prim
+                    .intersect(&pre, f32::INFINITY, &accel.cylinders)
+                    .is_none()
+                {
+                    continue;
+                }
+                if let Prim::Triangle(v) = prim {
+                    let nl = (v[1] - v[0]).cross(v[2] - v[0]);
+                    if !l.two_sided && nl.dot(d) > 0.0 {
+                        continue;
+                    }
+                }
+                f += (luminance(l.le) * d.dot(n).abs()) as f64 * 4.0 * std::f64::consts::PI;
+            }
+            sum += f;
+            sum2 += f * f;
+        }
+        let expected = sum / k as f64;
+        let se_dir = ((sum2 / k as f64 - expected * expected) / k as f64).sqrt();
+        let se = (se_light * se_light + se_dir * se_dir).sqrt();
+        assert!(
+            (estimate - expected).abs() < 4.0 * se,
+            "light sampling {estimate} ± {se_light}, directions {expected} ± {se_dir}"
+        );
+        // The light turned away is never chosen.
+        let away = accel
+            .prims()
+            .iter()
+            .position(|prim| matches!(prim, Prim::Triangle(v) if v[0].z == 1.2))
+            .unwrap();
+        assert_eq!(lights.tree.pmf(away, p, n), 0.0);
     }
 }

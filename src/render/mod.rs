@@ -8,6 +8,7 @@ pub mod environment;
 pub mod film;
 pub mod host;
 pub mod kernel;
+pub mod light_tree;
 pub mod lights;
 pub mod textured;
 pub mod world;

@@ -145,10 +145,15 @@ impl WorldSummary {
         if self.environment {
             kinds.push("environment".into());
         }
+        let tree = if self.light_shapes.iter().sum::<usize>() > 1 {
+            ", chosen by a light tree"
+        } else {
+            ""
+        };
         f.push(if kinds.is_empty() {
             "no lights".into()
         } else {
-            format!("lights: {}", kinds.join(", "))
+            format!("lights: {}{tree}", kinds.join(", "))
         });
         f.join("; ")
     }
@@ -300,6 +305,7 @@ impl World {
         } else {
             Shading::Plugins
         };
+        let lights = Lights::new(lights, &accel);
         Ok(World {
             accel,
             attrs,
@@ -309,7 +315,7 @@ impl World {
             textures: scene.textures.clone(),
             alpha_cut,
             surfaces,
-            lights: Lights::new(lights),
+            lights,
             extent,
             batches,
             shading,

@@ -98,12 +98,16 @@ pub fn log_name(world: &World) -> &'static str {
 /// `prev` found, against `q`, the pdf a light sample from that vertex would
 /// have had for it (1 after a delta lobe, which light samples never find).
 #[inline]
-fn found_weight(pt: &PathTracer, prev: &Option<(V3, f32, bool)>, q: impl FnOnce(V3) -> f32) -> f32 {
+fn found_weight(
+    pt: &PathTracer,
+    prev: &Option<(V3, V3, f32, bool)>,
+    q: impl FnOnce(V3, V3) -> f32,
+) -> f32 {
     match prev {
-        None | Some((_, _, true)) => 1.0,
-        Some((from, pdf, false)) => {
+        None | Some((_, _, _, true)) => 1.0,
+        Some((from, n, pdf, false)) => {
             let q = if pt.strategy != Strategy::Bsdf {
-                q(*from)
+                q(*from, *n)
             } else {
                 0.0
             };
@@ -142,9 +146,10 @@ struct Path {
     ray: Ray,
     beta: Rgb,
     l: Rgb,
-    /// the previous vertex's point, the pdf its BRDF sampled `ray` with
-    /// (all a light's pdf needs of it), and whether that lobe was a delta
-    prev: Option<(V3, f32, bool)>,
+    /// the previous vertex's point and shading normal, the pdf its BRDF
+    /// sampled `ray` with (all a light's pdf needs of it), and whether that
+    /// lobe was a delta
+    prev: Option<(V3, V3, f32, bool)>,
     depth: u32,
     /// the medium `ray` travels through: its attenuation per unit length
     medium: Option<Rgb>,
@@ -274,7 +279,7 @@ fn band_with<const OVERLAP: bool, const PLUGINS: bool>(
             };
             let Some(c) = c else {
                 if let Some((le, q)) = environment_seen(world, p.ray.d) {
-                    let w = found_weight(pt, &p.prev, |_| q);
+                    let w = found_weight(pt, &p.prev, |_, _| q);
                     if w > 0.0 {
                         match p.medium {
                             Some(a) if PLUGINS => {
@@ -295,7 +300,7 @@ fn band_with<const OVERLAP: bool, const PLUGINS: bool>(
                 p.beta *= beer(a, hit.c.t);
             }
             if hit.is_light() {
-                let w = found_weight(pt, &p.prev, |from| light_pdf_of(world, from, &hit.c));
+                let w = found_weight(pt, &p.prev, |from, n| light_pdf_of(world, from, n, &hit.c));
                 if w > 0.0 {
                     p.l += p.beta * hit.le() * w;
                 }
@@ -557,7 +562,7 @@ fn continues(p: &mut Path, v: &Vertex, mut wi: V3, u_rr: f32) -> bool {
         }
         p.beta = p.beta / v.q_cont;
     }
-    p.prev = Some((hit.c.p, pdf * v.q_rr, false));
+    p.prev = Some((hit.c.p, hit.c.ns, pdf * v.q_rr, false));
     p.ray = hit.spawn_ray(wi_world);
     p.depth += 1;
     true
@@ -587,7 +592,12 @@ fn continues_sampled(p: &mut Path, v: &Vertex, bs: Option<BrdfSample>, u_rr: f32
         p.medium = (wi.dot(hit.c.ng) < 0.0).then(|| hit.attenuation());
         p.eta2 *= bs.eta * bs.eta;
     }
-    p.prev = Some((hit.c.p, bs.pdf * v.q_rr, bs.lobe.has(Lobes::SPECULAR)));
+    p.prev = Some((
+        hit.c.p,
+        hit.c.ns,
+        bs.pdf * v.q_rr,
+        bs.lobe.has(Lobes::SPECULAR),
+    ));
     p.ray = hit.spawn_ray(wi);
     p.depth += 1;
     true
