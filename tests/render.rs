@@ -534,10 +534,16 @@ fn the_diffuse_kernel_renders_the_plugins_bits() {
         "scenes/hard/light-in-box.scn",
         "scenes/hard/tiny-light.scn",
         "scenes/hard/veach-mis.scn",
+        "scenes/many-lights.scn",
     ]
     .iter()
     .map(|s| vec![scene(s)])
     .collect();
+    // Many one-sided lights: the light tree leaves out those turned away.
+    cases.push(vec![
+        scene("scenes/many-lights.scn"),
+        "light.two_sided=false".into(),
+    ]);
     // An environment: a uniform one around the room, a map alone.
     cases.push(vec!["environment.color=[0.3, 0.4, 0.5]".into()]);
     cases.push(vec![
@@ -588,6 +594,7 @@ fn the_path_kernel_renders_the_plugins_bits_with_any_brdf() {
         cases.push(vec![scene(s), brdf("ggx")]);
     }
     cases.push(vec![scene("scenes/transmission.scn"), brdf("phong")]);
+    cases.push(vec![scene("scenes/many-lights.scn"), brdf("ggx")]);
     cases.push(vec![scene("scenes/hard/furnace.gltf"), brdf("gltf-pbr")]);
     cases.push(vec![
         scene("scenes/hard/plastic-in-emitter.gltf"),
