@@ -50,7 +50,11 @@ fn angle_between(a: Vec3, b: Vec3) -> f32 {
     }
 }
 
-/// The smallest cone (axis, cos half-angle) holding both cones.
+/// What a merged cone's half-angle is widened by.
+const CONE_PAD: f32 = 1e-3;
+
+/// The smallest cone (axis, cos half-angle) holding both cones, a little
+/// widened.
 fn cone_union(wa: Vec3, cos_a: f32, wb: Vec3, cos_b: f32) -> (Vec3, f32) {
     let (theta_a, theta_b) = (cos_a.clamp(-1.0, 1.0).acos(), cos_b.clamp(-1.0, 1.0).acos());
     let theta_d = angle_between(wa, wb);
@@ -72,7 +76,9 @@ fn cone_union(wa: Vec3, cos_a: f32, wb: Vec3, cos_b: f32) -> (Vec3, f32) {
     let k = k.normalize();
     let theta_r = theta_o - theta_a;
     let w = wa * theta_r.cos() + k.cross(wa) * theta_r.sin();
-    (w.normalize(), theta_o.cos())
+    // Widened by what f32's arc cosine and cosine lose near 1 (about 3e-4
+    // rad), so that no normal of either cone falls outside the union.
+    (w.normalize(), (theta_o + CONE_PAD).min(PI).cos())
 }
 
 impl LightBounds {
@@ -101,9 +107,9 @@ impl LightBounds {
     }
 
     /// pbrt-v4's split cost: power times the solid angle the bounds emit
-    /// into times the box's area, stretched where the box is thin along
-    /// the split axis.
-    fn cost(&self, axis: usize) -> f32 {
+    /// into times the box's area, times `kr`, which stretches it where the
+    /// range being split is thin along the split axis.
+    fn cost(&self, kr: f32) -> f32 {
         let theta_o = self.cos_o.clamp(-1.0, 1.0).acos();
         let theta_e = self.cos_e.clamp(-1.0, 1.0).acos();
         let theta_w = (theta_o + theta_e).min(PI);
@@ -113,11 +119,6 @@ impl LightBounds {
                 * (2.0 * theta_w * sin_o - (theta_o - 2.0 * theta_w).cos() - 2.0 * theta_o * sin_o
                     + self.cos_o);
         let d = self.max - self.min;
-        let kr = if d[axis] > 0.0 {
-            d.max_element() / d[axis]
-        } else {
-            1.0
-        };
         let area = 2.0 * (d.x * d.y + d.y * d.z + d.z * d.x);
         self.phi * m_omega * kr * area
     }
@@ -143,10 +144,9 @@ struct Node {
     pc: [Lanes; 3],
     /// axes of the children's normal cones
     w: [Lanes; 3],
-    /// the least squared distance the importance divides by (pbrt-v4's
-    /// half diagonal), so that a point among the lights does not take them all
-    d2_min: Lanes,
-    /// radii of the boxes' bounding spheres
+    /// radii of the boxes' bounding spheres, half their diagonals; also the
+    /// least squared distance the importance divides by (pbrt-v4's bound),
+    /// so that a point among the lights does not take them all
     r: Lanes,
     /// powers
     phi: Lanes,
@@ -188,7 +188,6 @@ impl Node {
                 lane(&|b| b.w.y, 0.0),
                 lane(&|b| b.w.z, 1.0),
             ],
-            d2_min: lane(&half_diag, 1.0),
             r: lane(&half_diag, 0.0),
             phi: lane(&|b| b.phi, 0.0),
             cos_o: lane(&|b| b.cos_o, -1.0),
@@ -263,7 +262,7 @@ impl Node {
         } else {
             1.0
         };
-        let mut importance = self.phi.0[k] * cos_p / dist2.max(self.d2_min.0[k]);
+        let mut importance = self.phi.0[k] * cos_p / dist2.max(r);
         if n != Vec3::ZERO {
             // Transmission too: either side of the point counts.
             let dot_n = t[0] * n.x + t[1] * n.y + t[2] * n.z;
@@ -347,7 +346,7 @@ mod avx {
             cos_sub(sin_x, cos_x, sin_b, cos_b),
             one,
         );
-        let mut importance = div(mul(ld(&node.phi), cos_p), max(dist2, ld(&node.d2_min)));
+        let mut importance = div(mul(ld(&node.phi), cos_p), max(dist2, r));
         if n != Vec3::ZERO {
             let dot_n = add(
                 add(mul(t[0], splat(n.x)), mul(t[1], splat(n.y))),
@@ -400,11 +399,21 @@ impl LightTree {
             nodes: Vec::new(),
             place: vec![(u32::MAX, 0); bounds.len()],
         };
+        // Powers relative to the largest: their sums (and power over a
+        // small squared distance) stay far from f32's overflow.
+        let top = bounds
+            .iter()
+            .map(|b| b.phi)
+            .filter(|phi| phi.is_finite())
+            .fold(0.0f32, f32::max);
         let mut items: Vec<(u32, LightBounds)> = bounds
             .iter()
             .enumerate()
             .filter(|(_, b)| b.phi > 0.0 && b.phi.is_finite())
-            .map(|(i, b)| (i as u32, *b))
+            .map(|(i, b)| {
+                let phi = b.phi / top;
+                (i as u32, LightBounds { phi, ..*b })
+            })
             .collect();
         if !items.is_empty() {
             let mut bin = Vec::with_capacity(2 * items.len());
@@ -574,6 +583,12 @@ fn split_by_cost(items: &mut [(u32, LightBounds)]) -> Option<usize> {
     );
     let extent = cmax - cmin;
     let scale = Vec3::splat(BUCKETS as f32) / extent;
+    let diag = items
+        .iter()
+        .fold(Vec3::NEG_INFINITY, |hi, (_, b)| hi.max(b.max))
+        - items
+            .iter()
+            .fold(Vec3::INFINITY, |lo, (_, b)| lo.min(b.min));
     let bucket = |c: Vec3, axis: usize| -> usize {
         (((c[axis] - cmin[axis]) * scale[axis]) as usize).min(BUCKETS - 1)
     };
@@ -582,6 +597,12 @@ fn split_by_cost(items: &mut [(u32, LightBounds)]) -> Option<usize> {
         if !(extent[axis] > 0.0) {
             continue;
         }
+        // The whole range's box, thin or not along this axis (pbrt-v4's Kr).
+        let kr = if diag[axis] > 0.0 {
+            diag.max_element() / diag[axis]
+        } else {
+            1.0
+        };
         let buckets = bucket_bounds(items, |b| bucket(b.centroid(), axis));
         // The bounds below and above each boundary, in one sweep each way.
         let sweep = |order: &mut dyn Iterator<Item = usize>| {
@@ -601,7 +622,7 @@ fn split_by_cost(items: &mut [(u32, LightBounds)]) -> Option<usize> {
             let (Some(lo), Some(hi)) = (below[split - 1], above[split]) else {
                 continue;
             };
-            let cost = lo.cost(axis) + hi.cost(axis);
+            let cost = lo.cost(kr) + hi.cost(kr);
             if cost.is_finite() && best.is_none_or(|(c, _, _)| cost < c) {
                 best = Some((cost, axis, split));
             }
