@@ -580,7 +580,9 @@ pub struct HostApi {
     /// samples a light as seen from `hit`; returns 0 if the scene has none
     pub sample_light:
         extern "C" fn(ctx: *const c_void, hit: *const HitC, u: U3, out: *mut LightSampleC) -> u32,
-    /// solid-angle pdf that `sample_light` from `from` picks the point `on_light`
+    /// solid-angle pdf that `sample_light` from `from` picks the point
+    /// `on_light`; `from` must be the very hit passed to `sample_light`
+    /// (its point and shading normal choose among several lights)
     pub light_pdf:
         extern "C" fn(ctx: *const c_void, from: *const HitC, on_light: *const HitC, wi: V3) -> f32,
     /// work of a closest-hit query for `ray` (ABI v1.1): fills `out`, returns 1 on a hit

@@ -168,7 +168,8 @@ impl<'a> Host<'a> {
     }
 
     /// Solid-angle pdf that [`Host::sample_light`] from `from` would pick the
-    /// point of `on_light`, reached along `wi`.
+    /// point of `on_light`, reached along `wi`: pass the same hit as to
+    /// `sample_light`, whose point and shading normal choose the light.
     #[inline]
     pub fn light_pdf(&self, from: &Hit, on_light: &Hit, wi: V3) -> f32 {
         (self.api.light_pdf)(self.api.ctx, &from.c, &on_light.c, wi)
