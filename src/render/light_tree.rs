@@ -560,14 +560,41 @@ fn build(items: &mut [(u32, LightBounds)], depth: u32, bin: &mut Vec<BinNode>) -
     }
     .unwrap_or_else(|| split_by_count(items));
     let (below, above) = items.split_at_mut(mid);
-    let a = build(below, depth + 1, bin);
-    let b = build(above, depth + 1, bin);
+    let (a, b) = if below.len().min(above.len()) >= PARALLEL_ITEMS {
+        // Each half into its own nodes on its own thread, then moved after
+        // the nodes so far; the collapse walks from the root, so the tree
+        // comes out the same as built on one thread.
+        let half = |items: &mut [(u32, LightBounds)]| {
+            let mut own = Vec::with_capacity(2 * items.len());
+            let root = build(items, depth + 1, &mut own);
+            (own, root)
+        };
+        let ((nodes_a, a), (nodes_b, b)) = rayon::join(|| half(below), || half(above));
+        (append(bin, nodes_a) + a, append(bin, nodes_b) + b)
+    } else {
+        (build(below, depth + 1, bin), build(above, depth + 1, bin))
+    };
     bin.push(BinNode {
         bounds: bin[a].bounds.union(&bin[b].bounds),
         children: Some((a, b)),
         light: 0,
     });
     bin.len() - 1
+}
+
+/// The fewest lights on each side of a split for the two sides to be
+/// built on two threads (below it, a thread's start costs more than it saves).
+const PARALLEL_ITEMS: usize = 4096;
+
+/// Moves `nodes` to the end of `bin`, their children's indices shifted with
+/// them; returns the shift.
+fn append(bin: &mut Vec<BinNode>, nodes: Vec<BinNode>) -> usize {
+    let shift = bin.len();
+    bin.extend(nodes.into_iter().map(|n| BinNode {
+        children: n.children.map(|(a, b)| (a + shift, b + shift)),
+        ..n
+    }));
+    shift
 }
 
 /// Buckets per axis for the cost split.
@@ -803,6 +830,38 @@ mod tests {
                         counts[i]
                     );
                 }
+            }
+        }
+    }
+
+    /// A tree big enough for its halves to be built on threads holds every
+    /// light once, where its place says, and samples as its pmf says.
+    #[test]
+    fn a_tree_built_on_threads_holds_every_light_where_its_place_says() {
+        let mut rng = Sampler::for_pixel(5, 0, 0);
+        let n_lights = 6 * PARALLEL_ITEMS;
+        let lights = random_lights(&mut rng, n_lights);
+        let tree = LightTree::new(&lights);
+        let mut seen = vec![0u32; n_lights];
+        for node in &tree.nodes {
+            for &child in &node.child[..node.count as usize] {
+                if child & LEAF != 0 {
+                    seen[(child & !LEAF) as usize] += 1;
+                }
+            }
+        }
+        for (i, &(at, slot)) in tree.place.iter().enumerate() {
+            assert_eq!(seen[i], 1, "light {i} is in the tree {} times", seen[i]);
+            assert_eq!(
+                tree.nodes[at as usize].child[slot as usize],
+                LEAF | i as u32
+            );
+        }
+        for _ in 0..200 {
+            let p = v3(&mut rng) * 6.0 - 3.0;
+            let n = (v3(&mut rng) * 2.0 - 1.0).normalize_or(Vec3::Y);
+            if let Some((i, pr, _)) = tree.sample(p, n, rng.next_f32()) {
+                assert_eq!(pr, tree.pmf(i, p, n));
             }
         }
     }

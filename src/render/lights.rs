@@ -13,6 +13,7 @@ use super::light_tree::{LightBounds, LightTree};
 use crate::accel::Accel;
 use crate::geometry::{Prim, cuboid, sphere};
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// One emitting primitive.
 #[derive(Clone, Copy, Debug)]
@@ -108,7 +109,7 @@ impl Lights {
     pub fn new(lights: Vec<Light>, accel: &Accel) -> Lights {
         let tree = if lights.len() > 1 {
             let bounds: Vec<LightBounds> = lights
-                .iter()
+                .par_iter()
                 .map(|l| bounds_of(l, &accel.prims()[l.prim as usize], accel))
                 .collect();
             LightTree::new(&bounds)
