@@ -58,11 +58,14 @@ const CONE_PAD: f32 = 1e-3;
 fn cone_union(wa: Vec3, cos_a: f32, wb: Vec3, cos_b: f32) -> (Vec3, f32) {
     let (theta_a, theta_b) = (cos_a.clamp(-1.0, 1.0).acos(), cos_b.clamp(-1.0, 1.0).acos());
     let theta_d = angle_between(wa, wb);
+    // One cone holds the other: it too is widened, since the test itself
+    // rests on f32 arc cosines.
+    let padded = |theta: f32| (theta + CONE_PAD).min(PI).cos();
     if (theta_d + theta_b).min(PI) <= theta_a {
-        return (wa, cos_a);
+        return (wa, padded(theta_a));
     }
     if (theta_d + theta_a).min(PI) <= theta_b {
-        return (wb, cos_b);
+        return (wb, padded(theta_b));
     }
     let theta_o = (theta_a + theta_d + theta_b) / 2.0;
     if theta_o >= PI {
@@ -78,7 +81,7 @@ fn cone_union(wa: Vec3, cos_a: f32, wb: Vec3, cos_b: f32) -> (Vec3, f32) {
     let w = wa * theta_r.cos() + k.cross(wa) * theta_r.sin();
     // Widened by what f32's arc cosine and cosine lose near 1 (about 3e-4
     // rad), so that no normal of either cone falls outside the union.
-    (w.normalize(), (theta_o + CONE_PAD).min(PI).cos())
+    (w.normalize(), padded(theta_o))
 }
 
 impl LightBounds {
@@ -145,8 +148,11 @@ struct Node {
     /// axes of the children's normal cones
     w: [Lanes; 3],
     /// radii of the boxes' bounding spheres, half their diagonals; also the
-    /// least squared distance the importance divides by (pbrt-v4's bound),
-    /// so that a point among the lights does not take them all
+    /// least squared distance the importance divides by (pbrt-v4's bound,
+    /// a length against a squared distance, so it depends on the scene's
+    /// scale: it only keeps a point among the lights from taking them all,
+    /// and as sample and pmf share it, it moves how well lights are
+    /// chosen, never what the estimate converges to)
     r: Lanes,
     /// powers
     phi: Lanes,
@@ -401,17 +407,22 @@ impl LightTree {
         };
         // Powers relative to the largest: their sums (and power over a
         // small squared distance) stay far from f32's overflow.
-        let top = bounds
-            .iter()
-            .map(|b| b.phi)
-            .filter(|phi| phi.is_finite())
-            .fold(0.0f32, f32::max);
+        // A power past f32's range is the largest finite one: such a light
+        // is still chosen, and most often.
+        let power = |b: &LightBounds| {
+            if b.phi > 0.0 {
+                b.phi.min(f32::MAX)
+            } else {
+                0.0
+            }
+        };
+        let top = bounds.iter().map(power).fold(0.0f32, f32::max);
         let mut items: Vec<(u32, LightBounds)> = bounds
             .iter()
             .enumerate()
-            .filter(|(_, b)| b.phi > 0.0 && b.phi.is_finite())
+            .filter(|(_, b)| power(b) > 0.0)
             .map(|(i, b)| {
-                let phi = b.phi / top;
+                let phi = power(b) / top;
                 (i as u32, LightBounds { phi, ..*b })
             })
             .collect();
@@ -917,6 +928,17 @@ mod tests {
             let total: f32 = (0..lights.len()).map(|i| tree.pmf(i, p, Vec3::ZERO)).sum();
             assert!((total - 1.0).abs() < 1e-3, "Σ pmf = {total}");
         }
+        // A power past f32's range is chosen (most often), one that is not
+        // a number never.
+        let mut lights: Vec<_> = (0..20)
+            .map(|i| point_light(Vec3::new(i as f32, 0.0, 0.0), 1.0))
+            .collect();
+        lights[3].phi = f32::INFINITY;
+        lights[7].phi = f32::NAN;
+        let tree = LightTree::new(&lights);
+        let p = Vec3::new(3.0, 1.0, 0.0);
+        assert!(tree.pmf(3, p, Vec3::ZERO) > 0.9);
+        assert_eq!(tree.pmf(7, p, Vec3::ZERO), 0.0);
     }
 
     /// The eight-lane importance gives the one-lane one's bits, lane for

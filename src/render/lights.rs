@@ -28,11 +28,11 @@ pub struct Light {
     pub area: f32,
 }
 
-/// All lights with their selection probabilities.
+/// All lights, and how a shading point chooses among them.
 #[derive(Clone, Debug, Default)]
 pub struct Lights {
-    /// the lights
-    pub lights: Vec<Light>,
+    /// the lights (private: the tree is built over them)
+    lights: Vec<Light>,
     /// the choice among two or more lights
     tree: LightTree,
     /// the environment and the probability of choosing it
@@ -121,6 +121,11 @@ impl Lights {
             tree,
             environment: None,
         }
+    }
+
+    /// The lights, in the order the tree's leaves name them.
+    pub fn lights(&self) -> &[Light] {
+        &self.lights
     }
 
     /// Adds an environment to the lights of a scene whose bounding sphere has radius `r`.

@@ -351,7 +351,7 @@ impl World {
         let with_brdf = || self.surfaces.iter().filter(|s| !s.bsdf.table.is_null());
         let has = |bits: u32| with_brdf().filter(|s| s.bsdf.lobes & bits != 0).count();
         let mut light_shapes = [0; 4];
-        for l in &self.lights.lights {
+        for l in self.lights.lights() {
             let k = match self.accel.prims()[l.prim as usize] {
                 Prim::Sphere { .. } => 0,
                 Prim::Cuboid { .. } => 1,
@@ -363,7 +363,7 @@ impl World {
         WorldSummary {
             triangles,
             analytic: self.accel.prims().len() - triangles,
-            lights: self.lights.lights.len(),
+            lights: self.lights.lights().len(),
             materials: with_brdf().count(),
             glossy: has(Lobes::GLOSSY | Lobes::SPECULAR),
             transmissive: has(Lobes::TRANSMISSION),
