@@ -49,11 +49,13 @@ snell_materials() {
 
 # snell_pipeline SCENE.scn PASSES SEED EXPORT [WxH]: prints the pipeline
 # that renders the scene as Mitsuba does (snell_materials) to EXPORT, at the
-# scene's own size unless WxH is given.
+# scene's own size unless WxH is given. Emitters are one-sided, as
+# scn2mi.py's area emitters are (a .scn light is two-sided by default).
 snell_pipeline() {
   local scene="$1" passes="$2" seed="$3" export="$4" res="${5:-}"
   printf '[load]\nscene = "%s"\n[render]\npasses = %s\nseed = %s\n' "$(realpath "$scene")" "$passes" "$seed"
   [ -z "$res" ] || printf 'width = %s\nheight = %s\n' "${res%x*}" "${res#*x}"
+  printf '[light]\ntwo_sided = false\n'
   snell_materials "$scene"
   printf '[[export]]\npath = "%s"\n' "$export"
 }
