@@ -240,7 +240,7 @@ impl Node {
         let (sin_b, cos_b) = if dist2 < r * r {
             (0.0, -1.0)
         } else {
-            (sin_b_out, (1.0 - sin_b_out * sin_b_out).max(0.0).sqrt())
+            (sin_b_out, safe_sqrt(1.0 - sin_b_out * sin_b_out))
         };
         // cos(max(a − b, 0)) from the angles' sines and cosines.
         let cos_sub = |sa: f32, ca: f32, sb: f32, cb: f32| {
@@ -257,7 +257,7 @@ impl Node {
         } else {
             dot_w
         };
-        let sin_w = (1.0 - cos_w * cos_w).max(0.0).sqrt();
+        let sin_w = safe_sqrt(1.0 - cos_w * cos_w);
         let (cos_x, sin_x) = if cos_w > cos_o {
             (1.0, 0.0)
         } else {
@@ -273,7 +273,7 @@ impl Node {
             // Transmission too: either side of the point counts.
             let dot_n = t[0] * n.x + t[1] * n.y + t[2] * n.z;
             let cos_i = (dot_n * inv_len).abs().min(1.0);
-            let sin_i = (1.0 - cos_i * cos_i).max(0.0).sqrt();
+            let sin_i = safe_sqrt(1.0 - cos_i * cos_i);
             importance *= cos_sub(sin_i, cos_i, sin_b, cos_b);
         }
         // NaN (a point on a point light) compares false: no light.
@@ -608,6 +608,14 @@ fn append(bin: &mut Vec<BinNode>, nodes: Vec<BinNode>) -> usize {
     shift
 }
 
+/// The box of the items' centroids (lowest and highest corner).
+fn centroid_bounds(items: &[(u32, LightBounds)]) -> (Vec3, Vec3) {
+    items.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), (_, b)| (lo.min(b.centroid()), hi.max(b.centroid())),
+    )
+}
+
 /// Buckets per axis for the cost split.
 const BUCKETS: usize = 12;
 
@@ -615,10 +623,7 @@ const BUCKETS: usize = 12;
 /// axes (by pbrt-v4's cost) and returns the first index above it; `None`
 /// if the centroids do not spread or the split leaves a side empty.
 fn split_by_cost(items: &mut [(u32, LightBounds)]) -> Option<usize> {
-    let (cmin, cmax) = items.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), (_, b)| (lo.min(b.centroid()), hi.max(b.centroid())),
-    );
+    let (cmin, cmax) = centroid_bounds(items);
     let extent = cmax - cmin;
     let scale = Vec3::splat(BUCKETS as f32) / extent;
     let diag = items
@@ -733,10 +738,7 @@ fn bucket_bounds(
 
 /// Halves `items` about the median centroid on the axis they spread most.
 fn split_by_count(items: &mut [(u32, LightBounds)]) -> usize {
-    let (cmin, cmax) = items.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), (_, b)| (lo.min(b.centroid()), hi.max(b.centroid())),
-    );
+    let (cmin, cmax) = centroid_bounds(items);
     let axis = (cmax - cmin).max_position();
     let mid = items.len() / 2;
     items.select_nth_unstable_by(mid, |a, b| {

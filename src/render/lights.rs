@@ -484,12 +484,7 @@ mod tests {
             };
             let i = list.iter().position(|l| l.prim == s.light_prim).unwrap();
             let q = s.p;
-            let nq = match accel.prims()[i] {
-                Prim::Sphere { center, .. } => (q - center).normalize(),
-                Prim::Cuboid { min, max } => cuboid::normal(min, max, q),
-                Prim::Triangle(v) => (v[1] - v[0]).cross(v[2] - v[0]).normalize(),
-                Prim::Cylinder(_) => unreachable!(),
-            };
+            let nq = accel.prims()[i].normal(q, &accel.cylinders);
             let pdf = lights.pdf(&accel, i as u32, p, n, q, nq);
             assert!(
                 (pdf - s.pdf).abs() <= 1e-3 * s.pdf,
