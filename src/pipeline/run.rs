@@ -510,23 +510,21 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     // other samples than before, which `--resume` and `merge` must not mix
     // with an older film's. Only where a box emits, so other scenes keep
     // their hashes.
-    if scene.shapes.iter().any(|s| {
-        matches!(s.geometry, Geometry::Cuboid { .. })
-            && scene
-                .surfaces
-                .get(s.surface as usize)
-                .is_some_and(|s| s.emission().is_some())
-    }) {
-        h.update(b"|box lights by their visible faces");
-    }
-    // Two or more lights are chosen by a light tree since the nineteenth
-    // session's build, by power before: the same rule for their films.
     let emitting = |s: &crate::scene::Shape| {
         scene
             .surfaces
             .get(s.surface as usize)
             .is_some_and(|s| s.emission().is_some())
     };
+    if scene
+        .shapes
+        .iter()
+        .any(|s| matches!(s.geometry, Geometry::Cuboid { .. }) && emitting(s))
+    {
+        h.update(b"|box lights by their visible faces");
+    }
+    // Two or more lights are chosen by a light tree since the nineteenth
+    // session's build, by power before: the same rule for their films.
     if scene.shapes.iter().filter(|s| emitting(s)).nth(1).is_some() {
         h.update(b"|lights chosen by a light tree");
     }
