@@ -507,7 +507,7 @@ pub const RARE_LOBE_BOUND: f32 = 16.0;
 /// A lobe kind picked by fewer than this fraction of the bulk samples is rare.
 pub const RARE_LOBE_PROBABILITY: f64 = 1e-6;
 
-/// Probes the ends of the lobe-selection uniform (u₂ = 0, 2⁻²⁴, 1 − 2⁻²⁰,
+/// Probes the ends of the lobe-selection uniform (u₂ = 0, 2⁻²⁴, 1 − 2⁻¹⁹,
 /// 1 − 2⁻²⁴): a lobe picked there that the bulk samples (almost) never
 /// picked has a tiny selection probability. Its weight `f |cos| / pdf` must
 /// then stay within [`RARE_LOBE_BOUND`] × the bulk's largest weight; and

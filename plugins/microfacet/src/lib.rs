@@ -15,8 +15,9 @@
 //! Lobes are chosen as the seed does, by `|Kd|`, `|Ks|`, `|Kt|`, each over
 //! their sum, so an absent lobe has probability exactly 0; the
 //! transmission lobe turns into reflection under total internal reflection
-//! and, with exact (dielectric) Fresnel, also reflects with probability `F`,
-//! so that the glass's own reflection is sampled even when `Ks = 0`. `pdf` is
+//! and, in both Fresnel modes, also reflects with probability `F` (the mean
+//! of Schlick's RGB), so that the glass's own reflection is sampled even
+//! when `Ks = 0`. `pdf` is
 //! always the full mixture, and `sample`'s weight is `f |cos| / pdf`.
 
 // Negated comparisons (`!(x > 0.0)`) are deliberate: they also reject NaN.
