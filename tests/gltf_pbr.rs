@@ -170,6 +170,41 @@ fn a_base_colour_texture_reads_as_the_factor_it_holds_where_the_uvs_say() {
     );
 }
 
+/// An emissive texture varies what a surface sends: seen from the camera
+/// (under a black sky, so emission is all there is), each quadrant of the
+/// quad shows its texel's linear colour times `emissiveFactor`. Light
+/// sampling cannot pick such a surface, but a path that meets it counts
+/// what it sends there.
+#[test]
+fn an_emissive_texture_is_seen_where_the_uvs_say() {
+    let dir = tempdir();
+    write_png(dir.path());
+    let glowing = write_quad(
+        dir.path(),
+        "glowing",
+        r#"{"pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}, "emissiveTexture": {"index": 0}, "emissiveFactor": [2, 2, 2]}"#,
+        true,
+    );
+    for kernel in ["kernel", "plugins"] {
+        let film = render_film(
+            &quad_pipeline(dir.path(), &glowing, "path", 4, 0.0, ""),
+            &[&format!("render.kernel=\"{kernel}\"")],
+        );
+        for (q, c) in QUADRANTS.iter().enumerate() {
+            let lin = c.map(srgb_to_linear);
+            let (x0, y0, x1, y1) = inner(q);
+            for (ch, &texel) in lin.iter().take(3).enumerate() {
+                let (m, _) = film.region_mean(x0, y0, x1, y1, ch);
+                let want = 2.0 * texel as f64;
+                assert!(
+                    (m - want).abs() <= 1e-3 + 1e-3 * want,
+                    "{kernel}: quadrant {q} channel {ch}: {m:.5}, the texture says {want:.5}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn an_alpha_mask_cuts_the_surface_away_and_the_environment_shows_through() {
     let dir = tempdir();

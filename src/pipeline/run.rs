@@ -528,6 +528,16 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
     if scene.shapes.iter().filter(|s| emitting(s)).nth(1).is_some() {
         h.update(b"|lights chosen by a light tree");
     }
+    // Emission an emissive texture varies was lost before the
+    // twenty-first session's build (paths that met it did not count it).
+    if scene
+        .pbr
+        .iter()
+        .flatten()
+        .any(|m| m.emissive.is_some() && m.emissive_factor != glam::Vec3::ZERO)
+    {
+        h.update(b"|textured emission found by paths");
+    }
     h.digest()
 }
 

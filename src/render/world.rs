@@ -278,8 +278,9 @@ impl World {
         let mut attrs: Vec<PrimAttr> = order.iter().map(|&i| attrs_in[i as usize]).collect();
         let mut lights = Vec::new();
         for (i, a) in attrs.iter_mut().enumerate() {
-            // An emitter whose texture varies its radiance is found by paths
-            // only: a light sample could not say what it sends.
+            // An emitter whose texture varies its radiance is not a light: a
+            // light sample could not say what it sends. Its hit records carry
+            // the texture's emission, which paths that meet it count.
             let varies = surfaces[a.surface as usize].textured != u32::MAX
                 && textured[surfaces[a.surface as usize].textured as usize].varies_emission();
             if let Some(le) = scene.surfaces[a.surface as usize].emission()

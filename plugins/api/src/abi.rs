@@ -530,7 +530,9 @@ pub struct HitC {
     pub ns: V3,
     /// distance to move spawned rays off the surface (scales with the scene)
     pub offset: f32,
-    /// emitted radiance if the surface is a light
+    /// emitted radiance if the surface is a light, or an emitter that light
+    /// sampling cannot pick (its texture varies what it sends; `light` is
+    /// `u32::MAX`), which only paths find
     pub le: Rgb,
     /// transmittance over a unit distance inside the object (Beer's law; white: clear)
     pub attenuation: Rgb,
@@ -552,8 +554,8 @@ pub struct LightSampleC {
     pub le: Rgb,
     /// solid-angle pdf, including the choice of light
     pub pdf: f32,
-    /// distance for the shadow ray (already shortened by the light's
-    /// offset; infinite for the environment)
+    /// distance for the shadow ray: up to, not including, the light's own
+    /// surface; infinite for the environment
     pub tmax: f32,
 }
 
@@ -577,7 +579,8 @@ pub struct HostApi {
     pub trace: extern "C" fn(ctx: *const c_void, ray: *const Ray, hit: *mut HitC) -> u32,
     /// 1 if anything blocks `(o, o + d tmax)`
     pub occluded: extern "C" fn(ctx: *const c_void, o: V3, d: V3, tmax: f32) -> u32,
-    /// samples a light as seen from `hit`; returns 0 if the scene has none
+    /// samples a light as seen from `hit`; returns 0 where it gives no
+    /// sample (no lights, none that can reach `hit`, or a sample rejected)
     pub sample_light:
         extern "C" fn(ctx: *const c_void, hit: *const HitC, u: U3, out: *mut LightSampleC) -> u32,
     /// solid-angle pdf that `sample_light` from `from` picks the point

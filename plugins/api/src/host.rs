@@ -190,7 +190,9 @@ impl Hit {
     pub fn p(&self) -> V3 {
         self.c.p
     }
-    /// Radiance emitted by the surface (black unless it is a light).
+    /// Radiance emitted by the surface: a light's, or that of an emitter
+    /// light sampling cannot pick (its texture varies what it sends, and
+    /// [`Hit::is_light`] is false), which only paths find.
     #[inline]
     pub fn le(&self) -> Rgb {
         self.c.le

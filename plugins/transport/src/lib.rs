@@ -203,7 +203,7 @@ pub const PATH_OPTIONS: &[&str] = &[
 impl PathTracer {
     /// The `path` plugin's estimator for `options`: power-heuristic MIS and
     /// the shipped defaults, overridden by the options it names. The host's
-    /// diffuse kernel reads a pipeline's options with this same function,
+    /// path kernel reads a pipeline's options with this same function,
     /// so the two cannot disagree on what an option means.
     pub fn path(options: &mut Params) -> Result<PathTracer, String> {
         PathTracer::new(Strategy::Mis(Mis::Power)).read(options, PATH_OPTIONS)
@@ -292,7 +292,7 @@ impl PathTracer {
 
     /// The probability of continuing past a vertex `depth` segments from
     /// the camera, reached with throughput `beta` and η² product `eta2`:
-    /// 1 before `rr_depth`. The host's diffuse kernel calls it too, so the
+    /// 1 before `rr_depth`. The host's path kernel calls it too, so the
     /// two make the same decision bit for bit.
     #[inline]
     pub fn continuation(&self, depth: u32, beta: Rgb, eta2: f32) -> f32 {
@@ -372,6 +372,10 @@ impl PathTracer {
                 if w > 0.0 {
                     l += beta * hit.le() * w;
                 }
+            } else if !hit.le().is_black() {
+                // Emission light sampling cannot pick (a texture varies it):
+                // paths alone find it, so it keeps their whole weight.
+                l += beta * hit.le();
             }
             let Some(bsdf) = hit.bsdf() else { break };
             let wo = hit.to_local(-ray.d);

@@ -161,7 +161,7 @@ struct Path {
 #[derive(Clone, Copy)]
 struct Vertex {
     hit: Hit,
-    /// Lambert's Kd, where the surface has no plugin BRDF (`band_with`'s `brdfs`)
+    /// Lambert's Kd, where the surface has no plugin BRDF (`shade` gave no `Brdf`)
     kd: Rgb,
     wo: V3,
     q_cont: f32,
@@ -304,6 +304,9 @@ fn band_with<const OVERLAP: bool, const PLUGINS: bool>(
                 if w > 0.0 {
                     p.l += p.beta * hit.le() * w;
                 }
+            } else if !hit.le().is_black() {
+                // `li`'s emission that light sampling cannot pick.
+                p.l += p.beta * hit.le();
             }
             let Some((kd, brdf)) = shade::<PLUGINS>(world, &hit) else {
                 continue;
