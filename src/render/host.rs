@@ -83,7 +83,7 @@ extern "C" fn trace(ctx: *const c_void, ray: *const Ray, out: *mut HitC) -> u32 
 }
 
 /// The hit record of the closest surface along `ray` (counted; `None` for a
-/// miss or a non-finite ray): the `trace` callback, and the diffuse
+/// miss or a non-finite ray): the `trace` callback, and the path
 /// kernel's trace.
 #[inline(always)]
 pub(crate) fn closest_hit(w: &World, ray: &Ray) -> Option<HitC> {
@@ -283,7 +283,7 @@ extern "C" fn occluded_n(ctx: *const c_void, n: u32, rays: *const Ray) -> u32 {
 }
 
 /// True if anything lies on the segment from `o` along `d` up to `tmax`
-/// (counted): the `occluded` callback, and the diffuse kernel's shadow ray.
+/// (counted): the `occluded` callback, and the path kernel's shadow ray.
 #[inline(always)]
 pub(crate) fn blocked(w: &World, o: V3, d: V3, tmax: f32) -> bool {
     count_ray();
@@ -315,7 +315,7 @@ extern "C" fn sample_light(
 }
 
 /// A light point sampled from `hit` with `u`, with its shadow ray's
-/// length: the `sample_light` callback, and the diffuse kernel's.
+/// length: the `sample_light` callback, and the path kernel's.
 #[inline(always)]
 pub(crate) fn light_sample(w: &World, hit: &HitC, u: U3) -> Option<LightSampleC> {
     let s = w
@@ -351,7 +351,7 @@ extern "C" fn light_pdf(
 
 /// Solid-angle pdf that [`light_sample`] from the point `from` (shading
 /// normal `from_n`) picks the point of `on` (0 unless `on` is on a light):
-/// the `light_pdf` callback, and the diffuse kernel's.
+/// the `light_pdf` callback, and the path kernel's.
 #[inline(always)]
 pub(crate) fn light_pdf_of(w: &World, from: V3, from_n: V3, on: &HitC) -> f32 {
     if on.light == u32::MAX {
@@ -380,7 +380,7 @@ extern "C" fn environment(ctx: *const c_void, d: V3, out: *mut EnvironmentC) -> 
 
 /// What a ray escaping along `d` sees: the environment's radiance and the
 /// pdf [`light_sample`] picks `d` with; `None` without an environment (the
-/// `environment` callback, and the diffuse kernel's).
+/// `environment` callback, and the path kernel's).
 #[inline(always)]
 pub(crate) fn environment_seen(w: &World, d: V3) -> Option<(Rgb, f32)> {
     w.lights.environment()?;
@@ -490,7 +490,8 @@ pub fn take_log() -> Vec<Traced> {
     LOG.with(|l| std::mem::take(&mut *l.borrow_mut()))
 }
 
-/// Like [`host_api`], but every traced ray is also kept (per thread, for
+/// Like [`host_api`], but every ray of `trace`, `occluded`, `trace_n` and
+/// `occluded_n` is also kept (per thread, for
 /// [`take_log`]): for `snell bench`, which traces a render's rays again
 /// alone. The render's own table has no such cost.
 pub fn logging_host_api(world: &World) -> HostApi {

@@ -178,7 +178,7 @@ impl Lights {
     }
 
     /// The centre, radius and radiance of the scene's one light if it is a
-    /// sphere and there is no environment (what the diffuse kernel samples
+    /// sphere and there is no environment (what the path kernel samples
     /// eight lanes at a time; `sample` picks it with probability 1 then).
     pub fn lone_sphere(&self, accel: &Accel) -> Option<(Vec3, f32, Vec3)> {
         match (self.lights.as_slice(), &self.environment) {
