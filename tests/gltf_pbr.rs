@@ -114,6 +114,15 @@ fn quad_pipeline(
     .unwrap()
 }
 
+/// A new directory holding [`write_quad`]'s quad with a texture, the
+/// quadrants' PNG beside it.
+fn textured_quad(name: &str, material: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempdir();
+    write_png(dir.path());
+    let quad = write_quad(dir.path(), name, material, true);
+    (dir, quad)
+}
+
 /// Pixel region of quadrant `q` away from its edges (texels blend across
 /// the quadrant boundaries under bilinear filtering).
 fn inner(q: usize) -> (u32, u32, u32, u32) {
@@ -123,13 +132,9 @@ fn inner(q: usize) -> (u32, u32, u32, u32) {
 
 #[test]
 fn a_base_colour_texture_reads_as_the_factor_it_holds_where_the_uvs_say() {
-    let dir = tempdir();
-    write_png(dir.path());
-    let textured = write_quad(
-        dir.path(),
+    let (dir, textured) = textured_quad(
         "textured",
         r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0, "roughnessFactor": 0.5}}"#,
-        true,
     );
     let film = render_film(
         &quad_pipeline(dir.path(), &textured, "albedo", 32, 1.0, ""),
@@ -177,13 +182,9 @@ fn a_base_colour_texture_reads_as_the_factor_it_holds_where_the_uvs_say() {
 /// what it sends there.
 #[test]
 fn an_emissive_texture_is_seen_where_the_uvs_say() {
-    let dir = tempdir();
-    write_png(dir.path());
-    let glowing = write_quad(
-        dir.path(),
+    let (dir, glowing) = textured_quad(
         "glowing",
         r#"{"pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}, "emissiveTexture": {"index": 0}, "emissiveFactor": [2, 2, 2]}"#,
-        true,
     );
     for kernel in ["kernel", "plugins"] {
         let film = render_film(
