@@ -529,12 +529,13 @@ pub fn config_hash(scene: &Scene, p: &Pipeline) -> u64 {
         h.update(b"|lights chosen by a light tree");
     }
     // Emission an emissive texture varies was lost before the
-    // twenty-first session's build (paths that met it did not count it).
+    // twenty-first session's build (paths that met it did not count it):
+    // emitters the world leaves out of its lights for that texture.
     if scene
-        .pbr
+        .surfaces
         .iter()
-        .flatten()
-        .any(|m| m.emissive.is_some() && m.emissive_factor != glam::Vec3::ZERO)
+        .zip(&scene.pbr)
+        .any(|(s, m)| s.emission().is_some() && m.as_ref().is_some_and(|m| m.varies_emission()))
     {
         h.update(b"|textured emission found by paths");
     }

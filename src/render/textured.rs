@@ -79,7 +79,7 @@ impl Textured {
 
     /// True if the emitted radiance varies over the surface.
     pub fn varies_emission(&self) -> bool {
-        self.pbr.emissive.is_some()
+        self.pbr.varies_emission()
     }
 
     /// True if the plugin does not read textures it would need.

@@ -49,6 +49,12 @@ impl Pbr {
             || self.alpha_mode != AlphaMode::Opaque
     }
 
+    /// True if a texture varies what the surface emits (such an emitter is
+    /// not a light: light sampling could not say what it sends).
+    pub fn varies_emission(&self) -> bool {
+        self.emissive.is_some()
+    }
+
     /// True if a texture feeds the BRDF itself (base colour,
     /// metallic-roughness, transmission), not only the host's normals,
     /// emission or alpha.
